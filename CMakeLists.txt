@@ -1,0 +1,26 @@
+cmake_minimum_required(VERSION 3.18)
+project(riskplan VERSION 0.1.0 LANGUAGES CXX)
+
+# Two ways in: scikit-build-core builds the Python extension (SKBUILD is set),
+# and `cmake -S . -B build/cpp -DRISKPLAN_BUILD_TESTS=ON` builds the C++ core,
+# its tests (ctest) and the on-board tools without Python.
+option(RISKPLAN_BUILD_PYTHON "Build the pybind11 extension module (pyproject.toml turns it on)" OFF)
+option(RISKPLAN_BUILD_TESTS "Build the C++ tests (ctest)" OFF)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(fcl REQUIRED)
+
+add_subdirectory(cpp)
+
+if(RISKPLAN_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests/cpp)
+endif()

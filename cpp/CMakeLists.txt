@@ -1,0 +1,24 @@
+# The Python-free core: a static, position-independent library linked by the
+# pybind11 module, by the ctest executables and by the on-board tools.
+add_library(riskplan_core STATIC
+  src/geometry/shapes.cpp
+  src/risk/risk_fields.cpp
+  src/collision/footprint_checker.cpp
+)
+add_library(riskplan::core ALIAS riskplan_core)
+target_include_directories(riskplan_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(riskplan_core PUBLIC Eigen3::Eigen PRIVATE fcl)
+target_compile_options(riskplan_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
+
+if(RISKPLAN_BUILD_PYTHON)
+  find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG REQUIRED)
+  pybind11_add_module(_core
+    bindings/module.cpp
+    bindings/geometry_py.cpp
+    bindings/risk_py.cpp
+    bindings/collision_py.cpp
+  )
+  target_link_libraries(_core PRIVATE riskplan_core)
+  install(TARGETS _core LIBRARY DESTINATION riskplan)
+endif()

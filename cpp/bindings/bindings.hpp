@@ -1,0 +1,11 @@
+// One bind_<unit>(module&) per bound unit; module.cpp calls them in
+// dependency order.
+#pragma once
+
+#include <pybind11/pybind11.h>
+
+namespace riskplan::bindings {
+void bind_geometry(pybind11::module_& m);
+void bind_risk(pybind11::module_& m);
+void bind_collision(pybind11::module_& m);
+}  // namespace riskplan::bindings

@@ -1,0 +1,8 @@
+#include "bindings.hpp"
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "riskplan C++ core (geometry, risk fields, collision checking)";
+  riskplan::bindings::bind_geometry(m);
+  riskplan::bindings::bind_risk(m);
+  riskplan::bindings::bind_collision(m);
+}

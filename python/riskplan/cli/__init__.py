@@ -1,0 +1,1 @@
+"""The `riskplan` command line."""

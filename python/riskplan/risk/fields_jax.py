@@ -1,0 +1,109 @@
+"""The uncertain-obstacle fields in JAX: the same math as the C++ core
+(`cpp/src/geometry/shapes.cpp`, `cpp/src/risk/risk_fields.cpp`), written
+once more so SCP can differentiate it. `tests/python/test_risk_parity.py`
+holds the two equal to 1e-9.
+
+All point functions take a position ``p`` of shape (2,) in metres; use
+:func:`jax.vmap` (or the batched helpers) for (N, 2).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from riskplan.jax_config import jax
+import jax.numpy as jnp
+from jax.scipy.stats import norm
+
+from riskplan.scenario.model import CircleObstacle, Scenario
+
+
+@dataclass(frozen=True)
+class JaxObstacles:
+    """Obstacle geometry as constant arrays: one entry per obstacle, file order.
+
+    ``shapes[i]`` is ``("circle", center (2,), radius)`` or
+    ``("polygon", vertices (n, 2) CCW, outward unit normals (n, 2))``.
+    """
+
+    shapes: tuple
+    sigmas: np.ndarray  # (n_obstacles,) m
+    robot_radius: float  # m
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> "JaxObstacles":
+        shapes = []
+        for o in scenario.obstacles:
+            if isinstance(o, CircleObstacle):
+                shapes.append(("circle", np.asarray(o.center), float(o.radius)))
+            else:
+                v = np.asarray(o.vertices)
+                e = np.roll(v, -1, axis=0) - v
+                n = np.stack([e[:, 1], -e[:, 0]], axis=1)
+                n = n / np.linalg.norm(n, axis=1, keepdims=True)
+                shapes.append(("polygon", v, n))
+        return cls(tuple(shapes), scenario.sigmas, float(scenario.robot_radius))
+
+
+def circle_sdf(center, radius, p):
+    return jnp.linalg.norm(p - center) - radius
+
+
+def polygon_sdf(vertices, normals, p):
+    """Outside: distance to the nearest edge segment; inside: max signed line distance."""
+    s = jnp.max(jnp.sum(normals * (p - vertices), axis=1))
+    e = jnp.roll(vertices, -1, axis=0) - vertices
+    t = jnp.clip(jnp.sum(e * (p - vertices), axis=1) / jnp.sum(e * e, axis=1), 0.0, 1.0)
+    delta = p - (vertices + t[:, None] * e)
+    # Safe norm: the outside branch is only selected when every delta is non-zero.
+    sq = jnp.sum(delta * delta, axis=1)
+    outside = jnp.sqrt(jnp.min(jnp.where(s > 0, sq, 1.0)))
+    return jnp.where(s > 0, outside, s)
+
+
+def clearances(obs: JaxObstacles, p):
+    """d_i(p) = sdf_i(p) - r for each obstacle, shape (n_obstacles,) (m)."""
+    ds = []
+    for shape in obs.shapes:
+        if shape[0] == "circle":
+            ds.append(circle_sdf(shape[1], shape[2], p))
+        else:
+            ds.append(polygon_sdf(shape[1], shape[2], p))
+    if not ds:
+        return jnp.zeros((0,), dtype=p.dtype)
+    return jnp.stack(ds) - obs.robot_radius
+
+
+def min_clearance(obs: JaxObstacles, p):
+    d = clearances(obs, p)
+    return jnp.min(d) if d.shape[0] else jnp.inf
+
+
+def risk_map(obs: JaxObstacles, p):
+    """RiskMap(p) = 1 - prod_i (1 - exp(-d_i^2 / 2 sigma_i^2))."""
+    d = clearances(obs, p)
+    r = jnp.exp(-d * d / (2.0 * jnp.asarray(obs.sigmas) ** 2))
+    return 1.0 - jnp.prod(1.0 - r)
+
+
+def cvar_kappa(alpha):
+    """kappa(alpha) = phi(Phi^{-1}(1 - alpha)) / alpha."""
+    return norm.pdf(norm.ppf(1.0 - alpha)) / alpha
+
+
+def risk_sdf(obs: JaxObstacles, p, alpha):
+    """RiskSDF(p) = min_i (d_i(p) - kappa(alpha) sigma_i) (m)."""
+    return jnp.min(clearances(obs, p) - cvar_kappa(alpha) * jnp.asarray(obs.sigmas))
+
+
+def trajectory_risk(obs: JaxObstacles, knots):
+    """R_traj over knot positions (K+1, 2), the start knot excluded."""
+    r = jax.vmap(lambda q: risk_map(obs, q))(knots[1:, :2])
+    return 1.0 - jnp.prod(1.0 - r)
+
+
+def batched(fn, obs: JaxObstacles):
+    """``fn(obs, p, *args)`` jitted and vmapped over an (N, 2) array of points."""
+    return jax.jit(lambda points, *args: jax.vmap(lambda p: fn(obs, p, *args))(points))

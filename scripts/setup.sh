@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# Everything riskplan needs on a Debian machine, idempotent and quick on a
+# second run:
+#   1. Debian packages (Eigen, OMPL, FCL, Ipopt and what their link lines need),
+#      installed only when missing;
+#   2. a virtual environment at .venv with riskplan installed editable and its
+#      Python dependencies (reinstalled only when pyproject.toml changes);
+#   3. the C++ extension and the C++ test tree, rebuilt incrementally in the
+#      persistent build/ directory.
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+ROOT=$(pwd)
+
+APT_PACKAGES=(
+  g++ pkg-config python3 python3-venv python3-dev
+  libeigen3-dev libfcl-dev libompl-dev libode-dev coinor-libipopt-dev
+  libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
+  liblapack-dev libblas-dev nlohmann-json3-dev libgtest-dev
+)
+
+missing=()
+for pkg in "${APT_PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "[setup] installing Debian packages: ${missing[*]}"
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO="sudo"
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+
+PYTHON=${PYTHON:-python3}
+if [ ! -x .venv/bin/python ]; then
+  echo "[setup] creating .venv with $($PYTHON --version)"
+  $PYTHON -m venv .venv
+fi
+PIP=(.venv/bin/python -m pip --disable-pip-version-check -q)
+
+hash_of() { cat "$@" 2>/dev/null | sha256sum | cut -c1-16; }
+quiet_pip() { "${PIP[@]}" "$@" 2> >(grep -v "is ignored: it is neither a file nor a directory" >&2); }
+build_stamp=$(find CMakeLists.txt cpp -type f \( -name '*.cpp' -o -name '*.hpp' -o -name 'CMakeLists.txt' \) -print0 \
+  | sort -z | xargs -0 cat | sha256sum | cut -c1-16)
+
+deps_stamp=$(hash_of pyproject.toml scripts/setup.sh)
+if [ "$(cat .venv/.riskplan-deps 2>/dev/null)" != "$deps_stamp" ]; then
+  echo "[setup] installing build tools and Python dependencies"
+  quiet_pip install --upgrade pip
+  quiet_pip install "scikit-build-core>=0.10" "pybind11>=2.12" "cmake>=3.18" ninja
+  quiet_pip install --no-build-isolation -e ".[test]"
+  echo "$deps_stamp" > .venv/.riskplan-deps
+  echo "$build_stamp" > .venv/.riskplan-build
+fi
+
+if [ "$(cat .venv/.riskplan-build 2>/dev/null)" != "$build_stamp" ]; then
+  echo "[setup] building the C++ extension (incremental, build/)"
+  quiet_pip install --no-build-isolation --no-deps -e .
+  echo "$build_stamp" > .venv/.riskplan-build
+fi
+
+export PATH="$ROOT/.venv/bin:$PATH"
+if [ ! -f build/cpp/CMakeCache.txt ]; then
+  cmake -S . -B build/cpp -G Ninja -DRISKPLAN_BUILD_TESTS=ON >/dev/null
+fi
+cmake --build build/cpp -- -j2 >/dev/null || cmake --build build/cpp -- -j1
+echo "[setup] ready: $ROOT/.venv/bin/riskplan"

@@ -1,0 +1,36 @@
+"""Shared fixtures: bundled scenarios and a writer for scenario variants."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import pytest
+import yaml
+
+import riskplan
+
+BUNDLED = sorted(riskplan.bundled_scenarios())
+
+
+@pytest.fixture(params=BUNDLED)
+def bundled(request) -> riskplan.Scenario:
+    """Every bundled scenario, one test per scenario."""
+    return riskplan.load_scenario(request.param)
+
+
+@pytest.fixture
+def paper_dict() -> dict:
+    """The bundled paper scenario as a plain dict, to mutate."""
+    path = riskplan.bundled_scenarios()["paper"]
+    return copy.deepcopy(yaml.safe_load(Path(path).read_text()))
+
+
+@pytest.fixture
+def write_yaml(tmp_path):
+    def write(data, name="scenario.yaml") -> Path:
+        p = tmp_path / name
+        p.write_text(data if isinstance(data, str) else yaml.safe_dump(data))
+        return p
+
+    return write
