@@ -17,6 +17,7 @@ endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(fcl REQUIRED)
+find_package(nlohmann_json 3.2 REQUIRED)
 
 add_subdirectory(cpp)
 

@@ -4,10 +4,13 @@ add_library(riskplan_core STATIC
   src/geometry/shapes.cpp
   src/risk/risk_fields.cpp
   src/collision/footprint_checker.cpp
+  src/dynamics/rover_params.cpp
+  src/dynamics/residual_network.cpp
+  src/dynamics/rover_model.cpp
 )
 add_library(riskplan::core ALIAS riskplan_core)
 target_include_directories(riskplan_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(riskplan_core PUBLIC Eigen3::Eigen PRIVATE fcl)
+target_link_libraries(riskplan_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE fcl)
 target_compile_options(riskplan_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 
 if(RISKPLAN_BUILD_PYTHON)
@@ -18,6 +21,7 @@ if(RISKPLAN_BUILD_PYTHON)
     bindings/geometry_py.cpp
     bindings/risk_py.cpp
     bindings/collision_py.cpp
+    bindings/dynamics_py.cpp
   )
   target_link_libraries(_core PRIVATE riskplan_core)
   install(TARGETS _core LIBRARY DESTINATION riskplan)

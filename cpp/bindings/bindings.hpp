@@ -8,4 +8,5 @@ namespace riskplan::bindings {
 void bind_geometry(pybind11::module_& m);
 void bind_risk(pybind11::module_& m);
 void bind_collision(pybind11::module_& m);
+void bind_dynamics(pybind11::module_& m);
 }  // namespace riskplan::bindings

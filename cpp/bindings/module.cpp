@@ -1,8 +1,9 @@
 #include "bindings.hpp"
 
 PYBIND11_MODULE(_core, m) {
-  m.doc() = "riskplan C++ core (geometry, risk fields, collision checking)";
+  m.doc() = "riskplan C++ core (geometry, risk fields, collision checking, rover dynamics)";
   riskplan::bindings::bind_geometry(m);
   riskplan::bindings::bind_risk(m);
   riskplan::bindings::bind_collision(m);
+  riskplan::bindings::bind_dynamics(m);
 }

@@ -1,0 +1,68 @@
+// The learned residual d(v, u) ~ Phi(v) u of the paper's "Dynamics" section:
+// an MLP Phi: R^2 -> R^{2x2} on the velocity state v = [v_x, omega], with
+// tanh hidden layers whose weights are spectrally normalised in training, so
+// that its Lipschitz constant is bounded by construction. The forward pass is
+// plain Eigen; weights come from the model file written by Python.
+//
+// Model file (JSON, format "riskplan.residual/1"):
+//   {"format": "riskplan.residual/1",
+//    "architecture": {"input": 2, "hidden": [h1, ...], "output": 4, "activation": "tanh"},
+//    "input_normalization": {"mean": [2], "std": [2]},      // z = (v - mean) / std
+//    "layers": [{"W": [[out x in]], "b": [out]}, ...],     // last layer linear
+//    "output_scale": s,                                     // vec(Phi) = s * MLP(z), row-major 2x2
+//    "lipschitz_bound": L,   // ||vec Phi(v1) - vec Phi(v2)||_2 <= L ||v1 - v2||_2
+//    "rover": {RoverParams},  ...}
+#pragma once
+
+#include <Eigen/Core>
+#include <nlohmann/json_fwd.hpp>
+#include <string>
+#include <vector>
+
+#include "riskplan/dynamics/rover_params.hpp"
+
+namespace riskplan::dynamics {
+
+inline constexpr const char* kResidualFormat = "riskplan.residual/1";
+
+class ResidualNetwork {
+ public:
+  /// A network whose output is identically zero (the nominal model).
+  static ResidualNetwork zero();
+  /// Parse and validate a model document; throws std::invalid_argument with the reason.
+  static ResidualNetwork fromJson(const nlohmann::json& doc);
+
+  /// Phi(v) for the velocity state v = [v_x (m/s), omega (rad/s)]; 2x2, maps u to (m/s^2, rad/s^2).
+  Eigen::Matrix2d phi(const Eigen::Vector2d& v) const;
+  /// d(v, u) = Phi(v) u.
+  Eigen::Vector2d residual(const Eigen::Vector2d& v, const Eigen::Vector2d& u) const { return phi(v) * u; }
+
+  /// The Lipschitz bound recomputed from the stored weights (product of exact
+  /// spectral norms, times the input-normalisation gain and output scale).
+  double lipschitzBound() const;
+  bool isZero() const { return layers_.empty(); }
+  std::size_t numLayers() const { return layers_.size(); }
+
+ private:
+  struct Layer {
+    Eigen::MatrixXd W;
+    Eigen::VectorXd b;
+  };
+  std::vector<Layer> layers_;
+  Eigen::Vector2d mean_ = Eigen::Vector2d::Zero();
+  Eigen::Vector2d inv_std_ = Eigen::Vector2d::Ones();
+  double output_scale_ = 1.0;
+};
+
+/// A model file: the residual network and the rover parameters it was trained with.
+struct ModelFile {
+  RoverParams rover;
+  ResidualNetwork residual = ResidualNetwork::zero();
+  double stored_lipschitz_bound = 0.0;
+};
+
+/// Read a model file; throws std::invalid_argument naming the file and the reason.
+ModelFile loadModelFile(const std::string& path);
+ModelFile parseModelDocument(const nlohmann::json& doc);
+
+}  // namespace riskplan::dynamics

@@ -1,0 +1,148 @@
+#include "riskplan/dynamics/residual_network.hpp"
+
+#include <Eigen/SVD>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+
+namespace riskplan::dynamics {
+namespace {
+
+[[noreturn]] void fail(const std::string& what) { throw std::invalid_argument(what); }
+
+Eigen::VectorXd vectorOf(const nlohmann::json& j, const std::string& what) {
+  if (!j.is_array()) fail(what + ": expected an array");
+  Eigen::VectorXd v(j.size());
+  for (std::size_t i = 0; i < j.size(); ++i) {
+    if (!j[i].is_number()) fail(what + ": element " + std::to_string(i) + " is not a number");
+    v[i] = j[i].get<double>();
+    if (!std::isfinite(v[i])) fail(what + ": element " + std::to_string(i) + " is not finite");
+  }
+  return v;
+}
+
+Eigen::MatrixXd matrixOf(const nlohmann::json& j, const std::string& what) {
+  if (!j.is_array() || j.empty()) fail(what + ": expected a non-empty array of rows");
+  const std::size_t cols = j[0].is_array() ? j[0].size() : 0;
+  Eigen::MatrixXd m(j.size(), cols);
+  for (std::size_t r = 0; r < j.size(); ++r) {
+    const Eigen::VectorXd row = vectorOf(j[r], what + " row " + std::to_string(r));
+    if (static_cast<std::size_t>(row.size()) != cols) fail(what + ": rows of unequal length");
+    m.row(r) = row.transpose();
+  }
+  return m;
+}
+
+double spectralNorm(const Eigen::MatrixXd& W) {
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(W);
+  return svd.singularValues().size() ? svd.singularValues()(0) : 0.0;
+}
+
+}  // namespace
+
+ResidualNetwork ResidualNetwork::zero() { return ResidualNetwork(); }
+
+ResidualNetwork ResidualNetwork::fromJson(const nlohmann::json& doc) {
+  if (!doc.is_object()) fail("model: expected a JSON object");
+  if (!doc.contains("format") || !doc["format"].is_string())
+    fail("model: missing 'format' (expected \"" + std::string(kResidualFormat) + "\")");
+  if (doc["format"].get<std::string>() != kResidualFormat)
+    fail("model: unsupported format \"" + doc["format"].get<std::string>() + "\" (this build reads \"" +
+         kResidualFormat + "\")");
+  for (const char* key : {"architecture", "input_normalization", "layers", "output_scale"})
+    if (!doc.contains(key)) fail(std::string("model: missing '") + key + "'");
+  const auto& arch = doc["architecture"];
+  if (!arch.is_object() || arch.value("input", -1) != 2 || arch.value("output", -1) != 4)
+    fail("model: architecture must map input 2 (v_x, omega) to output 4 (Phi, 2x2)");
+  if (arch.value("activation", std::string()) != "tanh") fail("model: activation must be \"tanh\"");
+
+  ResidualNetwork net;
+  const auto& norm = doc["input_normalization"];
+  const Eigen::VectorXd mean = vectorOf(norm.at("mean"), "model: input_normalization.mean");
+  const Eigen::VectorXd std = vectorOf(norm.at("std"), "model: input_normalization.std");
+  if (mean.size() != 2 || std.size() != 2)
+    fail("model: input_normalization: expected 2 values, got " + std::to_string(mean.size()) + " and " +
+         std::to_string(std.size()));
+  if ((std.array() <= 0.0).any()) fail("model: input_normalization.std must be > 0");
+  net.mean_ = mean;
+  net.inv_std_ = std.cwiseInverse();
+  if (!doc["output_scale"].is_number()) fail("model: output_scale must be a number");
+  net.output_scale_ = doc["output_scale"].get<double>();
+
+  const auto& layers = doc["layers"];
+  if (!layers.is_array() || layers.empty()) fail("model: 'layers' must be a non-empty array");
+  Eigen::Index expected_in = 2;
+  for (std::size_t i = 0; i < layers.size(); ++i) {
+    const std::string what = "model: layers[" + std::to_string(i) + "]";
+    Layer layer{matrixOf(layers[i].at("W"), what + ".W"), vectorOf(layers[i].at("b"), what + ".b")};
+    if (layer.W.cols() != expected_in)
+      fail(what + ".W: expected " + std::to_string(expected_in) + " columns, got " + std::to_string(layer.W.cols()));
+    if (layer.b.size() != layer.W.rows())
+      fail(what + ".b: expected " + std::to_string(layer.W.rows()) + " values, got " + std::to_string(layer.b.size()));
+    expected_in = layer.W.rows();
+    net.layers_.push_back(std::move(layer));
+  }
+  if (expected_in != 4) fail("model: last layer must have 4 outputs, got " + std::to_string(expected_in));
+  const auto hidden = arch.value("hidden", nlohmann::json::array());
+  if (!hidden.is_array() || hidden.size() + 1 != layers.size())
+    fail("model: architecture.hidden does not match the number of layers");
+  for (std::size_t i = 0; i < hidden.size(); ++i)
+    if (hidden[i].get<Eigen::Index>() != net.layers_[i].W.rows())
+      fail("model: architecture.hidden[" + std::to_string(i) + "] does not match layers[" + std::to_string(i) + "]");
+  return net;
+}
+
+Eigen::Matrix2d ResidualNetwork::phi(const Eigen::Vector2d& v) const {
+  if (layers_.empty()) return Eigen::Matrix2d::Zero();
+  Eigen::VectorXd h = (v - mean_).cwiseProduct(inv_std_);
+  for (std::size_t i = 0; i < layers_.size(); ++i) {
+    h = layers_[i].W * h + layers_[i].b;
+    if (i + 1 < layers_.size()) h = h.array().tanh();
+  }
+  Eigen::Matrix2d out;
+  out << h[0], h[1], h[2], h[3];  // row-major
+  return output_scale_ * out;
+}
+
+double ResidualNetwork::lipschitzBound() const {
+  if (layers_.empty()) return 0.0;
+  double L = std::abs(output_scale_) * inv_std_.maxCoeff();
+  for (const auto& layer : layers_) L *= spectralNorm(layer.W);
+  return L;
+}
+
+ModelFile parseModelDocument(const nlohmann::json& doc) {
+  ModelFile model;
+  model.residual = ResidualNetwork::fromJson(doc);
+  if (!doc.contains("rover")) fail("model: missing 'rover' (the rover parameters it was trained with)");
+  model.rover = roverParamsFromJson(doc["rover"]);
+  if (!doc.contains("lipschitz_bound") || !doc["lipschitz_bound"].is_number())
+    fail("model: missing 'lipschitz_bound'");
+  model.stored_lipschitz_bound = doc["lipschitz_bound"].get<double>();
+  const double recomputed = model.residual.lipschitzBound();
+  if (recomputed > model.stored_lipschitz_bound * (1.0 + 1e-9) + 1e-12)
+    fail("model: stored lipschitz_bound " + std::to_string(model.stored_lipschitz_bound) +
+         " is below the bound of its weights, " + std::to_string(recomputed));
+  return model;
+}
+
+ModelFile loadModelFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) fail(path + ": cannot open model file");
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    fail(path + ": not valid JSON: " + e.what());
+  }
+  try {
+    return parseModelDocument(doc);
+  } catch (const std::invalid_argument& e) {
+    fail(path + ": " + e.what());
+  } catch (const nlohmann::json::exception& e) {
+    fail(path + ": malformed model: " + e.what());
+  }
+}
+
+}  // namespace riskplan::dynamics
