@@ -25,3 +25,8 @@ if(RISKPLAN_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests/cpp)
 endif()
+
+if(RISKPLAN_BUILD_TESTS)
+  add_executable(bench_edge benchmarks/cpp/bench_edge.cpp)
+  target_link_libraries(bench_edge PRIVATE riskplan_core)
+endif()

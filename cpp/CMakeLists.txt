@@ -7,11 +7,19 @@ add_library(riskplan_core STATIC
   src/dynamics/rover_params.cpp
   src/dynamics/residual_network.cpp
   src/dynamics/rover_model.cpp
+  src/risk/cvar.cpp
+  src/planning/problem.cpp
+  src/planning/edge_evaluator.cpp
+  src/planning/aorrt_options.cpp
+  src/planning/aorrt.cpp
 )
 add_library(riskplan::core ALIAS riskplan_core)
 target_include_directories(riskplan_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(riskplan_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE fcl)
-target_compile_options(riskplan_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
+# -fno-trapping-math: floating-point exceptions are never enabled, so results
+# are unchanged; it lets the compiler vectorise branch-free kernels such as
+# the network's tanh (dynamics/tanh_kernel.hpp).
+target_compile_options(riskplan_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -fno-trapping-math>)
 
 if(RISKPLAN_BUILD_PYTHON)
   find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
@@ -22,6 +30,7 @@ if(RISKPLAN_BUILD_PYTHON)
     bindings/risk_py.cpp
     bindings/collision_py.cpp
     bindings/dynamics_py.cpp
+    bindings/planning_py.cpp
   )
   target_link_libraries(_core PRIVATE riskplan_core)
   install(TARGETS _core LIBRARY DESTINATION riskplan)

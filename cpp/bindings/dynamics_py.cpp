@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "bindings.hpp"
+#include "options_binding.hpp"
 #include "riskplan/dynamics/rover_model.hpp"
 
 namespace py = pybind11;
@@ -18,48 +19,7 @@ void bind_dynamics(py::module_& m) {
   py::class_<RoverParams> params(m, "RoverParams",
                                  "Rover parameters (one definition, shared with C++). Keyword constructor; "
                                  "see RoverParams.fields() for units and meaning.");
-  params.def(py::init([](py::kwargs kwargs) {
-    RoverParams p;
-    for (auto item : kwargs) {
-      const std::string key = py::str(item.first);
-      bool found = false;
-#define RISKPLAN_KW(type, name, value, unit, doc) \
-  if (key == #name) { p.name = item.second.cast<type>(); found = true; }
-      RISKPLAN_ROVER_PARAMS_FIELDS(RISKPLAN_KW)
-#undef RISKPLAN_KW
-      if (!found) throw py::value_error("RoverParams: unknown field '" + key + "'");
-    }
-    p.validate();
-    return p;
-  }));
-#define RISKPLAN_PROP(type, name, value, unit, doc) params.def_readwrite(#name, &RoverParams::name, doc " (" unit ")");
-  RISKPLAN_ROVER_PARAMS_FIELDS(RISKPLAN_PROP)
-#undef RISKPLAN_PROP
-  params.def_static("fields", [] {
-    py::list out;
-#define RISKPLAN_FIELD_ROW(type, name, value, unit, doc) out.append(py::make_tuple(#name, value, unit, doc));
-    RISKPLAN_ROVER_PARAMS_FIELDS(RISKPLAN_FIELD_ROW)
-#undef RISKPLAN_FIELD_ROW
-    return out;
-  }, "[(name, default, unit, description), ...] for every field.");
-  params.def("validate", &RoverParams::validate);
-  params.def("to_dict", [](const RoverParams& p) {
-    py::dict d;
-#define RISKPLAN_DICT(type, name, value, unit, doc) d[#name] = p.name;
-    RISKPLAN_ROVER_PARAMS_FIELDS(RISKPLAN_DICT)
-#undef RISKPLAN_DICT
-    return d;
-  });
-  params.def("__repr__", [](const RoverParams& p) {
-    std::ostringstream s;
-    s << "RoverParams(";
-    const char* sep = "";
-#define RISKPLAN_REPR(type, name, value, unit, doc) s << sep << #name "=" << p.name; sep = ", ";
-    RISKPLAN_ROVER_PARAMS_FIELDS(RISKPLAN_REPR)
-#undef RISKPLAN_REPR
-    s << ")";
-    return s.str();
-  });
+  RISKPLAN_BIND_OPTIONS(params, RoverParams, RISKPLAN_ROVER_PARAMS_FIELDS);
   params.def(py::pickle([](const RoverParams& p) { return toJson(p).dump(); },
                         [](const std::string& s) { return roverParamsFromJson(nlohmann::json::parse(s)); }));
 

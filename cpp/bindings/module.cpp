@@ -6,4 +6,5 @@ PYBIND11_MODULE(_core, m) {
   riskplan::bindings::bind_risk(m);
   riskplan::bindings::bind_collision(m);
   riskplan::bindings::bind_dynamics(m);
+  riskplan::bindings::bind_planning(m);
 }

@@ -1,6 +1,8 @@
 #include "riskplan/dynamics/residual_network.hpp"
 
 #include <Eigen/SVD>
+
+#include "riskplan/dynamics/tanh_kernel.hpp"
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -78,6 +80,8 @@ ResidualNetwork ResidualNetwork::fromJson(const nlohmann::json& doc) {
     Layer layer{matrixOf(layers[i].at("W"), what + ".W"), vectorOf(layers[i].at("b"), what + ".b")};
     if (layer.W.cols() != expected_in)
       fail(what + ".W: expected " + std::to_string(expected_in) + " columns, got " + std::to_string(layer.W.cols()));
+    if (layer.W.rows() > kMaxWidth)
+      fail(what + ".W: " + std::to_string(layer.W.rows()) + " units; at most " + std::to_string(kMaxWidth) + " supported");
     if (layer.b.size() != layer.W.rows())
       fail(what + ".b: expected " + std::to_string(layer.W.rows()) + " values, got " + std::to_string(layer.b.size()));
     expected_in = layer.W.rows();
@@ -95,14 +99,42 @@ ResidualNetwork ResidualNetwork::fromJson(const nlohmann::json& doc) {
 
 Eigen::Matrix2d ResidualNetwork::phi(const Eigen::Vector2d& v) const {
   if (layers_.empty()) return Eigen::Matrix2d::Zero();
-  Eigen::VectorXd h = (v - mean_).cwiseProduct(inv_std_);
+  // Stack buffers (widths are checked <= kMaxWidth when the file is read): no heap traffic.
+  using Buffer = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kMaxWidth, 1>;
+  Buffer h = (v - mean_).cwiseProduct(inv_std_), next;
   for (std::size_t i = 0; i < layers_.size(); ++i) {
-    h = layers_[i].W * h + layers_[i].b;
-    if (i + 1 < layers_.size()) h = h.array().tanh();
+    next.resize(layers_[i].W.rows());
+    next.noalias() = layers_[i].W * h;
+    next += layers_[i].b;
+    if (i + 1 < layers_.size()) tanhInPlace(next.data(), next.size());
+    h.swap(next);
   }
   Eigen::Matrix2d out;
   out << h[0], h[1], h[2], h[3];  // row-major
   return output_scale_ * out;
+}
+
+void ResidualNetwork::phiBatch(const Eigen::Ref<const Eigen::Matrix<double, 2, Eigen::Dynamic>>& V,
+                               Eigen::Ref<Eigen::Matrix<double, 4, Eigen::Dynamic>> out, Workspace& ws) const {
+  const Eigen::Index M = V.cols();
+  if (out.cols() != M)
+    throw std::invalid_argument("phiBatch: expected " + std::to_string(M) + " output columns, got " +
+                                std::to_string(out.cols()));
+  if (layers_.empty()) {
+    out.setZero();
+    return;
+  }
+  if (ws.h.size() != layers_.size() + 1) ws.h.resize(layers_.size() + 1);
+  ws.h[0].resize(2, M);
+  ws.h[0] = (V.colwise() - mean_).array().colwise() * inv_std_.array();
+  for (std::size_t i = 0; i < layers_.size(); ++i) {
+    Eigen::MatrixXd& next = ws.h[i + 1];
+    next.resize(layers_[i].W.rows(), M);
+    next.noalias() = layers_[i].W * ws.h[i];
+    next.colwise() += layers_[i].b;
+    if (i + 1 < layers_.size()) tanhInPlace(next.data(), next.size());
+  }
+  out = output_scale_ * ws.h.back();
 }
 
 double ResidualNetwork::lipschitzBound() const {

@@ -21,7 +21,7 @@ def register(sub) -> None:
     p.add_argument("--out", required=True, help="model file to write (JSON)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-steps", type=int, default=3000)
-    p.add_argument("--hidden", type=int, nargs="+", default=[32, 32], help="hidden layer widths; default 32 32")
+    p.add_argument("--hidden", type=int, nargs="+", default=[16, 16], help="hidden layer widths; default 16 16")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(run=_train)
 

@@ -28,7 +28,7 @@ import jax.numpy as jnp
 class NetworkSpec:
     """Architecture: hidden widths, per-layer spectral cap c, output scale s."""
 
-    hidden: tuple = (32, 32)
+    hidden: tuple = (16, 16)
     layer_lipschitz: float = 2.0
     output_scale: float = 1.0
 

@@ -30,7 +30,7 @@ from riskplan.dynamics.targets import ResidualData, split_blocks
 class TrainOptions:
     """Training options (defaults documented; ``seed`` fixes init and split)."""
 
-    hidden: tuple = (32, 32)          # hidden widths
+    hidden: tuple = (16, 16)          # hidden widths (16 x 16 fits as well as 32 x 32 and is ~4x cheaper in C++)
     layer_lipschitz: float = 1.5      # spectral cap c per layer (normalised input)
     learning_rate: float = 3e-3       # Adam step
     max_steps: int = 3000             # Adam steps

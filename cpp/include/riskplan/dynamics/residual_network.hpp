@@ -27,6 +27,7 @@ inline constexpr const char* kResidualFormat = "riskplan.residual/1";
 
 class ResidualNetwork {
  public:
+  static constexpr int kMaxWidth = 128;  ///< widest layer the reader accepts
   /// A network whose output is identically zero (the nominal model).
   static ResidualNetwork zero();
   /// Parse and validate a model document; throws std::invalid_argument with the reason.
@@ -36,6 +37,16 @@ class ResidualNetwork {
   Eigen::Matrix2d phi(const Eigen::Vector2d& v) const;
   /// d(v, u) = Phi(v) u.
   Eigen::Vector2d residual(const Eigen::Vector2d& v, const Eigen::Vector2d& u) const { return phi(v) * u; }
+
+  /// Scratch space for phiBatch (no allocation once sized).
+  struct Workspace {
+    std::vector<Eigen::MatrixXd> h;
+  };
+  /// Phi at the M columns of V (2 x M), written as the M columns of out
+  /// (4 x M, vec(Phi) row-major): the structure-of-arrays pass used by the
+  /// disturbance-ensemble rollouts. Same arithmetic as phi().
+  void phiBatch(const Eigen::Ref<const Eigen::Matrix<double, 2, Eigen::Dynamic>>& V,
+                Eigen::Ref<Eigen::Matrix<double, 4, Eigen::Dynamic>> out, Workspace& ws) const;
 
   /// The Lipschitz bound recomputed from the stored weights (product of exact
   /// spectral norms, times the input-normalisation gain and output scale).

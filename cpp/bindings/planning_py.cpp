@@ -1,0 +1,141 @@
+#include <pybind11/eigen.h>
+#include <pybind11/functional.h>
+#include <pybind11/stl.h>
+
+#include <nlohmann/json.hpp>
+
+#include "bindings.hpp"
+#include "options_binding.hpp"
+#include "riskplan/planning/aorrt.hpp"
+#include "riskplan/risk/cvar.hpp"
+
+namespace py = pybind11;
+using namespace riskplan::planning;
+
+namespace riskplan::bindings {
+
+void bind_planning(py::module_& m) {
+  py::class_<AoRrtOptions> opts(m, "AoRrtOptions",
+                                "Options of risk-aware AO-RRT (keyword constructor; AoRrtOptions.fields() lists "
+                                "defaults, units and meaning).");
+  RISKPLAN_BIND_OPTIONS(opts, AoRrtOptions, RISKPLAN_AORRT_OPTIONS_FIELDS);
+  opts.def(py::pickle([](const AoRrtOptions& o) { return toJson(o).dump(); },
+                      [](const std::string& s) { return aorrtOptionsFromJson(nlohmann::json::parse(s)); }));
+
+  m.def(
+      "empirical_cvar", [](Eigen::VectorXd v, double alpha) { return risk::empiricalCvar(v, alpha); },
+      py::arg("values"), py::arg("alpha"), "Mean of the worst alpha-fraction of values (fractional atom allowed).");
+
+  py::class_<PlanningProblem>(m, "PlanningProblem", "Model, obstacles, start, goal region and the set M.")
+      .def(py::init<dynamics::RoverModel, risk::ObstacleField, const Eigen::Vector2d&, const State&, const State&,
+                    double, double, const Disturbances&>(),
+           py::arg("model"), py::arg("field"), py::arg("workspace"), py::arg("start"), py::arg("goal"),
+           py::arg("goal_tolerance_position"), py::arg("goal_tolerance_heading"), py::arg("disturbances"))
+      .def_readonly("start", &PlanningProblem::start)
+      .def_readonly("goal", &PlanningProblem::goal)
+      .def_readonly("disturbances", &PlanningProblem::disturbances)
+      .def("in_goal", &PlanningProblem::inGoal, py::arg("x"));
+
+  py::class_<EnsembleResult>(m, "EnsembleResult")
+      .def_readonly("violation", &EnsembleResult::violation)
+      .def_readonly("cvar", &EnsembleResult::cvar)
+      .def_readonly("tracked", &EnsembleResult::tracked);
+
+  py::class_<EdgeEvaluator>(m, "EdgeEvaluator", "One edge: nominal reference and closed-loop tracking under M.")
+      .def(py::init([](const PlanningProblem& p, double k_x, double k_y, double k_theta, double alpha) {
+             return EdgeEvaluator(p, TrackingGains{k_x, k_y, k_theta}, alpha);
+           }),
+           py::arg("problem"), py::arg("k_x") = 2.0, py::arg("k_y") = 6.0, py::arg("k_theta") = 4.9,
+           py::arg("alpha") = 0.1, py::keep_alive<1, 2>())
+      .def(
+          "reference",
+          [](const EdgeEvaluator& e, const State& x0, const Control& u, int n) {
+            Trajectory out;
+            const bool ok = e.reference(x0, u, n, out);
+            return py::make_tuple(ok, out);
+          },
+          py::arg("x0"), py::arg("u"), py::arg("n"), "(valid, (n + 1, 5) reference substeps)")
+      .def(
+          "track",
+          [](EdgeEvaluator& e, const Trajectory& ref, const Control& u, bool keep) {
+            EnsembleResult out;
+            e.track(ref, u, out, keep);
+            return out;
+          },
+          py::arg("reference"), py::arg("u"), py::arg("keep_states") = false);
+
+  py::enum_<PlanStatus>(m, "PlanStatus")
+      .value("solved", PlanStatus::kSolved)
+      .value("no_solution", PlanStatus::kNoSolution)
+      .value("cancelled", PlanStatus::kCancelled);
+
+  py::class_<PlanResult>(m, "PlanResult")
+      .def_property_readonly("status", [](const PlanResult& r) { return toString(r.status); })
+      .def_readonly("has_solution", &PlanResult::has_solution)
+      .def_readonly("cost", &PlanResult::cost)
+      .def_readonly("states", &PlanResult::states)
+      .def_readonly("controls", &PlanResult::controls)
+      .def_readonly("substeps", &PlanResult::substeps)
+      .def_readonly("durations", &PlanResult::durations)
+      .def_readonly("edge_cvar", &PlanResult::edge_cvar)
+      .def_readonly("edge_cost", &PlanResult::edge_cost)
+      .def_readonly("dense", &PlanResult::dense)
+      .def_property_readonly("trace",
+                             [](const PlanResult& r) {
+                               Eigen::MatrixXd t(r.trace.size(), 3);
+                               for (std::size_t i = 0; i < r.trace.size(); ++i)
+                                 t.row(i) << r.trace[i].time_s, double(r.trace[i].iteration), r.trace[i].cost;
+                               return t;
+                             })
+      .def_property_readonly("stats",
+                             [](const PlanResult& r) {
+                               const auto& s = r.stats;
+                               py::dict d;
+                               d["iterations"] = s.iterations;
+                               d["nodes"] = s.nodes;
+                               d["invalid_extensions"] = s.invalid_extensions;
+                               d["bound_rejections"] = s.bound_rejections;
+                               d["pruned_nodes"] = s.pruned_nodes;
+                               d["ensemble_rollouts"] = s.ensemble_rollouts;
+                               d["solutions"] = s.solutions;
+                               return d;
+                             })
+      .def_property_readonly("timings", [](const PlanResult& r) {
+        const auto& t = r.timings;
+        py::dict d;
+        d["total_s"] = t.total_s;
+        d["ensemble_s"] = t.ensemble_s;
+        d["reference_s"] = t.reference_s;
+        d["nearest_s"] = t.nearest_s;
+        d["first_solution_s"] = t.first_solution_s < 0 ? py::object(py::none()) : py::object(py::float_(t.first_solution_s));
+        return d;
+      });
+
+  py::class_<AoRrtPlanner>(m, "AoRrtPlanner", "Risk-aware AO-RRT. plan() releases the GIL and honours Ctrl-C.")
+      .def(py::init<const PlanningProblem&, AoRrtOptions>(), py::arg("problem"), py::arg("options"),
+           py::keep_alive<1, 2>())
+      .def(
+          "plan",
+          [](AoRrtPlanner& planner) {
+            bool interrupted = false;
+            PlanResult result;
+            {
+              py::gil_scoped_release release;
+              result = planner.plan([&interrupted] {
+                py::gil_scoped_acquire acquire;
+                if (PyErr_CheckSignals() != 0) {
+                  interrupted = true;
+                  return true;
+                }
+                return false;
+              });
+            }
+            if (interrupted) throw py::error_already_set();
+            return result;
+          },
+          "Plan until the time or iteration budget is spent (KeyboardInterrupt on Ctrl-C).")
+      .def("tree_nodes", &AoRrtPlanner::treeNodes, "(nodes, 6): x, y, theta, v_x, omega, cost")
+      .def("tree_parents", &AoRrtPlanner::treeParents);
+}
+
+}  // namespace riskplan::bindings

@@ -1,0 +1,117 @@
+// Risk-aware AO-RRT (Hauser & Zhou 2016) in the state-cost space, with every
+// edge tracked in closed loop under all of M and a CVaR edge cost (paper,
+// "AO-RRT Implementation").
+//
+// Each iteration:
+//  1. sample a state (the goal region with probability goal_bias) and, once a
+//     solution exists, a cost bound c_s ~ U[0, c_best);
+//  2. nearest node by d = d_X(x, x_s) + cost_weight * max(0, c - c_s), with
+//     d_X^2 = dx^2 + dy^2 + (heading_weight wrap(dtheta))^2
+//             + (velocity_weight dv)^2 + (yaw_rate_weight domega)^2
+//     (Hauser's one-sided state-cost distance; the search is a linear scan
+//     over a flat array, so no metric property is needed);
+//  3. extension: `extension_candidates` random controls, each held for a
+//     random number of substeps in [min_substeps, max_substeps]; the valid
+//     candidate whose nominal end state is nearest the sample is kept;
+//  4. edge cost = effort (R_v v_cmd^2 + R_omega omega_cmd^2) T + time_weight T
+//                 + risk_weight CVaR_alpha(violation over M)   (edge_evaluator.hpp);
+//  5. reject when c_parent + c_edge + h(x_new) >= c_best, with the admissible
+//     cost-to-go h(x) = time_weight max(0, |p - p_goal| - tol) / (speed_bound_factor max|v_cmd|);
+//     the nominal part is checked before the costly ensemble rollout;
+//  6. a node in the goal region that beats c_best becomes the solution; nodes
+//     with c + h >= c_best are then pruned from the search.
+// All randomness comes from one std::mt19937_64 seeded with options.seed.
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "riskplan/planning/aorrt_options.hpp"
+#include "riskplan/planning/edge_evaluator.hpp"
+#include "riskplan/planning/problem.hpp"
+
+namespace riskplan::planning {
+
+enum class PlanStatus { kSolved, kNoSolution, kCancelled };
+std::string toString(PlanStatus s);
+
+struct CostTracePoint {
+  double time_s;
+  std::int64_t iteration;
+  double cost;
+};
+
+struct TreeStats {
+  std::int64_t iterations = 0;
+  std::int64_t nodes = 0;
+  std::int64_t invalid_extensions = 0;   ///< every candidate hit an obstacle or the workspace bound
+  std::int64_t bound_rejections = 0;     ///< rejected by c + h >= c_best
+  std::int64_t pruned_nodes = 0;         ///< excluded from the search after the bound tightened
+  std::int64_t ensemble_rollouts = 0;    ///< edges tracked under all of M
+  std::int64_t solutions = 0;            ///< times the best cost improved
+};
+
+struct Timings {
+  double total_s = 0.0;
+  double ensemble_s = 0.0;       ///< closed-loop tracking under M
+  double reference_s = 0.0;      ///< nominal candidate rollouts + collision checks
+  double nearest_s = 0.0;
+  double first_solution_s = -1.0;  ///< -1 when none
+};
+
+/// The plan. K edges; knots (K + 1, 5); dense nominal substeps with times.
+struct PlanResult {
+  PlanStatus status = PlanStatus::kNoSolution;
+  bool has_solution = false;
+  double cost = 0.0;                            ///< total edge cost of the path
+  Eigen::Matrix<double, Eigen::Dynamic, 5, Eigen::RowMajor> states;    ///< (K + 1, 5)
+  Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> controls;  ///< (K, 2)
+  Eigen::VectorXi substeps;                     ///< (K,) substeps per edge
+  Eigen::VectorXd durations;                    ///< (K,) s
+  Eigen::VectorXd edge_cvar;                    ///< (K,) CVaR of the violation (m s)
+  Eigen::VectorXd edge_cost;                    ///< (K,)
+  Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> dense;     ///< (sum n + 1, 6): t, x, y, theta, v_x, omega
+  std::vector<CostTracePoint> trace;            ///< best cost versus time (non-increasing)
+  TreeStats stats;
+  Timings timings;
+};
+
+class AoRrtPlanner {
+ public:
+  AoRrtPlanner(const PlanningProblem& problem, AoRrtOptions options);
+
+  /// Plan until a budget is spent. `should_stop` (optional) is polled about
+  /// every 10 ms; when it returns true the planner returns what it has with
+  /// status kCancelled.
+  PlanResult plan(const std::function<bool()>& should_stop = {});
+
+  /// The tree after plan(): (nodes, 6) rows [x, y, theta, v_x, omega, cost] and parent indices (-1 root).
+  Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> treeNodes() const;
+  Eigen::VectorXi treeParents() const;
+
+  const AoRrtOptions& options() const { return options_; }
+
+ private:
+  struct Node {
+    State x;
+    double cost;
+    int parent;
+    Control u;
+    int substeps;
+    double edge_cvar;
+    double edge_cost;
+    bool pruned;
+  };
+
+  double heuristic(const State& x) const;
+  double stateDistance(const State& a, const State& b) const;
+  void extractPath(int goal_node, PlanResult& out) const;
+
+  const PlanningProblem& problem_;
+  AoRrtOptions options_;
+  std::vector<Node> nodes_;
+};
+
+}  // namespace riskplan::planning

@@ -1,0 +1,41 @@
+// A planning problem: the rover model, the uncertain obstacle field, the
+// footprint checker, start, goal region and the disturbance set M. Shared,
+// read-only, by AO-RRT, the OMPL peers and the on-board tool.
+#pragma once
+
+#include <Eigen/Core>
+#include <memory>
+
+#include "riskplan/collision/footprint_checker.hpp"
+#include "riskplan/dynamics/rover_model.hpp"
+#include "riskplan/risk/risk_fields.hpp"
+
+namespace riskplan::planning {
+
+using dynamics::Control;
+using dynamics::State;
+using Disturbances = Eigen::Matrix<double, 2, Eigen::Dynamic>;  ///< (2, M): (l, e) per column, m/s^2 and rad/s^2
+
+struct PlanningProblem {
+  /// Validates sizes and domains (std::invalid_argument) and builds the FCL checker.
+  PlanningProblem(dynamics::RoverModel model, risk::ObstacleField field, const Eigen::Vector2d& workspace,
+                  const State& start, const State& goal, double goal_tolerance_position,
+                  double goal_tolerance_heading, const Disturbances& disturbances);
+
+  dynamics::RoverModel model;
+  std::shared_ptr<const risk::ObstacleField> field;
+  std::shared_ptr<const collision::FootprintChecker> checker;
+  Eigen::Vector2d workspace;  ///< W, H (m)
+  State start;
+  State goal;
+  double goal_tolerance_position;  ///< m
+  double goal_tolerance_heading;   ///< rad; <= 0 means any heading
+  Disturbances disturbances;       ///< the grid M, (2, M)
+
+  /// Is x in the goal region (position, and heading when a tolerance is set)?
+  bool inGoal(const State& x) const;
+  /// Distance from the position of x to the goal position (m).
+  double goalDistance(const State& x) const;
+};
+
+}  // namespace riskplan::planning

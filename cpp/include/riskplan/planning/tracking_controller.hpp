@@ -1,0 +1,43 @@
+// The unicycle tracking controller of Kanayama et al. (1990), as used by the
+// paper to track each edge's open-loop reference in closed loop.
+//
+// Error in the robot frame: [e_x, e_y, e_th] = R(theta)^T [x_r - x, y_r - y, theta_r - theta]
+// (e_th wrapped to (-pi, pi]). Commands:
+//   v_cmd     = v_r cos(e_th) + k_x e_x
+//   omega_cmd = omega_r + v_r (k_y e_y + k_theta sin(e_th))
+// with (v_r, omega_r) the reference's feed-forward command. With zero error
+// the controller returns the reference command exactly, so the tracked
+// rollout under zero disturbance is the reference itself.
+#pragma once
+
+#include <Eigen/Core>
+#include <cmath>
+
+namespace riskplan::planning {
+
+struct TrackingGains {
+  double k_x = 2.0;      ///< 1/s, along-track gain
+  double k_y = 6.0;      ///< 1/m^2, cross-track gain
+  double k_theta = 4.9;  ///< 1/m, heading gain (2 sqrt(k_y): critically damped linearisation)
+};
+
+inline double wrapAngle(double a) {
+  constexpr double kPi = 3.14159265358979323846;
+  a = std::fmod(a + kPi, 2.0 * kPi);
+  if (a <= 0.0) a += 2.0 * kPi;
+  return a - kPi;
+}
+
+/// Tracking command for actual pose (x, y, theta) against reference pose
+/// (xr, yr, thr) with feed-forward command (v_r, omega_r).
+inline Eigen::Vector2d kanayamaCommand(const TrackingGains& g, double x, double y, double theta, double xr,
+                                       double yr, double thr, double v_r, double omega_r) {
+  const double c = std::cos(theta), s = std::sin(theta);
+  const double dx = xr - x, dy = yr - y;
+  const double ex = c * dx + s * dy;
+  const double ey = -s * dx + c * dy;
+  const double eth = wrapAngle(thr - theta);
+  return {v_r * std::cos(eth) + g.k_x * ex, omega_r + v_r * (g.k_y * ey + g.k_theta * std::sin(eth))};
+}
+
+}  // namespace riskplan::planning

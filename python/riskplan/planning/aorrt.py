@@ -1,0 +1,90 @@
+"""Risk-aware AO-RRT from Python: one call, keyword options, numpy out.
+
+    plan = riskplan.plan_aorrt(scenario, time_limit=2.0, risk_weight=5.0, seed=3)
+
+The planning itself is C++ (``cpp/src/planning/aorrt.cpp``); it releases the
+GIL and a Ctrl-C raises KeyboardInterrupt.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from riskplan import _core
+from riskplan.dynamics import ConformalSet, RoverModelFile, load_conformal, load_model
+from riskplan.errors import RiskplanError
+from riskplan.planning.metrics import trajectory_metrics
+from riskplan.planning.problem import build_problem
+from riskplan.scenario.model import Scenario
+
+
+def aorrt_options(**overrides) -> "_core.AoRrtOptions":
+    """AO-RRT options with the documented defaults (see ``_core.AoRrtOptions.fields()``)."""
+    try:
+        return _core.AoRrtOptions(**overrides)
+    except (ValueError, TypeError, RuntimeError) as e:
+        raise RiskplanError(str(e)) from None
+
+
+def _frozen(a, dtype=float):
+    arr = np.array(a, dtype=dtype)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class AoRrtPlan:
+    """A frozen AO-RRT result.
+
+    status: "solved", "no_solution" or "cancelled"; has_solution.
+    states (K+1, 5), controls (K, 2), durations (K,) s, substeps (K,),
+    dense (N, 6) [t, x, y, theta, v_x, omega] of every nominal substep,
+    edge_cvar (K,) m s, edge_cost (K,), cost (total), trace (T, 3)
+    [time s, iteration, best cost], stats and timings dicts, metrics dict
+    (see riskplan.planning.metrics), options used.
+    """
+
+    status: str
+    has_solution: bool
+    cost: float
+    states: np.ndarray
+    controls: np.ndarray
+    durations: np.ndarray
+    substeps: np.ndarray
+    dense: np.ndarray
+    edge_cvar: np.ndarray
+    edge_cost: np.ndarray
+    trace: np.ndarray
+    stats: dict
+    timings: dict
+    metrics: dict
+    options: dict = field(repr=False)
+
+
+def plan_aorrt(scenario: Scenario, model: RoverModelFile | None = None, conformal: ConformalSet | None = None,
+               options: "_core.AoRrtOptions | None" = None, return_planner: bool = False, **overrides):
+    """Plan with risk-aware AO-RRT. Keyword overrides set AoRrtOptions fields."""
+    if options is not None and overrides:
+        raise RiskplanError("give either options= or keyword overrides, not both")
+    opts = options if options is not None else aorrt_options(**overrides)
+    model = model if model is not None else load_model()
+    conformal = conformal if conformal is not None else load_conformal()
+    problem = build_problem(scenario, model, conformal)
+    planner = _core.AoRrtPlanner(problem, opts)
+    r = planner.plan()
+    metrics = {}
+    if r.has_solution:
+        metrics = trajectory_metrics(scenario, r.states, r.controls, r.durations, r.dense, r.timings["total_s"],
+                                     opts.effort_weight_v, opts.effort_weight_omega)
+        metrics["cvar_sum"] = float(np.sum(r.edge_cvar))
+        metrics["cost"] = float(r.cost)
+    plan = AoRrtPlan(
+        status=r.status, has_solution=r.has_solution, cost=float(r.cost), states=_frozen(r.states),
+        controls=_frozen(r.controls), durations=_frozen(r.durations), substeps=_frozen(r.substeps, int),
+        dense=_frozen(r.dense), edge_cvar=_frozen(r.edge_cvar), edge_cost=_frozen(r.edge_cost),
+        trace=_frozen(r.trace), stats=dict(r.stats), timings=dict(r.timings), metrics=metrics,
+        options=opts.to_dict(),
+    )
+    return (plan, planner, problem) if return_planner else plan
