@@ -1,0 +1,77 @@
+"""One AO-RRT edge in JAX: the nominal reference and its closed-loop Kanayama
+tracking under every disturbance of M. The same math as
+cpp/src/planning/edge_evaluator.cpp (parity-tested), written with lax.scan
+over substeps and vmap over M so SCP can differentiate through it.
+
+Shapes: x0 (5,), u (2,), W (M, 2); n substeps (static).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from riskplan.jax_config import jax
+import jax.numpy as jnp
+from jax import lax
+
+from riskplan.dynamics import model_jax as mj
+
+
+@dataclass(frozen=True)
+class TrackingGains:
+    """Kanayama gains: k_x (1/s), k_y (1/m^2), k_theta (1/m)."""
+
+    k_x: float = 2.0
+    k_y: float = 6.0
+    k_theta: float = 4.9
+
+    @classmethod
+    def from_options(cls, options) -> "TrackingGains":
+        return cls(options.k_x, options.k_y, options.k_theta)
+
+
+def wrap_angle(a):
+    """Wrap to (-pi, pi] (same convention as the C++ wrapAngle)."""
+    return a - 2.0 * jnp.pi * jnp.ceil((a - jnp.pi) / (2.0 * jnp.pi))
+
+
+def kanayama(g: TrackingGains, x, ref, u):
+    c, s = jnp.cos(x[2]), jnp.sin(x[2])
+    dx, dy = ref[0] - x[0], ref[1] - x[1]
+    ex = c * dx + s * dy
+    ey = -s * dx + c * dy
+    eth = wrap_angle(ref[2] - x[2])
+    return jnp.stack([u[0] * jnp.cos(eth) + g.k_x * ex, u[1] + u[0] * (g.k_y * ey + g.k_theta * jnp.sin(eth))])
+
+
+def reference(rover: mj.JaxRover, x0, u, n: int):
+    """Held control u for n substeps under w = 0: (n + 1, 5)."""
+    return mj.rollout(rover, x0, jnp.broadcast_to(u, (n, 2)), jnp.zeros(2))
+
+
+def track(rover: mj.JaxRover, gains: TrackingGains, ref, u, w):
+    """Tracked states (n + 1, 5) under one disturbance w (2,)."""
+    def body(x, r):
+        cmd = jnp.clip(kanayama(gains, x, r, u), rover.u_min, rover.u_max)
+        nx = mj.step(rover, x, cmd, w)
+        return nx, nx
+
+    _, xs = lax.scan(body, ref[0], ref[:-1])
+    return jnp.concatenate([ref[:1], xs], axis=0)
+
+
+def track_ensemble(rover: mj.JaxRover, gains: TrackingGains, x0, u, W, n: int):
+    """(reference (n + 1, 5), tracked (M, n + 1, 5))."""
+    ref = reference(rover, x0, u, n)
+    return ref, jax.vmap(lambda w: track(rover, gains, ref, u, w))(W)
+
+
+class JaxEdge:
+    """Jitted reference and ensemble tracking for one model and gains,
+    compiled once per substep count n (static) and cached by JAX."""
+
+    def __init__(self, rover: mj.JaxRover, gains: TrackingGains = TrackingGains()):
+        self.rover, self.gains = rover, gains
+        self.reference = jax.jit(lambda x0, u, n: reference(rover, x0, u, n), static_argnums=2)
+        self.track_ensemble = jax.jit(lambda x0, u, W, n: track_ensemble(rover, gains, x0, u, W, n),
+                                      static_argnums=3)
