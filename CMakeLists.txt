@@ -18,6 +18,8 @@ endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(fcl REQUIRED)
 find_package(nlohmann_json 3.2 REQUIRED)
+# OMPL 1.5 (Debian 12) has no imported target: use its variables. The package name is lowercase.
+find_package(ompl REQUIRED)
 
 add_subdirectory(cpp)
 

@@ -12,6 +12,8 @@ add_library(riskplan_core STATIC
   src/planning/edge_evaluator.cpp
   src/planning/aorrt_options.cpp
   src/planning/aorrt.cpp
+  src/planning/path_score.cpp
+  src/io/json_io.cpp
 )
 add_library(riskplan::core ALIAS riskplan_core)
 target_include_directories(riskplan_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -20,6 +22,20 @@ target_link_libraries(riskplan_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann
 # are unchanged; it lets the compiler vectorise branch-free kernels such as
 # the network's tanh (dynamics/tanh_kernel.hpp).
 target_compile_options(riskplan_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -fno-trapping-math>)
+
+# The OMPL bridge: AO-RRT as an ompl::base::Planner, and OMPL's SST and RRT on
+# the same problem (comparison peers). A separate library so the on-board
+# planner need not link OMPL.
+add_library(riskplan_ompl STATIC src/ompl_bridge/ompl_problem.cpp)
+add_library(riskplan::ompl ALIAS riskplan_ompl)
+target_include_directories(riskplan_ompl SYSTEM PUBLIC ${OMPL_INCLUDE_DIRS})
+target_link_libraries(riskplan_ompl PUBLIC riskplan_core ${OMPL_LIBRARIES})
+target_compile_options(riskplan_ompl PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)
+
+# The on-board planner: plans from JSON files, no Python.
+add_executable(riskplan_plan tools/riskplan_plan.cpp)
+target_link_libraries(riskplan_plan PRIVATE riskplan_core)
+install(TARGETS riskplan_plan RUNTIME DESTINATION riskplan/bin)
 
 if(RISKPLAN_BUILD_PYTHON)
   find_package(Python 3.9 REQUIRED COMPONENTS Interpreter Development.Module)
@@ -32,6 +48,6 @@ if(RISKPLAN_BUILD_PYTHON)
     bindings/dynamics_py.cpp
     bindings/planning_py.cpp
   )
-  target_link_libraries(_core PRIVATE riskplan_core)
+  target_link_libraries(_core PRIVATE riskplan_core riskplan_ompl)
   install(TARGETS _core LIBRARY DESTINATION riskplan)
 endif()

@@ -6,7 +6,9 @@
 
 #include "bindings.hpp"
 #include "options_binding.hpp"
+#include "riskplan/ompl_bridge/ompl_problem.hpp"
 #include "riskplan/planning/aorrt.hpp"
+#include "riskplan/planning/path_score.hpp"
 #include "riskplan/risk/cvar.hpp"
 
 namespace py = pybind11;
@@ -136,6 +138,33 @@ void bind_planning(py::module_& m) {
           "Plan until the time or iteration budget is spent (KeyboardInterrupt on Ctrl-C).")
       .def("tree_nodes", &AoRrtPlanner::treeNodes, "(nodes, 6): x, y, theta, v_x, omega, cost")
       .def("tree_parents", &AoRrtPlanner::treeParents);
+
+  py::class_<PathScore>(m, "PathScore")
+      .def_readonly("valid", &PathScore::valid)
+      .def_readonly("reaches_goal", &PathScore::reaches_goal)
+      .def_readonly("cost", &PathScore::cost)
+      .def_readonly("cvar_sum", &PathScore::cvar_sum)
+      .def_readonly("effort", &PathScore::effort)
+      .def_readonly("states", &PathScore::states);
+  m.def("score_path", &scorePath, py::arg("problem"), py::arg("options"), py::arg("controls"), py::arg("substeps"),
+        "Re-simulate and cost a control path with AO-RRT's edge cost (the one score for every planner).");
+
+  py::class_<ompl_bridge::OmplRun>(m, "OmplRun")
+      .def_readonly("planner", &ompl_bridge::OmplRun::planner)
+      .def_readonly("solved", &ompl_bridge::OmplRun::solved)
+      .def_readonly("time_s", &ompl_bridge::OmplRun::time_s)
+      .def_readonly("controls", &ompl_bridge::OmplRun::controls)
+      .def_readonly("substeps", &ompl_bridge::OmplRun::substeps);
+  m.def(
+      "run_ompl_planner",
+      [](const PlanningProblem& p, const AoRrtOptions& o, const std::string& planner, double time_limit,
+         std::uint64_t seed) {
+        py::gil_scoped_release release;
+        return ompl_bridge::runOmplPlanner(p, o, planner, time_limit, seed);
+      },
+      py::arg("problem"), py::arg("options"), py::arg("planner"), py::arg("time_limit"), py::arg("seed"),
+      "Plan through OMPL's control::SpaceInformation with 'aorrt', 'sst' or 'rrt'.");
+  m.def("ompl_version", &ompl_bridge::omplVersion);
 }
 
 }  // namespace riskplan::bindings

@@ -8,6 +8,7 @@ from riskplan.cli.output import writable_file
 def register(sub) -> None:
     p = sub.add_parser("check", help="validate a scenario file and print a summary")
     p.add_argument("scenario", help="scenario YAML file, or the name of a bundled scenario (e.g. paper)")
+    p.add_argument("--write-json", metavar="PATH", help="also write the validated scenario as JSON (for riskplan_plan)")
     p.set_defaults(run=_check)
 
     p = sub.add_parser("show", help="draw a scenario's RiskMap with its obstacles and uncertainty bands")
@@ -25,6 +26,11 @@ def _check(args) -> int:
 
     scenario = load_scenario(args.scenario)
     print(scenario.summary())
+    if args.write_json:
+        import json
+        out = writable_file(args.write_json, "--write-json")
+        out.write_text(json.dumps(scenario.to_dict(), indent=1))
+        print(f"wrote {out}")
     print("ok")
     return 0
 

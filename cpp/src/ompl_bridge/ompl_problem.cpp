@@ -1,0 +1,254 @@
+#include "riskplan/ompl_bridge/ompl_problem.hpp"
+
+#include <ompl/base/ProblemDefinition.h>
+#include <ompl/base/goals/GoalRegion.h>
+#include <ompl/base/objectives/StateCostIntegralObjective.h>
+#include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/base/spaces/SE2StateSpace.h>
+#include <ompl/config.h>
+#include <ompl/control/PathControl.h>
+#include <ompl/control/SpaceInformation.h>
+#include <ompl/control/planners/rrt/RRT.h>
+#include <ompl/control/planners/sst/SST.h>
+#include <ompl/control/spaces/RealVectorControlSpace.h>
+#include <ompl/util/Console.h>
+#include <ompl/util/RandomNumbers.h>
+
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+namespace riskplan::ompl_bridge {
+namespace ob = ompl::base;
+namespace oc = ompl::control;
+using planning::PlanningProblem;
+using planning::State;
+
+namespace {
+
+State toState(const ob::State* s) {
+  const auto* c = s->as<ob::CompoundState>();
+  const auto* se2 = c->as<ob::SE2StateSpace::StateType>(0);
+  const auto* vel = c->as<ob::RealVectorStateSpace::StateType>(1);
+  State x;
+  x << se2->getX(), se2->getY(), se2->getYaw(), vel->values[0], vel->values[1];
+  return x;
+}
+
+double& costOf(ob::State* s) { return s->as<ob::CompoundState>()->as<ob::RealVectorStateSpace::StateType>(2)->values[0]; }
+double costOf(const ob::State* s) {
+  return s->as<ob::CompoundState>()->as<ob::RealVectorStateSpace::StateType>(2)->values[0];
+}
+
+void fromState(const State& x, double cost, ob::State* s) {
+  auto* c = s->as<ob::CompoundState>();
+  auto* se2 = c->as<ob::SE2StateSpace::StateType>(0);
+  se2->setXY(x[0], x[1]);
+  se2->setYaw(planning::wrapAngle(x[2]));
+  auto* vel = c->as<ob::RealVectorStateSpace::StateType>(1);
+  vel->values[0] = x[3];
+  vel->values[1] = x[4];
+  costOf(s) = cost;
+}
+
+class Propagator : public oc::StatePropagator {
+ public:
+  Propagator(const oc::SpaceInformationPtr& si, const PlanningProblem& p, const planning::AoRrtOptions& o)
+      : oc::StatePropagator(si), p_(p), o_(o), kappa_(risk::cvarKappa(o.alpha)) {}
+  void propagate(const ob::State* start, const oc::Control* control, double duration, ob::State* result) const override {
+    const double* u = control->as<oc::RealVectorControlSpace::ControlType>()->values;
+    const dynamics::Control uc(u[0], u[1]);
+    const double dt = p_.model.params().dt;
+    const int steps = std::max(1, static_cast<int>(std::lround(duration / dt)));
+    State x = toState(start);
+    double cost = costOf(start);
+    for (int i = 0; i < steps; ++i) {
+      x = p_.model.step(x, uc, dynamics::Disturbance::Zero());
+      const double viol = std::max(0.0, -p_.field->riskSdfWithKappa(x.head<2>(), kappa_));
+      cost += (o_.effort_weight_v * uc[0] * uc[0] + o_.effort_weight_omega * uc[1] * uc[1] + o_.time_weight +
+               o_.risk_weight * viol) * dt;
+    }
+    fromState(x, cost, result);
+  }
+
+ private:
+  const PlanningProblem& p_;
+  const planning::AoRrtOptions& o_;
+  double kappa_;
+};
+
+class Goal : public ob::GoalRegion {
+ public:
+  Goal(const ob::SpaceInformationPtr& si, const PlanningProblem& p) : ob::GoalRegion(si), p_(p) { setThreshold(1e-9); }
+  double distanceGoal(const ob::State* s) const override {
+    const State x = toState(s);
+    double d = std::max(0.0, p_.goalDistance(x) - p_.goal_tolerance_position);
+    if (p_.goal_tolerance_heading > 0.0)
+      d += std::max(0.0, std::abs(planning::wrapAngle(x[2] - p_.goal[2])) - p_.goal_tolerance_heading);
+    return d;
+  }
+
+ private:
+  const PlanningProblem& p_;
+};
+
+/// motionCost(s1, s2) = c(s2) - c(s1): the cost coordinate the propagator accumulates.
+class AccumulatedCost : public ob::OptimizationObjective {
+ public:
+  explicit AccumulatedCost(const ob::SpaceInformationPtr& si) : ob::OptimizationObjective(si) {
+    description_ = "riskplan accumulated edge cost";
+  }
+  ob::Cost stateCost(const ob::State*) const override { return identityCost(); }
+  ob::Cost motionCost(const ob::State* s1, const ob::State* s2) const override {
+    return ob::Cost(costOf(s2) - costOf(s1));
+  }
+};
+
+/// AO-RRT as an OMPL planner: solve() runs riskplan's AO-RRT until the
+/// termination condition and stores the path as a PathControl.
+class AoRrtOmplPlanner : public ob::Planner {
+ public:
+  AoRrtOmplPlanner(const oc::SpaceInformationPtr& si, const PlanningProblem& p, const planning::AoRrtOptions& o)
+      : ob::Planner(si, "RiskAwareAORRT"), csi_(si), p_(p), o_(o) {
+    specs_.approximateSolutions = false;
+    specs_.optimizingPaths = true;
+  }
+  ob::PlannerStatus solve(const ob::PlannerTerminationCondition& ptc) override {
+    checkValidity();
+    planning::AoRrtOptions o = o_;
+    o.time_limit = 1e9;  // the termination condition decides
+    planning::AoRrtPlanner planner(p_, o);
+    const auto r = planner.plan([&ptc] { return ptc(); });
+    if (!r.has_solution) return ob::PlannerStatus::TIMEOUT;
+    auto path = std::make_shared<oc::PathControl>(csi_);
+    ob::State* s = csi_->allocState();
+    double cost = 0.0;
+    fromState(r.states.row(0).transpose(), cost, s);
+    path->getStates().push_back(s);
+    for (Eigen::Index k = 0; k < r.controls.rows(); ++k) {
+      oc::Control* c = csi_->allocControl();
+      auto* cv = c->as<oc::RealVectorControlSpace::ControlType>();
+      cv->values[0] = r.controls(k, 0);
+      cv->values[1] = r.controls(k, 1);
+      cost += r.edge_cost[k];
+      ob::State* sk = csi_->allocState();
+      fromState(r.states.row(k + 1).transpose(), cost, sk);
+      path->getStates().push_back(sk);
+      path->getControls().push_back(c);
+      path->getControlDurations().push_back(r.durations[k]);
+    }
+    pdef_->addSolutionPath(path, false, 0.0, getName());
+    return ob::PlannerStatus::EXACT_SOLUTION;
+  }
+
+ private:
+  oc::SpaceInformationPtr csi_;
+  const PlanningProblem& p_;
+  planning::AoRrtOptions o_;
+};
+
+bool g_seeded = false;
+
+}  // namespace
+
+// OMPL 1.5's OMPL_VERSION macro is empty; build the string from the numbers.
+std::string omplVersion() {
+  return std::to_string(OMPL_MAJOR_VERSION) + "." + std::to_string(OMPL_MINOR_VERSION) + "." +
+         std::to_string(OMPL_PATCH_VERSION);
+}
+
+OmplRun runOmplPlanner(const PlanningProblem& problem, const planning::AoRrtOptions& options, const std::string& name,
+                       double time_limit, std::uint64_t seed) {
+  if (!(time_limit > 0.0)) throw std::invalid_argument("runOmplPlanner: time_limit must be > 0");
+  if (!g_seeded) {
+    ompl::RNG::setSeed(static_cast<std::uint_fast32_t>(seed));
+    g_seeded = true;
+  }
+  ompl::msg::setLogLevel(ompl::msg::LOG_WARN);
+  const auto& params = problem.model.params();
+  auto se2 = std::make_shared<ob::SE2StateSpace>();
+  ob::RealVectorBounds b2(2);
+  b2.setLow(0, problem.checker->robotRadius());
+  b2.setHigh(0, problem.workspace.x() - problem.checker->robotRadius());
+  b2.setLow(1, problem.checker->robotRadius());
+  b2.setHigh(1, problem.workspace.y() - problem.checker->robotRadius());
+  se2->setBounds(b2);
+  auto vel = std::make_shared<ob::RealVectorStateSpace>(2);
+  ob::RealVectorBounds bv(2);
+  bv.setLow(0, params.v_cmd_min - 0.2);
+  bv.setHigh(0, params.v_cmd_max + 0.2);
+  bv.setLow(1, params.omega_cmd_min - 0.5);
+  bv.setHigh(1, params.omega_cmd_max + 0.5);
+  vel->setBounds(bv);
+  auto cost = std::make_shared<ob::RealVectorStateSpace>(1);
+  cost->setBounds(0.0, 1e9);
+  auto space = std::make_shared<ob::CompoundStateSpace>();
+  space->addSubspace(se2, 1.0);
+  space->addSubspace(vel, options.velocity_weight);
+  space->addSubspace(cost, 0.0);
+  space->lock();
+
+  auto cspace = std::make_shared<oc::RealVectorControlSpace>(space, 2);
+  ob::RealVectorBounds bc(2);
+  bc.setLow(0, params.v_cmd_min);
+  bc.setHigh(0, params.v_cmd_max);
+  bc.setLow(1, params.omega_cmd_min);
+  bc.setHigh(1, params.omega_cmd_max);
+  cspace->setBounds(bc);
+
+  auto si = std::make_shared<oc::SpaceInformation>(space, cspace);
+  si->setStatePropagator(std::make_shared<Propagator>(si, problem, options));
+  si->setStateValidityChecker([&problem](const ob::State* s) {
+    const State x = toState(s);
+    return problem.checker->isValid(x.head<2>());
+  });
+  si->setPropagationStepSize(params.dt);
+  si->setMinMaxControlDuration(options.min_substeps, options.max_substeps);
+  si->setup();
+
+  auto pdef = std::make_shared<ob::ProblemDefinition>(si);
+  ob::ScopedState<> start(space);
+  fromState(problem.start, 0.0, start.get());
+  pdef->addStartState(start);
+  pdef->setGoal(std::make_shared<Goal>(si, problem));
+  pdef->setOptimizationObjective(std::make_shared<AccumulatedCost>(si));
+
+  ob::PlannerPtr planner;
+  if (name == "sst") {
+    auto sst = std::make_shared<oc::SST>(si);
+    sst->setGoalBias(options.goal_bias);
+    sst->setSelectionRadius(0.4);
+    sst->setPruningRadius(0.1);
+    planner = sst;
+  } else if (name == "rrt") {
+    auto rrt = std::make_shared<oc::RRT>(si);
+    rrt->setGoalBias(options.goal_bias);
+    planner = rrt;
+  } else if (name == "aorrt") {
+    planner = std::make_shared<AoRrtOmplPlanner>(si, problem, options);
+  } else {
+    throw std::invalid_argument("runOmplPlanner: unknown planner '" + name + "' (expected aorrt, sst or rrt)");
+  }
+  planner->setProblemDefinition(pdef);
+  planner->setup();
+  const auto t0 = std::chrono::steady_clock::now();
+  planner->solve(ob::timedPlannerTerminationCondition(time_limit));
+  OmplRun run;
+  run.planner = name;
+  run.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  run.solved = pdef->hasExactSolution();
+  if (run.solved) {
+    auto* path = pdef->getSolutionPath()->as<oc::PathControl>();
+    const std::size_t K = path->getControlCount();
+    run.controls.resize(K, 2);
+    run.substeps.resize(K);
+    for (std::size_t k = 0; k < K; ++k) {
+      const double* u = path->getControl(k)->as<oc::RealVectorControlSpace::ControlType>()->values;
+      run.controls.row(k) << u[0], u[1];
+      run.substeps[k] = static_cast<int>(std::lround(path->getControlDuration(k) / params.dt));
+    }
+  }
+  return run;
+}
+
+}  // namespace riskplan::ompl_bridge

@@ -1,0 +1,85 @@
+// riskplan_plan: the on-board planner. Plans with risk-aware AO-RRT from a
+// scenario (JSON), a model file and a conformal set, and writes the
+// trajectory JSON (format riskplan.trajectory/1). No Python at run time.
+//
+//   riskplan_plan --scenario scenario.json --model model.json --conformal conformal.json
+//                 [--options options.json] [--time-limit S] [--seed N] [--risk-weight W]
+//                 --out trajectory.json
+//
+// Exit status: 0 solved, 3 no solution within the budget, 2 bad input.
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "riskplan/io/json_io.hpp"
+
+using namespace riskplan;
+
+namespace {
+int usage(const char* msg) {
+  std::cerr << "error: " << msg << "\n"
+            << "usage: riskplan_plan --scenario S.json --model M.json --conformal C.json --out T.json\n"
+            << "       [--options O.json] [--time-limit S] [--seed N] [--risk-weight W]\n";
+  return 2;
+}
+
+double parseNumber(const std::string& flag, const std::string& text) {
+  std::size_t used = 0;
+  double v = 0.0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size()) throw std::invalid_argument(flag + ": expected a number, got '" + text + "'");
+  return v;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string scenario, model, conformal, options_path, out;
+  std::string time_limit, seed, risk_weight;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (i + 1 >= argc) return usage(("missing value after " + a).c_str());
+    const std::string v = argv[++i];
+    if (a == "--scenario") scenario = v;
+    else if (a == "--model") model = v;
+    else if (a == "--conformal") conformal = v;
+    else if (a == "--options") options_path = v;
+    else if (a == "--out") out = v;
+    else if (a == "--time-limit") time_limit = v;
+    else if (a == "--seed") seed = v;
+    else if (a == "--risk-weight") risk_weight = v;
+    else return usage(("unknown option " + a).c_str());
+  }
+  if (scenario.empty() || model.empty() || conformal.empty() || out.empty())
+    return usage("--scenario, --model, --conformal and --out are required");
+  try {
+    const io::ScenarioData s = io::readScenarioJson(scenario);
+    planning::AoRrtOptions options =
+        options_path.empty() ? planning::AoRrtOptions() : planning::aorrtOptionsFromJson(io::readJsonFile(options_path));
+    if (!time_limit.empty()) options.time_limit = parseNumber("--time-limit", time_limit);
+    if (!seed.empty()) options.seed = static_cast<std::uint64_t>(parseNumber("--seed", seed));
+    if (!risk_weight.empty()) options.risk_weight = parseNumber("--risk-weight", risk_weight);
+    options.validate();
+    planning::PlanningProblem problem(dynamics::RoverModel(dynamics::loadModelFile(model)),
+                                      risk::ObstacleField(s.obstacles, s.robot_radius), s.workspace, s.start, s.goal,
+                                      s.goal_tolerance_position, s.goal_tolerance_heading,
+                                      io::readConformalGrid(conformal));
+    planning::AoRrtPlanner planner(problem, options);
+    const planning::PlanResult r = planner.plan();
+    std::ofstream f(out);
+    if (!f) throw std::invalid_argument(out + ": cannot write");
+    f << io::trajectoryJson(s.name, *problem.field, r, options).dump(1) << "\n";
+    std::cout << s.name << ": " << planning::toString(r.status);
+    if (r.has_solution) std::cout << ", cost " << r.cost << ", " << r.controls.rows() << " edges";
+    std::cout << ", " << r.stats.iterations << " iterations in " << r.timings.total_s << " s -> " << out << "\n";
+    return r.has_solution ? 0 : 3;
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "error: " << e.what() << "\n";
+    return 2;
+  }
+}

@@ -1,0 +1,147 @@
+"""Entry points of AO-RRT: the CLI, the on-board C++ tool, the OMPL peers,
+the GIL released while planning, and Ctrl-C."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import riskplan
+from riskplan import _core
+from riskplan.dynamics import default_conformal_path, default_model_path
+from riskplan.planning import aorrt_options, build_problem, plan_aorrt
+from riskplan.planning.trajectory_io import REQUIRED, read_trajectory
+
+ONBOARD = Path(_core.__file__).parent / "bin" / "riskplan_plan"
+
+
+def _cli(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "riskplan.cli.main", *map(str, args)], capture_output=True,
+                          text=True, **kw)
+
+
+def test_cli_plan_refiner_none_writes_trajectory_and_figure(tmp_path):
+    proc = _cli("plan", "corridor", "--refiner", "none", "--time-limit", "1.5", "--seed", "2", "--out", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "aorrt" in proc.stdout and "R_traj" in proc.stdout
+    doc = read_trajectory(tmp_path / "trajectory.json")
+    for key in REQUIRED:
+        assert key in doc
+    K = len(doc["controls"])
+    assert len(doc["states"]) == K + 1 and len(doc["durations"]) == K
+    assert len(doc["dense"]) == sum(doc["substeps"]) + 1 and len(doc["dense"][0]) == 6
+    s = riskplan.load_scenario("corridor")
+    assert doc["metrics"]["joint_collision_risk"] == pytest.approx(riskplan.trajectory_risk(s, np.array(doc["states"])))
+    assert set(doc["metrics"]) >= {"joint_collision_risk", "control_cost", "min_clearance", "plan_time_s"}
+    assert doc["stages"]["aorrt"]["metrics"] == doc["metrics"]
+    assert (tmp_path / "plan.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_cli_plan_walled_off_exits_3_without_traceback(tmp_path, write_yaml):
+    f = write_yaml({"name": "walled", "workspace": [6.0, 4.0], "robot": {"radius": 0.2},
+                    "start": [0.5, 2.0, 0, 0, 0], "goal": [5.5, 2.0, 0, 0, 0], "goal_tolerance": {"position": 0.2},
+                    "obstacles": [{"polygon": [[4.5, 0.0], [4.7, 0.0], [4.7, 4.0], [4.5, 4.0]], "sigma": 0.05}]})
+    proc = _cli("plan", f, "--time-limit", "0.3", "--out", tmp_path / "o")
+    assert proc.returncode == 3 and "no solution within the budget" in proc.stdout
+    assert "Traceback" not in proc.stderr
+
+
+def test_cli_plan_bad_options_are_clear(tmp_path):
+    proc = _cli("plan", "paper", "--alpha", "2", "--out", tmp_path)
+    assert proc.returncode == 2 and "alpha" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_onboard_tool_plans_from_json_without_python(tmp_path):
+    assert ONBOARD.exists(), ONBOARD
+    scen = tmp_path / "scenario.json"
+    assert _cli("check", "paper", "--write-json", scen).returncode == 0
+    out = tmp_path / "traj.json"
+    env = {"PATH": "/usr/bin:/bin"}  # no Python environment needed
+    proc = subprocess.run([str(ONBOARD), "--scenario", scen, "--model", default_model_path(), "--conformal",
+                           default_conformal_path(), "--time-limit", "1.0", "--seed", "4", "--out", out],
+                          capture_output=True, text=True, env=env)
+    assert proc.returncode == 0, proc.stderr
+    doc = read_trajectory(out)
+    s = riskplan.load_scenario("paper")
+    states = np.array(doc["states"])
+    assert doc["metrics"]["joint_collision_risk"] == pytest.approx(riskplan.trajectory_risk(s, states), abs=1e-12)
+    assert s.is_valid(np.array(doc["dense"])[:, 1:3]).all()
+    # the same seed and iteration budget in Python gives the very same plan
+    opts = json.dumps({"max_iterations": 1500, "time_limit": 60.0, "seed": 9})
+    (tmp_path / "o.json").write_text(opts)
+    subprocess.run([str(ONBOARD), "--scenario", scen, "--model", default_model_path(), "--conformal",
+                    default_conformal_path(), "--options", tmp_path / "o.json", "--out", out], check=True,
+                   capture_output=True)
+    py = plan_aorrt(s, max_iterations=1500, time_limit=60.0, seed=9)
+    assert py.has_solution
+    np.testing.assert_array_equal(np.array(read_trajectory(out)["states"]), py.states)
+
+
+def test_onboard_tool_reports_bad_input(tmp_path):
+    bad = tmp_path / "s.json"
+    bad.write_text(json.dumps({"name": "x", "workspace": [6, 4], "robot": {"radius": -1}}))
+    proc = subprocess.run([str(ONBOARD), "--scenario", bad, "--model", default_model_path(), "--conformal",
+                           default_conformal_path(), "--out", tmp_path / "t.json"], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.startswith(f"error: {bad}: ")
+
+
+@pytest.mark.parametrize("planner", ["aorrt", "sst", "rrt"])
+def test_ompl_planners_solve_the_same_problem(planner):
+    s = riskplan.load_scenario("corridor")
+    problem, opts = build_problem(s), aorrt_options()
+    run = _core.run_ompl_planner(problem, opts, planner, 1.5, 1)
+    assert run.solved, planner
+    score = _core.score_path(problem, opts, run.controls, run.substeps)
+    assert score.valid and score.reaches_goal
+    assert score.cost > 0 and np.isfinite(score.cost)
+
+
+def test_score_path_agrees_with_aorrt_cost():
+    s = riskplan.load_scenario("paper")
+    plan = plan_aorrt(s, max_iterations=1500, time_limit=60.0, seed=3)
+    score = _core.score_path(build_problem(s), aorrt_options(), plan.controls, plan.substeps.astype(np.int32))
+    assert score.valid and score.reaches_goal
+    assert score.cost == pytest.approx(plan.cost, rel=1e-9)
+    np.testing.assert_allclose(score.states, plan.states, atol=1e-12)
+
+
+def test_planning_releases_the_gil():
+    s = riskplan.load_scenario("paper")
+    ticks = []
+    done = threading.Event()
+
+    def count():
+        while not done.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.005)
+
+    t = threading.Thread(target=count)
+    t.start()
+    start = len(ticks)
+    plan_aorrt(s, time_limit=0.6, seed=1)
+    done.set()
+    t.join()
+    assert len(ticks) - start > 40  # the other thread ran while C++ planned
+
+
+def test_ctrl_c_stops_planning_promptly(tmp_path):
+    code = ("import riskplan\nfrom riskplan.planning import plan_aorrt\n"
+            "print('ready', flush=True)\nplan_aorrt(riskplan.load_scenario('paper'), time_limit=60.0)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "ready"
+    time.sleep(1.0)
+    t0 = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=20)
+    assert time.perf_counter() - t0 < 5.0
+    assert "KeyboardInterrupt" in err
