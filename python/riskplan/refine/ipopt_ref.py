@@ -1,0 +1,202 @@
+"""The reference: the same nonlinear problem, before convexification, solved
+by Debian's Ipopt through cyipopt from the same initial guess.
+
+Variables: x (K+1, 5), u (K, 2), tau (K), eta (K, M) >= 0, sT+, sT- (5) >= 0,
+sigma (K+1) >= 0. Objective: the paper's eq. (7) without the virtual
+controls. Constraints: x_0 = x_start; x_{k+1} = f_edge(x_k, u_k) (hard);
+x_K - sT+ + sT- = x_goal; eta_{k,m} + tau_k - R_{k,m}(x_k, u_k) >= 0;
+h(p_k) - d_safe + sigma_k >= 0; control and workspace bounds as bounds.
+First derivatives are JAX's exact Jacobians (the same functions SCP uses);
+the Hessian is Ipopt's limited-memory approximation.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from riskplan.dynamics import ConformalSet, RoverModelFile, load_conformal, load_model
+from riskplan.refine.options import ScpOptions
+from riskplan.refine.scp import ScpProblem, ScpResult, finish
+from riskplan.refine.subproblem import Layout
+
+
+class _Nlp:
+    def __init__(self, prob: ScpProblem, goal, x_start):
+        self.p, self.goal, self.x_start = prob, goal, x_start
+        K, M = prob.K, prob.M
+        self.L = Layout(K, M)  # same layout; nu+ / nu- are fixed at zero by their bounds
+        self._at, self._lin = None, None
+        o = prob.options
+        L = self.L
+        self.q = np.zeros(L.n)
+        self.q[L.tau:L.tau + K] = o.w_risk
+        self.q[L.eta:L.eta + K * M] = o.w_risk / (o.alpha * M)
+        self.q[L.tp:L.tm + 5] = o.w_term
+        self.q[L.sig:L.sig + K + 1] = o.w_sdf
+        self.Rw = np.stack([o.w_u * o.effort_weight_v * prob.durations, o.w_u * o.effort_weight_omega * prob.durations], 1)
+        # constraint rows: start (5) | dynamics (5K) | goal (5) | cvar (KM) | sdf (K+1)
+        rows, cols = [], []
+        r = 0
+        for i in range(5):
+            rows.append(r + i); cols.append(L.xi(0, i))
+        r += 5
+        self.r_dyn = r
+        for k in range(K):
+            for i in range(5):
+                rows.append(r + 5 * k + i); cols.append(L.xi(k + 1, i))
+                for j in range(5):
+                    rows.append(r + 5 * k + i); cols.append(L.xi(k, j))
+                for j in range(2):
+                    rows.append(r + 5 * k + i); cols.append(L.ui(k, j))
+        r += 5 * K
+        self.r_goal = r
+        for i in range(5):
+            rows += [r + i] * 3
+            cols += [L.xi(K, i), L.tp + i, L.tm + i]
+        r += 5
+        self.r_cvar = r
+        for k in range(K):
+            for m in range(M):
+                rr = r + M * k + m
+                rows += [rr, rr]
+                cols += [L.eta + M * k + m, L.tau + k]
+                rows += [rr] * 7
+                cols += [L.xi(k, j) for j in range(5)] + [L.ui(k, j) for j in range(2)]
+        r += K * M
+        self.r_sdf = r
+        for k in range(K + 1):
+            rows += [r + k] * 3
+            cols += [L.sig + k, L.xi(k, 0), L.xi(k, 1)]
+        r += K + 1
+        self.m = r
+        self.rows, self.cols = np.array(rows), np.array(cols)
+
+    def split(self, z):
+        L, K = self.L, self.p.K
+        return z[L.x:L.u].reshape(K + 1, 5), z[L.u:L.tau].reshape(K, 2)
+
+    def lin(self, z):
+        if self._at is None or not np.array_equal(self._at, z):
+            x, u = self.split(z)
+            self._lin = self.p.fns.linearize(x, u, self.p.n, self.p.W)
+            self._at = z.copy()
+        return self._lin
+
+    def objective(self, z):
+        x, u = self.split(z)
+        arc = np.sum(np.diff(x[:, :2], axis=0) ** 2)
+        return float(np.sum(self.Rw * u ** 2) + self.q @ z + self.p.options.w_arc * arc)
+
+    def gradient(self, z):
+        x, u = self.split(z)
+        g = self.q.copy()
+        L = self.L
+        g[L.u:L.tau] += (2 * self.Rw * u).ravel()
+        dp = np.diff(x[:, :2], axis=0)
+        ga = np.zeros((self.p.K + 1, 5))
+        ga[1:, :2] += 2 * self.p.options.w_arc * dp
+        ga[:-1, :2] -= 2 * self.p.options.w_arc * dp
+        g[L.x:L.u] += ga.ravel()
+        return g
+
+    def constraints(self, z):
+        L, K, M = self.L, self.p.K, self.p.M
+        x, u = self.split(z)
+        lin = self.lin(z)
+        c = np.empty(self.m)
+        c[0:5] = x[0] - self.x_start
+        c[self.r_dyn:self.r_goal] = (x[1:] - lin.f).ravel()
+        c[self.r_goal:self.r_cvar] = x[K] - z[L.tp:L.tp + 5] + z[L.tm:L.tm + 5] - self.goal
+        eta = z[L.eta:L.nup].reshape(K, M)
+        tau = z[L.tau:L.eta]
+        c[self.r_cvar:self.r_sdf] = (eta + tau[:, None] - lin.R).ravel()
+        c[self.r_sdf:] = lin.h - self.p.options.d_safe + z[L.sig:L.sig + K + 1]
+        return c
+
+    def jacobianstructure(self):
+        return self.rows, self.cols
+
+    def jacobian(self, z):
+        K, M = self.p.K, self.p.M
+        lin = self.lin(z)
+        vals = [np.ones(5)]
+        dyn = np.concatenate([np.ones((K, 5, 1)), -lin.A, -lin.B], axis=2)  # per row: x_{k+1}, x_k (5), u_k (2)
+        vals.append(dyn.ravel())
+        vals.append(np.tile([1.0, -1.0, 1.0], 5))
+        cv = np.concatenate([np.ones((K, M, 2)), -lin.gs, -lin.gu], axis=2)
+        vals.append(cv.ravel())
+        sd = np.concatenate([np.ones((K + 1, 1)), lin.dh], axis=1)
+        vals.append(sd.ravel())
+        return np.concatenate(vals)
+
+
+def refine_ipopt(scenario, states, controls, substeps, model: RoverModelFile | None = None,
+                 conformal: ConformalSet | None = None, options: ScpOptions | None = None,
+                 max_iter: int = 500, tol: float = 1e-7) -> ScpResult:
+    """Solve the nonlinear problem with Ipopt from the AO-RRT trajectory."""
+    import cyipopt
+
+    t_start = time.perf_counter()
+    options = options or ScpOptions()
+    model = model if model is not None else load_model()
+    conformal = conformal if conformal is not None else load_conformal()
+    prob = ScpProblem(scenario, model, conformal, substeps, options)
+    x0 = np.array(states, dtype=float)
+    u0 = np.array(controls, dtype=float)
+    goal = prob.goal_for(x0[-1])
+    x_start = np.array(scenario.start, dtype=float)
+    nlp = _Nlp(prob, goal, x_start)
+    L, K, M = nlp.L, prob.K, prob.M
+    lb, ub = np.full(L.n, -np.inf), np.full(L.n, np.inf)
+    for k in range(K + 1):
+        for i in range(2):
+            lb[L.xi(k, i)] = prob.sub.pos_lo[i]
+            ub[L.xi(k, i)] = prob.sub.pos_hi[i]
+    for k in range(K):
+        for j in range(2):
+            lb[L.ui(k, j)], ub[L.ui(k, j)] = prob.u_min[j], prob.u_max[j]
+    lb[L.eta:] = 0.0
+    ub[L.nup:L.tp] = 0.0  # no virtual controls in the nonlinear problem
+    z0 = np.zeros(L.n)
+    z0[L.x:L.u] = x0.ravel()
+    z0[L.u:L.tau] = u0.ravel()
+    lin0 = prob.fns.linearize(x0, u0, prob.n, prob.W)
+    z0[L.tau:L.eta] = np.max(lin0.R, axis=1)
+    d = x0[K] - goal
+    z0[L.tp:L.tp + 5] = np.maximum(d, 0.0)
+    z0[L.tm:L.tm + 5] = np.maximum(-d, 0.0)
+    z0[L.sig:L.sig + K + 1] = np.maximum(0.0, options.d_safe - lin0.h)
+    cl = np.zeros(nlp.m)
+    cu = np.zeros(nlp.m)
+    cu[nlp.r_cvar:] = np.inf
+    solver = cyipopt.Problem(n=L.n, m=nlp.m, problem_obj=nlp, lb=lb, ub=ub, cl=cl, cu=cu)
+    solver.add_option("print_level", 0)
+    solver.add_option("sb", "yes")
+    solver.add_option("hessian_approximation", "limited-memory")
+    solver.add_option("max_iter", int(max_iter))
+    solver.add_option("tol", float(tol))
+    solver.add_option("mu_strategy", "adaptive")
+    # With a quasi-Newton Hessian the strict tolerance is rarely met on this
+    # problem; accept a point that is feasible to 1e-8 and stationary to 1e-4
+    # for 15 iterations (Ipopt status 1, "Solved To Acceptable Level").
+    solver.add_option("acceptable_tol", 1e-4)
+    solver.add_option("acceptable_iter", 15)
+    solver.add_option("acceptable_constr_viol_tol", 1e-8)
+    z, info = solver.solve(z0)
+    x, u = nlp.split(z)
+    ok = info["status"] in (0, 1)  # solved, solved to acceptable level
+    g = nlp.constraints(z)
+    violation = max(float(np.max(np.abs(g[:nlp.r_cvar]))), float(np.max(np.maximum(0.0, -g[nlp.r_cvar:]), initial=0.0)))
+    msg = info["status_msg"].decode() if isinstance(info["status_msg"], bytes) else str(info["status_msg"])
+    if ok:
+        status = "converged"
+    elif info["status"] == -1 and violation <= options.defect_tol:
+        status = "feasible_max_iterations"  # feasible, not yet stationary to Ipopt's tolerance
+    else:
+        status = f"ipopt_{msg}"
+    J, _ = prob.cost(x, u, goal)
+    J0, _ = prob.cost(x0, u0, goal)
+    totals = {"ipopt_iterations": int(getattr(solver, "iterations", 0) or 0)}
+    return finish(prob, scenario, model, x, u, status, J, J0, (), totals, t_start)

@@ -1,0 +1,70 @@
+"""SCP options: weights of the paper's objective (eq. 7), constraint data and
+the trust-region rule, with documented defaults and units."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields
+
+
+@dataclass(frozen=True)
+class ScpOptions:
+    """Options of the SCP refinement. Costs are unitless; units of the data in comments.
+
+    The effort term is sum_k ||u_k||^2_{R dt_k} with R = diag(effort_weight_v,
+    effort_weight_omega): the same integral of u^T R u dt as AO-RRT's effort
+    and the reported control cost.
+    """
+
+    w_u: float = 1.0                 # effort weight
+    w_risk: float = 10.0             # CVaR epigraph weight
+    w_term: float = 100.0            # terminal l1 slack weight
+    w_nu: float = 100.0              # defect (virtual control) l1 weight (1000 made second-order defects stall the trust region)
+    w_sdf: float = 100.0             # SDF buffer l1 weight
+    w_arc: float = 0.1               # arc-length weight, 1/m^2
+    effort_weight_v: float = 1.0     # R_v, s/m^2
+    effort_weight_omega: float = 0.1  # R_omega, s/rad^2
+    alpha: float = 0.1               # CVaR tail probability
+    beta: float = 50.0               # log-sum-exp sharpness of R_{k,m} (eq. 6)
+    d_safe: float = 0.05             # required clearance of the rover disc on the true SDF, m
+    trust_x: tuple = (0.3, 0.3, 0.3, 0.1, 0.3)  # per-dimension state trust radius at eta = 1 (m, m, rad, m/s, rad/s)
+    trust_u: tuple = (0.1, 0.3)      # per-dimension control trust radius at eta = 1 (m/s, rad/s)
+    eta0: float = 1.0                # initial trust scale
+    eta_min: float = 1e-3            # stop when the trust scale falls below this
+    eta_max: float = 4.0
+    rho0: float = 0.0                # reject a step when actual/predicted < rho0
+    rho1: float = 0.1                # accept and shrink below rho1
+    rho2: float = 0.5                # accept and grow at or above rho2
+    shrink: float = 2.0              # trust scale divided by this on shrink
+    grow: float = 2.0                # and multiplied by this on growth
+    max_iterations: int = 60
+    tol: float = 1e-5                # converged when predicted reduction <= tol * max(1, |J|) ...
+    defect_tol: float = 1e-6         # ... and the max true defect of the iterate is below this
+    progress_tol: float = 3e-4       # or: 3 accepted steps in a row each improve J by < progress_tol * |J| (stalled)
+    k_x: float = 2.0                 # Kanayama gains of the tracked ensemble (as AO-RRT)
+    k_y: float = 6.0
+    k_theta: float = 4.9
+    solver_method: str = "qdldl"     # Clarabel direct_solve_method
+    progress: bool = True
+    seed: int = 0                    # unused by the deterministic SCP; kept for a uniform interface
+
+    def __post_init__(self):
+        for f in ("w_u", "w_risk", "w_term", "w_nu", "w_sdf", "w_arc", "d_safe", "effort_weight_v", "effort_weight_omega"):
+            if not getattr(self, f) >= 0:
+                raise ValueError(f"ScpOptions.{f} must be >= 0, got {getattr(self, f)}")
+        if not 0 < self.alpha <= 1:
+            raise ValueError(f"ScpOptions.alpha must be in (0, 1], got {self.alpha}")
+        if not self.beta > 0:
+            raise ValueError(f"ScpOptions.beta must be > 0, got {self.beta}")
+        if len(self.trust_x) != 5 or len(self.trust_u) != 2:
+            raise ValueError("ScpOptions.trust_x needs 5 values and trust_u 2")
+        if not (0 < self.eta_min <= self.eta0 <= self.eta_max):
+            raise ValueError("ScpOptions: need 0 < eta_min <= eta0 <= eta_max")
+        if not self.max_iterations >= 1:
+            raise ValueError("ScpOptions.max_iterations must be >= 1")
+
+    def to_dict(self) -> dict:
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
+
+    @classmethod
+    def field_names(cls):
+        return [f.name for f in fields(cls)]

@@ -1,0 +1,265 @@
+"""Sequential convex programming on the AO-RRT trajectory (paper, "SCP
+Implementation"), with SCvx's trust-region rule.
+
+Penalised nonlinear cost of a trajectory (x, u), the function every step must
+not increase:
+
+    J = w_u sum_k ||u_k||^2_{R dt_k} + w_risk sum_k CVaR_alpha(R_{k,1..M})
+        + w_term ||x_K - x_goal||_1 + w_nu sum_k ||x_{k+1} - f_edge(x_k, u_k)||_1
+        + w_sdf sum_k max(0, d_safe - h(p_k)) + w_arc sum_k ||p_{k+1} - p_k||^2
+
+The convex subproblem (subproblem.py) is its linearisation L at (xbar, ubar):
+L(xbar) = J(xbar). Each iteration: solve, rho = (J(xbar) - J(x*)) / (J(xbar) - L(x*));
+rho < rho0: reject, shrink the trust scale; rho < rho1: accept, shrink;
+rho >= rho2: accept, grow; otherwise accept. Converged when the predicted
+reduction is below tol * max(1, |J|), or three accepted steps in a row each
+improved J by less than progress_tol * |J| (the iterate creeps along the trust
+boundary), and in both cases the iterate's true max defect is below defect_tol. A solver status other than Solved/AlmostSolved ends the
+loop with that status and the last accepted iterate.
+
+The returned trajectory is re-simulated from x_start with the final controls
+through the true edge rollouts (C++ model), so it follows the nonlinear
+dynamics exactly. ``max_defect`` is the optimised iterate's per-edge defect
+max_k ||x_{k+1} - f_edge(x_k, u_k)||_inf (<= defect_tol when converged);
+``metrics["resim_deviation"]`` how far the re-simulated knots drift from the
+optimised ones (defects accumulate along the chain).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from riskplan.dynamics import ConformalSet, RoverModelFile, load_conformal, load_model
+from riskplan.planning import edge_jax as ej
+from riskplan.planning.metrics import trajectory_metrics
+from riskplan.refine.linearize import edge_functions
+from riskplan.refine.options import ScpOptions
+from riskplan.refine.subproblem import ConvexSubproblem
+from riskplan.risk import cvar_kappa  # noqa: F401  (kept: same alpha convention as AO-RRT)
+from riskplan import _core
+
+
+def _frozen(a):
+    arr = np.array(a, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class ScpIteration:
+    iteration: int
+    cost: float            # J at the accepted iterate after this iteration
+    predicted: float       # J(xbar) - L(x*)
+    actual: float          # J(xbar) - J(x*)
+    rho: float
+    accepted: bool
+    risk: float            # sum_k CVaR(R_k) at the candidate
+    max_defect: float      # true max defect of the candidate (inf-norm)
+    trust: float           # trust scale used
+    solve_s: float         # Clarabel solve
+    setup_s: float         # Clarabel setup (factorisation structure)
+    jacobian_s: float      # JAX linearisation
+    assembly_s: float      # building A, b
+    status: str
+
+
+@dataclass(frozen=True)
+class ScpResult:
+    """status: "converged", "max_iterations", "trust_region_collapsed" or "solver_<status>".
+
+    states (K+1, 5) re-simulated, controls (K, 2), durations (K,), substeps (K,),
+    dense (N, 6), metrics (riskplan.planning.metrics plus cvar/defect), log of
+    ScpIteration, timings.
+    """
+
+    status: str
+    converged: bool
+    states: np.ndarray
+    controls: np.ndarray
+    durations: np.ndarray
+    substeps: np.ndarray
+    dense: np.ndarray
+    optimised_states: np.ndarray
+    max_defect: float
+    cost: float
+    initial_cost: float
+    metrics: dict
+    log: tuple
+    timings: dict
+    options: dict = field(repr=False)
+
+
+class ScpProblem:
+    """Everything fixed during one refinement: model, scenario, set M, sizes, compiled functions."""
+
+    def __init__(self, scenario, model: RoverModelFile, conformal: ConformalSet, substeps, options: ScpOptions):
+        self.scenario, self.model, self.options = scenario, model, options
+        self.conformal = conformal
+        self.W = np.asarray(conformal.grid, dtype=float)
+        self.n = np.asarray(substeps, dtype=np.int64)
+        self.K, self.M = len(self.n), len(self.W)
+        p = model.rover
+        self.dt = p.dt
+        self.durations = self.n * p.dt
+        self.u_min = np.array([p.v_cmd_min, p.omega_cmd_min])
+        self.u_max = np.array([p.v_cmd_max, p.omega_cmd_max])
+        gains = ej.TrackingGains(options.k_x, options.k_y, options.k_theta)
+        self.fns = edge_functions(model, scenario, gains, int(self.n.max()), options.beta)
+        self.sub = ConvexSubproblem(self.K, self.M, self.durations, scenario.workspace, scenario.robot_radius,
+                                    self.u_min, self.u_max, options)
+
+    def goal_for(self, x_end):
+        g = np.array(self.scenario.goal, dtype=float)
+        g[2] = x_end[2] + np.angle(np.exp(1j * (g[2] - x_end[2])))  # the goal heading nearest the path's
+        return g
+
+    def cvar(self, R):
+        return np.array([_core.empirical_cvar(r, self.options.alpha) for r in R])
+
+    def cost(self, x, u, goal, ev=None):
+        """(J, parts) of the penalised nonlinear cost at (x, u)."""
+        o = self.options
+        ev = ev if ev is not None else self.fns.evaluate(x, u, self.n, self.W)
+        effort = float(np.sum((o.effort_weight_v * u[:, 0] ** 2 + o.effort_weight_omega * u[:, 1] ** 2) * self.durations))
+        risk = float(np.sum(self.cvar(ev.R)))
+        defect = np.abs(x[1:] - ev.f)
+        term = float(np.sum(np.abs(x[-1] - goal)))
+        sdf = float(np.sum(np.maximum(0.0, o.d_safe - ev.h)))
+        arc = float(np.sum(np.diff(x[:, :2], axis=0) ** 2))
+        J = o.w_u * effort + o.w_risk * risk + o.w_term * term + o.w_nu * float(defect.sum()) + o.w_sdf * sdf + o.w_arc * arc
+        return J, {"effort": effort, "risk": risk, "max_defect": float(defect.max()) if defect.size else 0.0,
+                   "terminal": term, "sdf_violation": sdf, "arc": arc}
+
+
+def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | None = None,
+               conformal: ConformalSet | None = None, options: ScpOptions | None = None,
+               callback=None) -> ScpResult:
+    """Refine an AO-RRT trajectory: states (K+1, 5), controls (K, 2), substeps (K,)."""
+    t_start = time.perf_counter()
+    options = options or ScpOptions()
+    model = model if model is not None else load_model()
+    conformal = conformal if conformal is not None else load_conformal()
+    prob = ScpProblem(scenario, model, conformal, substeps, options)
+    xbar = np.array(states, dtype=float)
+    ubar = np.array(controls, dtype=float)
+    if xbar.shape != (prob.K + 1, 5) or ubar.shape != (prob.K, 2):
+        raise ValueError(f"refine_scp: expected states ({prob.K + 1}, 5) and controls ({prob.K}, 2), "
+                         f"got {xbar.shape} and {ubar.shape}")
+    x_start = np.array(scenario.start, dtype=float)
+    goal = prob.goal_for(xbar[-1])
+    J_bar, parts_bar = prob.cost(xbar, ubar, goal)
+    J0 = J_bar
+    eta = options.eta0
+    log = []
+    status = "max_iterations"
+    totals = {"jacobian_s": 0.0, "assembly_s": 0.0, "solve_s": 0.0, "setup_s": 0.0, "evaluate_s": 0.0}
+    bar = None
+    if options.progress:
+        from tqdm import tqdm
+        bar = tqdm(total=options.max_iterations, desc="SCP", unit="it", leave=False)
+    lin = None
+    stalled = 0
+    for it in range(1, options.max_iterations + 1):
+        t0 = time.perf_counter()
+        if lin is None:
+            lin = prob.fns.linearize(xbar, ubar, prob.n, prob.W)
+        t1 = time.perf_counter()
+        A, b = prob.sub.assemble(lin, xbar, ubar, x_start, goal, eta)
+        t2 = time.perf_counter()
+        sol = prob.sub.solve(A, b)
+        totals["jacobian_s"] += t1 - t0
+        totals["assembly_s"] += t2 - t1
+        totals["solve_s"] += sol.solve_time_s
+        totals["setup_s"] += sol.setup_time_s
+        if not sol.solved:
+            status = f"solver_{sol.status}"
+            log.append(ScpIteration(it, J_bar, float("nan"), float("nan"), float("nan"), False, parts_bar["risk"],
+                                    parts_bar["max_defect"], eta, sol.solve_time_s, sol.setup_time_s, t1 - t0, t2 - t1,
+                                    sol.status))
+            break
+        t3 = time.perf_counter()
+        J_new, parts_new = prob.cost(sol.x, sol.u, goal)
+        totals["evaluate_s"] += time.perf_counter() - t3
+        predicted = J_bar - sol.objective
+        actual = J_bar - J_new
+        rho = actual / predicted if predicted > 1e-12 else (1.0 if actual >= 0 else -np.inf)
+        accepted = rho >= options.rho0 and actual >= -1e-12
+        eta_used = eta
+        if accepted:
+            xbar, ubar, J_bar, parts_bar = sol.x, sol.u, J_new, parts_new
+            lin = None
+            if rho < options.rho1:
+                eta = max(eta / options.shrink, options.eta_min * 0.5)
+            elif rho >= options.rho2:
+                eta = min(eta * options.grow, options.eta_max)
+        else:
+            eta = eta / options.shrink
+        entry = ScpIteration(it, J_bar, predicted, actual, rho, accepted, parts_new["risk"], parts_new["max_defect"],
+                             eta_used, sol.solve_time_s, sol.setup_time_s, t1 - t0, t2 - t1, sol.status)
+        log.append(entry)
+        if callback is not None:
+            callback(entry)
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(J=f"{J_bar:.4g}", risk=f"{parts_bar['risk']:.3g}", defect=f"{parts_bar['max_defect']:.1e}",
+                            trust=f"{eta_used:.3g}")
+        if accepted:
+            stalled = stalled + 1 if actual < options.progress_tol * abs(J_bar) else 0
+        feasible = parts_bar["max_defect"] <= options.defect_tol
+        if feasible and (predicted <= options.tol * max(1.0, abs(J_bar)) or stalled >= 3):
+            status = "converged"
+            break
+        if eta < options.eta_min:
+            status = "trust_region_collapsed" if parts_bar["max_defect"] > options.defect_tol else "converged"
+            break
+    if bar is not None:
+        bar.close()
+
+    return finish(prob, scenario, model, xbar, ubar, status, J_bar, J0, tuple(log), totals, t_start)
+
+
+def finish(prob: "ScpProblem", scenario, model, xbar, ubar, status, cost, initial_cost, log, totals, t_start):
+    """Re-simulate the final controls through the true edge rollouts (C++ model) and report."""
+    options = prob.options
+    rover = model.rover_model()
+    x_start = np.array(scenario.start, dtype=float)
+    knots = [x_start]
+    dense = [np.concatenate([[0.0], x_start])]
+    t = 0.0
+    for k in range(prob.K):
+        traj = np.asarray(rover.rollout(knots[-1], ubar[k], int(prob.n[k]), np.zeros(2)))
+        for row in traj[1:]:
+            t += prob.dt
+            dense.append(np.concatenate([[t], row]))
+        knots.append(traj[-1])
+    knots = np.array(knots)
+    dense = np.array(dense)
+    # per-edge defect of the optimised iterate, and how far the re-simulated chain drifts from it
+    f_opt = prob.fns.evaluate(xbar, ubar, prob.n, prob.W).f
+    max_defect = float(np.max(np.abs(xbar[1:] - f_opt)))
+    resim_deviation = float(np.max(np.abs(knots - xbar)))
+    elapsed = time.perf_counter() - t_start
+    metrics = trajectory_metrics(scenario, knots, ubar, prob.durations, dense, elapsed, options.effort_weight_v,
+                                 options.effort_weight_omega)
+    ev = prob.fns.evaluate(knots, ubar, prob.n, prob.W)
+    metrics["riskmap_cvar_sum"] = float(np.sum(prob.cvar(ev.R)))  # sum_k CVaR_alpha(R_k), the SCP risk (eq. 6)
+    # the AO-RRT edge CVaR (RiskSDF violation of the tracked ensemble), so stages compare on one scale
+    from riskplan.planning import aorrt_options, build_problem
+    score = _core.score_path(build_problem(scenario, model, prob.conformal), aorrt_options(alpha=options.alpha),
+                             ubar, prob.n.astype(np.int32))
+    metrics["cvar_sum"] = float(score.cvar_sum)
+    metrics["max_defect"] = max_defect
+    metrics["resim_deviation"] = resim_deviation
+    metrics["min_knot_sdf"] = float(np.min(ev.h))
+    metrics["iterations"] = len(log)
+    metrics["objective"] = float(cost)
+    timings = {**totals, "total_s": elapsed}
+    return ScpResult(
+        status=status, converged=status == "converged", states=_frozen(knots), controls=_frozen(ubar),
+        durations=_frozen(prob.durations), substeps=np.array(prob.n), dense=_frozen(dense),
+        optimised_states=_frozen(xbar), max_defect=max_defect, cost=float(cost), initial_cost=float(initial_cost),
+        metrics=metrics, log=tuple(log), timings=timings, options=options.to_dict(),
+    )

@@ -1,0 +1,253 @@
+"""The paper's convex subproblem (eqs. 7-8), assembled directly as Clarabel's
+native data: min 1/2 z'Pz + q'z  s.t.  A z + s = b, s in {0}^{n_eq} x R_+^{n_in}.
+
+Decision vector z (in this order):
+    x (K+1, 5) | u (K, 2) | tau (K) | eta (K, M) | nu+ (K, 5) | nu- (K, 5) | sT+ (5) | sT- (5) | sigma (K+1)
+
+Equalities: x_0 = x_start; x_K - sT+ + sT- = x_goal;
+            x_{k+1} - A_k x_k - B_k u_k - nu+_k + nu-_k = d_k,  d_k = f_k - A_k xbar_k - B_k ubar_k.
+Inequalities (A z <= b):
+    g^s x_k + g^u u_k - tau_k - eta_{k,m} <= -Rtilde_{k,m},  Rtilde = R - g^s xbar_k - g^u ubar_k
+    -eta <= 0;  -grad_k p_k - sigma_k <= -(d_safe - hbar_k + grad_k pbar_k);  -slacks <= 0
+    u_min <= u_k <= u_max;  r <= x_k, y_k <= (W, H) - r;  |x - xbar| <= Dx, |u - ubar| <= Du.
+
+The sparsity pattern (row, column of every entry) is built once per problem
+size; each iteration only fills the values, so P, A keep one CSC structure.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import clarabel
+import numpy as np
+from scipy import sparse
+
+
+@dataclass(frozen=True)
+class SubproblemSolution:
+    status: str            # Clarabel's status, e.g. "Solved"
+    solved: bool           # Solved or AlmostSolved
+    x: np.ndarray          # (K+1, 5)
+    u: np.ndarray          # (K, 2)
+    tau: np.ndarray        # (K,)
+    eta: np.ndarray        # (K, M)
+    nu: np.ndarray         # (K, 5) nu+ - nu-
+    objective: float       # 1/2 z'Pz + q'z at the solution (the linearised penalised cost L)
+    z: np.ndarray
+    solve_time_s: float
+    setup_time_s: float
+    iterations: int
+
+
+class Layout:
+    """Variable and row offsets for sizes K (edges), M (disturbances)."""
+
+    def __init__(self, K: int, M: int):
+        self.K, self.M = K, M
+        o = 0
+        self.x = o; o += 5 * (K + 1)
+        self.u = o; o += 2 * K
+        self.tau = o; o += K
+        self.eta = o; o += K * M
+        self.nup = o; o += 5 * K
+        self.num = o; o += 5 * K
+        self.tp = o; o += 5
+        self.tm = o; o += 5
+        self.sig = o; o += K + 1
+        self.n = o
+
+    def xi(self, k, i):
+        return self.x + 5 * k + i
+
+    def ui(self, k, j):
+        return self.u + 2 * k + j
+
+
+class ConvexSubproblem:
+    """Builds and solves the subproblem for fixed K, M, edge durations and scenario bounds."""
+
+    def __init__(self, K: int, M: int, durations, workspace, robot_radius: float, u_min, u_max, options):
+        self.L = L = Layout(K, M)
+        self.options = o = options
+        self.K, self.M = K, M
+        self.u_min, self.u_max = np.asarray(u_min, float), np.asarray(u_max, float)
+        self.pos_lo = np.full(2, robot_radius)
+        self.pos_hi = np.asarray(workspace, float) - robot_radius
+        dt = np.asarray(durations, float)
+
+        # ---- objective: P (upper triangle) and q, constant across iterations
+        Pd = {}
+        for k in range(K):
+            Pd[(L.ui(k, 0), L.ui(k, 0))] = 2 * o.w_u * o.effort_weight_v * dt[k]
+            Pd[(L.ui(k, 1), L.ui(k, 1))] = 2 * o.w_u * o.effort_weight_omega * dt[k]
+        for k in range(K):  # arc length: w_arc ||p_{k+1} - p_k||^2
+            for i in range(2):
+                a, b = L.xi(k, i), L.xi(k + 1, i)
+                Pd[(a, a)] = Pd.get((a, a), 0.0) + 2 * o.w_arc
+                Pd[(b, b)] = Pd.get((b, b), 0.0) + 2 * o.w_arc
+                Pd[(a, b)] = Pd.get((a, b), 0.0) - 2 * o.w_arc
+        rows, cols = zip(*Pd.keys())
+        self.P = sparse.csc_matrix((list(Pd.values()), (rows, cols)), shape=(L.n, L.n))
+        q = np.zeros(L.n)
+        q[L.tau:L.tau + K] = o.w_risk
+        q[L.eta:L.eta + K * M] = o.w_risk / (o.alpha * M)
+        q[L.nup:L.num + 5 * K] = o.w_nu
+        q[L.tp:L.tm + 5] = o.w_term
+        q[L.sig:L.sig + K + 1] = o.w_sdf
+        self.q = q
+
+        # ---- constraint pattern: static entries, then dynamic blocks (filled per iteration)
+        R, C, V = [], [], []
+        row = 0
+
+        def add(r, c, v):
+            R.append(r); C.append(c); V.append(v)
+
+        # equalities
+        self.r_start = row
+        for i in range(5):
+            add(row + i, L.xi(0, i), 1.0)
+        row += 5
+        self.r_goal = row
+        for i in range(5):
+            add(row + i, L.xi(K, i), 1.0)
+            add(row + i, L.tp + i, -1.0)
+            add(row + i, L.tm + i, 1.0)
+        row += 5
+        self.r_dyn = row
+        for k in range(K):
+            for i in range(5):
+                add(row, L.xi(k + 1, i), 1.0)
+                add(row, L.nup + 5 * k + i, -1.0)
+                add(row, L.num + 5 * k + i, 1.0)
+                row += 1
+        self.n_eq = row
+        # CVaR epigraph rows (static part: -tau, -eta)
+        self.r_cvar = row
+        for k in range(K):
+            for m in range(M):
+                add(row, L.tau + k, -1.0)
+                add(row, L.eta + k * M + m, -1.0)
+                row += 1
+        # SDF rows (static: -sigma)
+        self.r_sdf = row
+        for k in range(K + 1):
+            add(row, L.sig + k, -1.0)
+            row += 1
+        # slack nonnegativity: eta, nu+, nu-, sT+, sT-, sigma
+        self.r_slack = row
+        for start, count in ((L.eta, K * M), (L.nup, 5 * K), (L.num, 5 * K), (L.tp, 5), (L.tm, 5), (L.sig, K + 1)):
+            for j in range(count):
+                add(row, start + j, -1.0)
+                row += 1
+        # control bounds
+        self.r_ubox = row
+        for k in range(K):
+            for j in range(2):
+                add(row, L.ui(k, j), 1.0); row += 1
+                add(row, L.ui(k, j), -1.0); row += 1
+        # workspace bounds on both position coordinates
+        self.r_pbox = row
+        for k in range(K + 1):
+            for i in range(2):
+                add(row, L.xi(k, i), 1.0); row += 1
+                add(row, L.xi(k, i), -1.0); row += 1
+        # trust region
+        self.r_trust_x = row
+        for k in range(K + 1):
+            for i in range(5):
+                add(row, L.xi(k, i), 1.0); row += 1
+                add(row, L.xi(k, i), -1.0); row += 1
+        self.r_trust_u = row
+        for k in range(K):
+            for j in range(2):
+                add(row, L.ui(k, j), 1.0); row += 1
+                add(row, L.ui(k, j), -1.0); row += 1
+        self.m = row
+        self.n_static = len(V)
+
+        # dynamic blocks: -A_k, -B_k in dynamics rows; g^s, g^u in CVaR rows; -grad in SDF rows
+        kk, ii, jj = np.meshgrid(np.arange(K), np.arange(5), np.arange(5), indexing="ij")
+        R += list((self.r_dyn + 5 * kk + ii).ravel()); C += list((L.x + 5 * kk + jj).ravel())
+        kk, ii, jj = np.meshgrid(np.arange(K), np.arange(5), np.arange(2), indexing="ij")
+        R += list((self.r_dyn + 5 * kk + ii).ravel()); C += list((L.u + 2 * kk + jj).ravel())
+        kk, mm, jj = np.meshgrid(np.arange(K), np.arange(M), np.arange(5), indexing="ij")
+        R += list((self.r_cvar + M * kk + mm).ravel()); C += list((L.x + 5 * kk + jj).ravel())
+        kk, mm, jj = np.meshgrid(np.arange(K), np.arange(M), np.arange(2), indexing="ij")
+        R += list((self.r_cvar + M * kk + mm).ravel()); C += list((L.u + 2 * kk + jj).ravel())
+        kk, jj = np.meshgrid(np.arange(K + 1), np.arange(2), indexing="ij")
+        R += list((self.r_sdf + kk).ravel()); C += list((L.x + 5 * kk + jj).ravel())
+
+        rows = np.asarray(R, dtype=np.int64)
+        cols = np.asarray(C, dtype=np.int64)
+        self.static_values = np.asarray(V, dtype=float)
+        self.order = np.lexsort((rows, cols))  # CSC order: by column, then row
+        self.indices = rows[self.order]
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=L.n))])
+        self.cones = [clarabel.ZeroConeT(self.n_eq), clarabel.NonnegativeConeT(self.m - self.n_eq)]
+        self.settings = clarabel.DefaultSettings()
+        self.settings.verbose = False
+        self.settings.direct_solve_method = o.solver_method
+        self.P_triu = sparse.triu(self.P).tocsc()
+        self.P_full = (self.P_triu + sparse.triu(self.P_triu, k=1).T).tocsc()
+
+    # ------------------------------------------------------------------
+    def assemble(self, lin, xbar, ubar, x_start, x_goal, eta_tr: float):
+        """(A (CSC), b) for linearisation `lin` at (xbar, ubar), trust scale eta_tr."""
+        K, M, L, o = self.K, self.M, self.L, self.options
+        data = np.concatenate([self.static_values, (-lin.A).ravel(), (-lin.B).ravel(), lin.gs.ravel(), lin.gu.ravel(),
+                               (-lin.dh).ravel()])
+        A = sparse.csc_matrix((data[self.order], self.indices, self.indptr), shape=(self.m, L.n))
+        b = np.zeros(self.m)
+        b[self.r_start:self.r_start + 5] = x_start
+        b[self.r_goal:self.r_goal + 5] = x_goal
+        d = lin.f - np.einsum("kij,kj->ki", lin.A, xbar[:-1]) - np.einsum("kij,kj->ki", lin.B, ubar)
+        b[self.r_dyn:self.r_dyn + 5 * K] = d.ravel()
+        Rt = lin.R - np.einsum("kmj,kj->km", lin.gs, xbar[:-1]) - np.einsum("kmj,kj->km", lin.gu, ubar)
+        b[self.r_cvar:self.r_cvar + K * M] = -Rt.ravel()
+        pbar = xbar[:, :2]
+        b[self.r_sdf:self.r_sdf + K + 1] = -(o.d_safe - lin.h + np.sum(lin.dh * pbar, axis=1))
+        # slacks: b = 0 already
+        ub = np.empty((K, 2, 2))
+        ub[:, :, 0] = self.u_max
+        ub[:, :, 1] = -self.u_min
+        b[self.r_ubox:self.r_ubox + 4 * K] = ub.ravel()
+        pb = np.empty((K + 1, 2, 2))
+        pb[:, :, 0] = self.pos_hi
+        pb[:, :, 1] = -self.pos_lo
+        b[self.r_pbox:self.r_pbox + 4 * (K + 1)] = pb.ravel()
+        dx = eta_tr * np.asarray(o.trust_x)
+        tx = np.empty((K + 1, 5, 2))
+        tx[:, :, 0] = xbar + dx
+        tx[:, :, 1] = -xbar + dx
+        b[self.r_trust_x:self.r_trust_x + 10 * (K + 1)] = tx.ravel()
+        du = eta_tr * np.asarray(o.trust_u)
+        tu = np.empty((K, 2, 2))
+        tu[:, :, 0] = ubar + du
+        tu[:, :, 1] = -ubar + du
+        b[self.r_trust_u:self.r_trust_u + 4 * K] = tu.ravel()
+        return A, b
+
+    def objective(self, z) -> float:
+        """1/2 z'Pz + q'z."""
+        return float(0.5 * z @ (self.P_full @ z) + self.q @ z)
+
+    def solve(self, A, b) -> SubproblemSolution:
+        K, M, L = self.K, self.M, self.L
+        t0 = time.perf_counter()
+        solver = clarabel.DefaultSolver(self.P_triu, self.q, A, b, self.cones, self.settings)
+        t1 = time.perf_counter()
+        sol = solver.solve()
+        t2 = time.perf_counter()
+        status = str(sol.status)
+        z = np.asarray(sol.x)
+        solved = status in ("Solved", "AlmostSolved")
+        obj = self.objective(z) if solved else float("nan")
+        return SubproblemSolution(
+            status=status, solved=solved,
+            x=z[L.x:L.u].reshape(K + 1, 5), u=z[L.u:L.tau].reshape(K, 2), tau=z[L.tau:L.eta],
+            eta=z[L.eta:L.nup].reshape(K, M), nu=(z[L.nup:L.num] - z[L.num:L.tp]).reshape(K, 5),
+            objective=obj, z=z, solve_time_s=t2 - t1, setup_time_s=t1 - t0, iterations=int(sol.iterations),
+        )

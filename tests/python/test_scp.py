@@ -1,0 +1,191 @@
+"""SCP refinement: the assembled subproblem equals the same subproblem in
+CVXPY; JAX Jacobians and risk gradients match finite differences; accepted
+steps never increase the penalised cost; the result follows the true
+dynamics, respects the control bounds and the SDF constraint; w_risk > 0
+lowers the CVaR of a risky start; Ipopt solves the same problem."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import riskplan
+from riskplan.dynamics import load_conformal, load_model
+from riskplan.planning import edge_jax as ej
+from riskplan.planning import plan_aorrt
+from riskplan.refine import ScpOptions, refine_scp
+from riskplan.refine.linearize import edge_functions
+from riskplan.refine.scp import ScpProblem
+
+cp = pytest.importorskip("cvxpy")
+
+
+def _small():
+    return riskplan.scenario_from_dict({
+        "name": "small", "workspace": [4.0, 3.0], "robot": {"radius": 0.2},
+        "start": [0.5, 1.5, 0.0, 0.0, 0.0], "goal": [3.3, 1.5, 0.0, 0.0, 0.0], "goal_tolerance": {"position": 0.25},
+        "obstacles": [{"circle": {"center": [1.9, 1.85], "radius": 0.3}, "sigma": 0.25},
+                      {"polygon": [[1.6, 0.3], [2.2, 0.3], [2.2, 0.8], [1.6, 0.8]], "sigma": 0.05}],
+    })
+
+
+@pytest.fixture(scope="module")
+def small():
+    return _small()
+
+
+@pytest.fixture(scope="module")
+def initial(small):
+    p = plan_aorrt(small, max_iterations=3000, time_limit=60.0, seed=4, risk_weight=0.0)
+    assert p.has_solution
+    return p
+
+
+@pytest.fixture(scope="module")
+def refined(small, initial):
+    return refine_scp(small, initial.states, initial.controls, initial.substeps,
+                      options=ScpOptions(progress=False, max_iterations=80))
+
+
+def test_jacobians_match_finite_differences(small, initial):
+    model, W = load_model(), np.asarray(load_conformal().grid)
+    fns = edge_functions(model, small, ej.TrackingGains(), int(initial.substeps.max()), 50.0)
+    n = np.asarray(initial.substeps)
+    x, u = np.array(initial.states), np.array(initial.controls)
+    lin = fns.linearize(x, u, n, W)
+    k, h = min(2, len(n) - 1), 1e-6
+    for j in range(5):
+        dx = np.zeros(5); dx[j] = h
+        xp, xm = x.copy(), x.copy(); xp[k] += dx; xm[k] -= dx
+        fp, fm = fns.evaluate(xp, u, n, W), fns.evaluate(xm, u, n, W)
+        np.testing.assert_allclose((fp.f[k] - fm.f[k]) / (2 * h), lin.A[k][:, j], atol=1e-6)
+        np.testing.assert_allclose((fp.R[k] - fm.R[k]) / (2 * h), lin.gs[k][:, j], atol=1e-5)
+    for j in range(2):
+        du = np.zeros(2); du[j] = h
+        up, um = u.copy(), u.copy(); up[k] += du; um[k] -= du
+        fp, fm = fns.evaluate(x, up, n, W), fns.evaluate(x, um, n, W)
+        np.testing.assert_allclose((fp.f[k] - fm.f[k]) / (2 * h), lin.B[k][:, j], atol=1e-6)
+        np.testing.assert_allclose((fp.R[k] - fm.R[k]) / (2 * h), lin.gu[k][:, j], atol=1e-5)
+    for j in range(2):
+        d = np.zeros(5); d[j] = h
+        xp, xm = x.copy(), x.copy(); xp[k] += d; xm[k] -= d
+        np.testing.assert_allclose((fns.evaluate(xp, u, n, W).h[k] - fns.evaluate(xm, u, n, W).h[k]) / (2 * h),
+                                   lin.dh[k][j], atol=1e-6)
+
+
+def test_risk_aggregate_is_logsumexp_of_tracked_riskmap(small, initial):
+    """R_{k,m} = (1/beta) log sum_i exp(beta RiskMap(x_i)) over the tracked substeps (eq. 6), checked in C++."""
+    from riskplan import _core
+    from riskplan.planning import build_problem
+    beta, W = 50.0, np.asarray(load_conformal().grid)
+    fns = edge_functions(load_model(), small, ej.TrackingGains(), int(initial.substeps.max()), beta)
+    ev = _core.EdgeEvaluator(build_problem(small))
+    R = fns.evaluate(np.array(initial.states), np.array(initial.controls), np.asarray(initial.substeps), W).R
+    for k in range(min(4, len(initial.controls))):
+        n = int(initial.substeps[k])
+        ok, ref = ev.reference(initial.states[k], initial.controls[k], n)
+        tracked = ev.track(ref, initial.controls[k], keep_states=True).tracked.reshape(len(W), n + 1, 5)
+        for m in range(len(W)):
+            r = small.risk_map(tracked[m, 1:, :2])
+            assert R[k, m] == pytest.approx(np.log(np.sum(np.exp(beta * r))) / beta, abs=1e-9)
+
+
+def _cvxpy_solve(prob: ScpProblem, lin, xbar, ubar, goal, eta):
+    """The subproblem of the paper written independently in CVXPY (same data)."""
+    o, K, M = prob.options, prob.K, prob.M
+    x = cp.Variable((K + 1, 5)); u = cp.Variable((K, 2)); tau = cp.Variable(K); e = cp.Variable((K, M), nonneg=True)
+    nup = cp.Variable((K, 5), nonneg=True); num = cp.Variable((K, 5), nonneg=True)
+    tp = cp.Variable(5, nonneg=True); tm = cp.Variable(5, nonneg=True); sig = cp.Variable(K + 1, nonneg=True)
+    dt = prob.durations
+    effort = cp.sum(cp.multiply(o.effort_weight_v * dt, cp.square(u[:, 0])) +
+                    cp.multiply(o.effort_weight_omega * dt, cp.square(u[:, 1])))
+    obj = (o.w_u * effort + o.w_risk * cp.sum(tau + cp.sum(e, axis=1) / (o.alpha * M)) + o.w_term * cp.sum(tp + tm)
+           + o.w_nu * cp.sum(nup + num) + o.w_sdf * cp.sum(sig) + o.w_arc * cp.sum_squares(x[1:, :2] - x[:-1, :2]))
+    cons = [x[0] == np.asarray(prob.scenario.start), x[K] == goal + tp - tm]
+    for k in range(K):
+        d = lin.f[k] - lin.A[k] @ xbar[k] - lin.B[k] @ ubar[k]
+        cons.append(x[k + 1] == d + lin.A[k] @ x[k] + lin.B[k] @ u[k] + nup[k] - num[k])
+        Rt = lin.R[k] - lin.gs[k] @ xbar[k] - lin.gu[k] @ ubar[k]
+        cons.append(e[k] >= Rt + lin.gs[k] @ x[k] + lin.gu[k] @ u[k] - tau[k])
+    for k in range(K + 1):
+        cons.append(lin.dh[k] @ x[k, :2] >= o.d_safe - lin.h[k] + lin.dh[k] @ xbar[k, :2] - sig[k])
+    cons += [u >= prob.u_min, u <= prob.u_max, x[:, :2] >= prob.sub.pos_lo, x[:, :2] <= prob.sub.pos_hi,
+             cp.abs(x - xbar) <= eta * np.asarray(o.trust_x), cp.abs(u - ubar) <= eta * np.asarray(o.trust_u)]
+    pr = cp.Problem(cp.Minimize(obj), cons)
+    pr.solve(solver=cp.CLARABEL)
+    return pr.value, x.value, u.value
+
+
+def test_subproblem_matches_cvxpy_over_several_iterations(small, initial):
+    o = ScpOptions(progress=False)
+    prob = ScpProblem(small, load_model(), load_conformal(), initial.substeps, o)
+    xbar, ubar = np.array(initial.states), np.array(initial.controls)
+    goal = prob.goal_for(xbar[-1])
+    eta = 0.5
+    for it in range(3):
+        lin = prob.fns.linearize(xbar, ubar, prob.n, prob.W)
+        A, b = prob.sub.assemble(lin, xbar, ubar, np.asarray(small.start), goal, eta)
+        ours = prob.sub.solve(A, b)
+        val, xc, uc = _cvxpy_solve(prob, lin, xbar, ubar, goal, eta)
+        assert ours.solved
+        assert ours.objective == pytest.approx(val, rel=1e-5, abs=1e-6)
+        np.testing.assert_allclose(ours.u, uc, atol=2e-3)
+        xbar, ubar = ours.x, ours.u  # next iterate of a real run
+
+
+def test_accepted_steps_never_increase_the_penalised_cost(refined):
+    costs = [e.cost for e in refined.log]
+    assert all(b <= a + 1e-9 for a, b in zip([refined.initial_cost] + costs, costs))
+    assert any(e.accepted for e in refined.log)
+    assert refined.cost < refined.initial_cost
+
+
+def test_result_follows_true_dynamics_bounds_and_sdf(small, refined):
+    assert refined.status == "converged", [(e.iteration, e.cost, e.trust) for e in refined.log[-5:]]
+    assert refined.max_defect <= 1e-6                   # per-edge defect of the optimised knots
+    assert refined.metrics["resim_deviation"] <= 1e-4   # drift of the re-simulated chain from them
+    u = refined.controls
+    assert np.all(u[:, 0] >= -0.2 - 1e-9) and np.all(u[:, 0] <= 0.5 + 1e-9)
+    assert np.all(u[:, 1] >= -1.0 - 1e-9) and np.all(u[:, 1] <= 1.0 + 1e-9)
+    d = small.sdf(refined.states[:, :2])
+    assert np.all(d >= refined.options["d_safe"] - 1e-4)
+    assert small.is_valid(refined.dense[:, 1:3]).all()
+
+
+def test_risk_weight_lowers_cvar_of_a_risky_start(small, initial):
+    o0 = ScpOptions(progress=False, w_risk=0.0, max_iterations=25)
+    o1 = ScpOptions(progress=False, w_risk=20.0, max_iterations=25)
+    r0 = refine_scp(small, initial.states, initial.controls, initial.substeps, options=o0)
+    r1 = refine_scp(small, initial.states, initial.controls, initial.substeps, options=o1)
+    prob = ScpProblem(small, load_model(), load_conformal(), initial.substeps, o1)
+    start_cvar = np.sum(prob.cvar(prob.fns.evaluate(np.array(initial.states), np.array(initial.controls), prob.n,
+                                                    prob.W).R))
+    assert r1.metrics["riskmap_cvar_sum"] < start_cvar
+    assert r1.metrics["riskmap_cvar_sum"] < r0.metrics["riskmap_cvar_sum"]
+
+
+def test_solver_failure_is_a_status_not_a_crash(small, initial, monkeypatch):
+    from riskplan.refine import subproblem
+    real = subproblem.ConvexSubproblem.solve
+
+    def failing(self, A, b):
+        sol = real(self, A, b)
+        return subproblem.SubproblemSolution(**{**sol.__dict__, "status": "NumericalError", "solved": False})
+
+    monkeypatch.setattr(subproblem.ConvexSubproblem, "solve", failing)
+    r = refine_scp(small, initial.states, initial.controls, initial.substeps, options=ScpOptions(progress=False))
+    assert r.status == "solver_NumericalError" and not r.converged
+    np.testing.assert_allclose(r.controls, initial.controls)  # the last accepted iterate: the start
+
+
+def test_ipopt_solves_the_same_problem(small, initial, refined):
+    from riskplan.refine.ipopt_ref import refine_ipopt
+    r = refine_ipopt(small, initial.states, initial.controls, initial.substeps, options=ScpOptions(progress=False),
+                     max_iter=200)
+    # Ipopt with its quasi-Newton Hessian is slow to certify this problem: within
+    # 200 iterations it may stop at the cap; its point must still be close to
+    # feasible and as good as SCP's.
+    assert r.status in ("converged", "feasible_max_iterations") or r.status.startswith("ipopt_Maximum"), r.status
+    assert r.max_defect <= 1e-4
+    # a local optimum of the same objective, near SCP's (the benchmark reports the gap)
+    assert r.cost == pytest.approx(refined.cost, rel=0.05)
