@@ -136,8 +136,13 @@ class ScpProblem:
 
 def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | None = None,
                conformal: ConformalSet | None = None, options: ScpOptions | None = None,
-               callback=None) -> ScpResult:
-    """Refine an AO-RRT trajectory: states (K+1, 5), controls (K, 2), substeps (K,)."""
+               callback=None, subproblem=None) -> ScpResult:
+    """Refine an AO-RRT trajectory: states (K+1, 5), controls (K, 2), substeps (K,).
+
+    ``callback(ScpIteration)`` is called after every iteration. ``subproblem``
+    (for benchmarks) replaces the built-in Clarabel assembly: a callable
+    ``(problem, lin, xbar, ubar, goal, eta) -> SubproblemSolution``.
+    """
     t_start = time.perf_counter()
     options = options or ScpOptions()
     model = model if model is not None else load_model()
@@ -167,13 +172,17 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
         if lin is None:
             lin = prob.fns.linearize(xbar, ubar, prob.n, prob.W)
         t1 = time.perf_counter()
-        A, b = prob.sub.assemble(lin, xbar, ubar, x_start, goal, eta)
-        t2 = time.perf_counter()
-        sol = prob.sub.solve(A, b)
+        if subproblem is None:
+            A, b = prob.sub.assemble(lin, xbar, ubar, x_start, goal, eta)
+            t2 = time.perf_counter()
+            sol = prob.sub.solve(A, b)
+        else:  # an external modelling layer: its own time (setup_time_s) counts as assembly
+            sol = subproblem(prob, lin, xbar, ubar, goal, eta)
+            t2 = t1 + sol.setup_time_s
         totals["jacobian_s"] += t1 - t0
         totals["assembly_s"] += t2 - t1
         totals["solve_s"] += sol.solve_time_s
-        totals["setup_s"] += sol.setup_time_s
+        totals["setup_s"] += sol.setup_time_s if subproblem is None else 0.0
         if not sol.solved:
             status = f"solver_{sol.status}"
             log.append(ScpIteration(it, J_bar, float("nan"), float("nan"), float("nan"), False, parts_bar["risk"],
