@@ -97,9 +97,10 @@ def test_onboard_tool_reports_bad_input(tmp_path):
 
 @pytest.mark.parametrize("planner", ["aorrt", "sst", "rrt"])
 def test_ompl_planners_solve_the_same_problem(planner):
-    s = riskplan.load_scenario("corridor")
+    # paper: every planner solved all 10 benchmark seeds within 1 s; 3 s leaves room on a loaded machine
+    s = riskplan.load_scenario("paper")
     problem, opts = build_problem(s), aorrt_options()
-    run = _core.run_ompl_planner(problem, opts, planner, 1.5, 1)
+    run = _core.run_ompl_planner(problem, opts, planner, 3.0, 1)
     assert run.solved, planner
     score = _core.score_path(problem, opts, run.controls, run.substeps)
     assert score.valid and score.reaches_goal

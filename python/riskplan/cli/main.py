@@ -13,13 +13,14 @@ from riskplan.errors import RiskplanError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from riskplan.cli import dynamics_cmds, plan_cmds, scenario_cmds
+    from riskplan.cli import dynamics_cmds, perceive_cmds, plan_cmds, scenario_cmds
 
     parser = argparse.ArgumentParser(prog="riskplan", description="Risk-aware kinodynamic planning for rovers.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     scenario_cmds.register(sub)
     dynamics_cmds.register(sub)
     plan_cmds.register(sub)
+    perceive_cmds.register(sub)
     return parser
 
 

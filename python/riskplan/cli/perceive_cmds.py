@@ -1,0 +1,102 @@
+"""`riskplan perceive CLOUD --out scenario.yaml` and
+`riskplan perceive simulate SCENARIO --out cloud.ply`."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from riskplan.cli.output import writable_file
+from riskplan.errors import RiskplanError
+
+
+def register(sub) -> None:
+    p = sub.add_parser("perceive", help="point cloud -> obstacles with sigma -> scenario; or 'perceive simulate'")
+    p.add_argument("cloud", help="point cloud (.ply, .npy, .xyz; N x 3 metres, z up), or 'simulate'")
+    p.add_argument("scenario", nargs="?", help="with 'simulate': the scenario to simulate a cloud of")
+    p.add_argument("--out", required=True, help="scenario YAML to write (or the cloud, with 'simulate')")
+    p.add_argument("--origin", type=float, nargs=3, action="append", metavar=("X", "Y", "Z"),
+                   help="sensor origin (m); repeat for merged captures (default: the scenario's start, 0.6 m up; "
+                        "for perceive: 0 0 0.6)")
+    p.add_argument("--start", type=float, nargs="+", help="start x y [theta] (default: the first origin)")
+    p.add_argument("--goal", type=float, nargs="+", help="goal x y [theta] (required unless simulating)")
+    p.add_argument("--name", default="perceived")
+    p.add_argument("--figure", help="top view of the cloud and the recovered obstacles (png)")
+    p.add_argument("--truth", help="scenario with the true obstacles, drawn in the figure")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--ascii", action="store_true", help="with 'simulate': write an ASCII PLY")
+    p.add_argument("--resolution", type=float, default=0.25, help="with 'simulate': ray spacing (degrees); default 0.25")
+    p.set_defaults(run=_run)
+
+
+def _state(v, what):
+    if v is None:
+        return None
+    if len(v) not in (2, 3):
+        raise RiskplanError(f"--{what}: expected x y [theta], got {len(v)} numbers")
+    return [v[0], v[1], v[2] if len(v) == 3 else 0.0, 0.0, 0.0]
+
+
+def _run(args) -> int:
+    if args.cloud == "simulate":
+        return _simulate(args)
+    if args.scenario is not None:
+        raise RiskplanError(f"unexpected argument {args.scenario!r} (only 'perceive simulate' takes a scenario)")
+    import yaml
+
+    from riskplan.perception import perceive, read_cloud
+    from riskplan.perception.pipeline import to_scenario_dict
+    from riskplan.scenario import load_scenario, scenario_from_dict
+
+    origins = np.array(args.origin if args.origin else [[0.0, 0.0, 0.6]])
+    pts, dropped = read_cloud(args.cloud)
+    if dropped:
+        print(f"note: dropped {dropped} non-finite points", file=sys.stderr)
+    result = perceive(pts, origins, dropped_nonfinite=dropped)
+    if result.voxel_m:
+        print(f"note: {result.n_input} points voxel-downsampled to {result.n_used} ({result.voxel_m:.3g} m voxels)",
+              file=sys.stderr)
+    start = _state(args.start, "start") or [origins[0, 0], origins[0, 1], 0.0, 0.0, 0.0]
+    goal = _state(args.goal, "goal")
+    if goal is None:
+        raise RiskplanError("--goal x y [theta] is required")
+    doc = to_scenario_dict(result, args.name, start, goal)
+    out = writable_file(args.out)
+    scenario_from_dict(doc, source=str(out))  # the written file must load as is
+    out.write_text(yaml.safe_dump(doc, sort_keys=False))
+    print(f"{len(result.obstacles)} obstacles from {result.n_used} points ({result.n_obstacle_points} above ground)")
+    for i, o in enumerate(result.obstacles):
+        f = o.footprint
+        print(f"  [{i}] {f.kind:7s} centre ({f.center[0]:.2f}, {f.center[1]:.2f}) m, size {f.radius:.2f} m, "
+              f"sigma {o.sigma:.3f} m (range {o.range_m:.1f} m, coverage {o.coverage:.2f})")
+    print(f"wrote {out}")
+    if args.figure:
+        from riskplan.viz.perception_plot import save_perception_figure
+        truth = load_scenario(args.truth) if args.truth else None
+        print(f"wrote {save_perception_figure(pts, result, writable_file(args.figure, '--figure'), truth, origins)}")
+    return 0
+
+
+def _simulate(args) -> int:
+    from riskplan.perception import simulate_cloud, write_ply
+    from riskplan.scenario import load_scenario
+
+    if args.scenario is None:
+        raise RiskplanError("perceive simulate: give the scenario to simulate, e.g. 'riskplan perceive simulate paper'")
+    s = load_scenario(args.scenario)
+    origins = np.array(args.origin if args.origin else [[s.start[0], s.start[1], 0.6]])
+    if not args.resolution > 0:
+        raise RiskplanError(f"--resolution must be > 0, got {args.resolution}")
+    from riskplan.perception import StereoSensor
+    sensor = StereoSensor(azimuth_step_deg=args.resolution, elevation_step_deg=args.resolution)
+    pts = simulate_cloud(s, sensor, seed=args.seed, origins=origins)
+    out = writable_file(args.out)
+    if out.suffix.lower() == ".npy":
+        np.save(out, pts)
+    elif out.suffix.lower() == ".ply":
+        write_ply(out, pts, binary=not args.ascii)
+    else:
+        np.savetxt(out, pts, fmt="%.5f")
+    print(f"wrote {out}: {len(pts)} points from {len(origins)} origin(s)")
+    return 0

@@ -1,0 +1,154 @@
+"""The perception pipeline: cloud -> ground plane -> obstacle points ->
+clusters -> footprints -> sigma -> a scenario in the foundation's format.
+
+Large clouds are voxel-downsampled first (documented): above ``max_points``
+points, one point per ``voxel_m`` cube is kept (the first in each), the voxel
+growing by 1.5x until the cloud fits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from riskplan.perception.cloud_io import CloudError
+from riskplan.perception.footprints import Footprint, cluster_points, fit_footprint
+from riskplan.perception.ground import GroundPlane, fit_ground
+from riskplan.perception.uncertainty import SigmaRule
+
+
+@dataclass(frozen=True)
+class PerceptionOptions:
+    ground_inlier_m: float = 0.04      # RANSAC inlier band (m)
+    max_tilt_deg: float = 15.0         # steepest slope still called ground
+    ransac_iterations: int = 200
+    min_height_m: float = 0.08         # obstacle points: at least this high above the ground (m)
+    max_height_m: float = 2.5          # and below this (overhangs, sky noise dropped)
+    cluster_eps_m: float = 0.15        # DBSCAN neighbourhood (m)
+    cluster_min_points: int = 15
+    min_cluster_points: int = 40       # smaller clusters are noise, not obstacles
+    circle_tol: float = 0.7            # circle when its RMS misfit <= this times the polygon's
+    max_vertices: int = 10
+    min_edge_m: float = 0.05
+    max_points: int = 2_000_000        # voxel-downsample above this
+    voxel_m: float = 0.02
+    sigma_rule: SigmaRule = field(default_factory=SigmaRule)
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class PerceivedObstacle:
+    footprint: Footprint
+    sigma: float
+    range_m: float
+    density: float
+    coverage: float
+
+    def to_dict(self) -> dict:
+        f = self.footprint
+        if f.kind == "circle":
+            return {"circle": {"center": [round(float(c), 4) for c in f.center], "radius": round(f.radius, 4)},
+                    "sigma": round(self.sigma, 4)}
+        return {"polygon": [[round(float(a), 4), round(float(b), 4)] for a, b in f.vertices],
+                "sigma": round(self.sigma, 4)}
+
+
+@dataclass(frozen=True)
+class PerceptionResult:
+    obstacles: tuple
+    ground: GroundPlane
+    n_input: int
+    n_used: int
+    n_dropped_nonfinite: int
+    n_obstacle_points: int
+    voxel_m: float               # 0 when no downsampling was needed
+    extent: np.ndarray           # (2, 2): xy min, xy max of the cloud (m)
+
+
+def voxel_downsample(pts: np.ndarray, max_points: int, voxel: float):
+    """(points, voxel size used, 0 if none)."""
+    if len(pts) <= max_points:
+        return pts, 0.0
+    lo = pts.min(axis=0)
+
+    def thin(v):
+        k = np.floor((pts - lo) / v).astype(np.int64)
+        span = k.max(axis=0) + 1
+        key = (k[:, 0] * span[1] + k[:, 1]) * span[2] + k[:, 2]  # one int64 key per voxel: a 1-D unique
+        _, first = np.unique(key, return_index=True)
+        return np.sort(first)
+
+    v = voxel
+    if max_points <= 0:  # one fixed voxel size
+        return pts[thin(v)], v
+    while True:
+        first = thin(v)
+        if len(first) <= max_points:
+            return pts[first], v
+        v *= 1.5
+
+
+def perceive(points: np.ndarray, origin, options: PerceptionOptions = PerceptionOptions(),
+             dropped_nonfinite: int = 0) -> PerceptionResult:
+    """Obstacles with sigma from a cloud (N, 3) seen from sensor `origin`: (3,) or, for merged
+    captures, (k, 3) origins in metres (the range of an obstacle is to its nearest origin)."""
+    pts = np.asarray(points, dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
+        raise CloudError(f"cloud: expected a non-empty N x 3 array, got shape {pts.shape}")
+    n_input = len(pts)
+    pts, voxel = voxel_downsample(pts, options.max_points, options.voxel_m)
+    ground = fit_ground(pts, options.ground_inlier_m, options.max_tilt_deg, options.ransac_iterations, options.seed)
+    if ground is None:
+        raise CloudError("cloud: no ground plane found (no roughly horizontal surface within "
+                         f"{options.max_tilt_deg:g} degrees)")
+    h = ground.height(pts)
+    obst = pts[(h > options.min_height_m) & (h < options.max_height_m)]
+    # thin to one point per 2 cm voxel before clustering: near-range returns are
+    # very dense, and DBSCAN's cost grows with neighbours per point
+    obst, _ = voxel_downsample(obst, 0, 0.02) if len(obst) else (obst, 0.0)
+    labels = cluster_points(obst[:, :2], options.cluster_eps_m, options.cluster_min_points)
+    origins = np.atleast_2d(np.asarray(origin, dtype=float))
+    if origins.shape[1] != 3:
+        raise CloudError(f"sensor origin: expected x, y, z (m), got {origins.shape[1]} values")
+    rule = options.sigma_rule
+    found = []
+    for lab in sorted(set(labels.tolist()) - {-1}):
+        cpts = obst[labels == lab]
+        if len(cpts) < options.min_cluster_points:
+            continue
+        fp = fit_footprint(cpts, options.circle_tol, options.max_vertices, options.min_edge_m)
+        if fp is None:
+            continue
+        area = np.pi * fp.radius ** 2 if fp.kind == "circle" else _area(fp.vertices)
+        density = len(cpts) / max(area, 1e-4)
+        rng_m = float(np.min(np.linalg.norm(origins[:, :2] - fp.center, axis=1)))
+        cov = rule.coverage(cpts[:, :2], fp.center)
+        sigma = rule.sigma(rng_m, density, fp.fit_residual, cov, fp.radius)
+        found.append(PerceivedObstacle(fp, sigma, rng_m, float(density), cov))
+    return PerceptionResult(tuple(found), ground, n_input, len(pts), dropped_nonfinite, len(obst), voxel,
+                            np.array([pts[:, :2].min(axis=0), pts[:, :2].max(axis=0)]))
+
+
+def _area(v):
+    return 0.5 * abs(float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])))
+
+
+def to_scenario_dict(result: PerceptionResult, name: str, start, goal, robot_radius: float = 0.2,
+                     workspace=None, goal_tolerance: float = 0.25) -> dict:
+    """A scenario in the foundation's format. The workspace defaults to the cloud's xy extent from (0, 0)."""
+    if workspace is None:
+        hi = result.extent[1]
+        workspace = [round(float(max(hi[0], start[0] + robot_radius, goal[0] + robot_radius)), 3),
+                     round(float(max(hi[1], start[1] + robot_radius, goal[1] + robot_radius)), 3)]
+    return {
+        "name": name,
+        "description": f"perceived from a point cloud: {len(result.obstacles)} obstacles, {result.n_used} points"
+                       + (f" (voxel {result.voxel_m:.3g} m)" if result.voxel_m else ""),
+        "workspace": list(workspace),
+        "robot": {"radius": robot_radius},
+        "start": [float(v) for v in start],
+        "goal": [float(v) for v in goal],
+        "goal_tolerance": {"position": goal_tolerance},
+        "obstacles": [o.to_dict() for o in result.obstacles],
+    }

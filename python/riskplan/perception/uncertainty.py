@@ -1,0 +1,42 @@
+"""Allocating each obstacle's boundary uncertainty sigma_i from what the data
+says about its boundary. A documented rule, monotone (non-decreasing) in
+each factor:
+
+    sigma = sqrt( sigma_floor^2
+                  + (k_range  * range^2)^2            stereo depth error grows with range^2
+                  + (k_density / sqrt(density))^2     sparse returns locate the edge poorly
+                  + (k_fit * fit_residual)^2          points scattered about the fitted footprint
+                  + (k_visibility * (1 - coverage) * size)^2 )   unseen sides of the obstacle
+
+range: distance from the sensor to the footprint centre (m); density: points
+per m^2 of footprint area; fit_residual: RMS distance of the points to the
+footprint boundary (m); coverage: the fraction of 16 bearing sectors around
+the footprint centre that contain points (a stereo camera sees one side);
+size: the footprint's circumradius (m). Defaults in :class:`SigmaRule`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SigmaRule:
+    sigma_floor: float = 0.02   # m
+    k_range: float = 0.004      # 1/m
+    k_density: float = 0.5      # m * sqrt(points/m^2) ... so k/sqrt(density) is in m
+    k_fit: float = 1.0          # -
+    k_visibility: float = 0.5   # -
+    sectors: int = 16
+
+    def sigma(self, range_m: float, density: float, fit_residual: float, coverage: float, size: float) -> float:
+        terms = [self.sigma_floor, self.k_range * range_m ** 2, self.k_density / np.sqrt(max(density, 1e-9)),
+                 self.k_fit * fit_residual, self.k_visibility * (1.0 - np.clip(coverage, 0.0, 1.0)) * size]
+        return float(np.sqrt(np.sum(np.square(terms))))
+
+    def coverage(self, xy: np.ndarray, center: np.ndarray) -> float:
+        ang = np.arctan2(xy[:, 1] - center[1], xy[:, 0] - center[0])
+        bins = np.floor((ang + np.pi) / (2 * np.pi) * self.sectors).astype(int) % self.sectors
+        return len(np.unique(bins)) / self.sectors

@@ -1,0 +1,49 @@
+"""The cloud seen from above, the recovered obstacles with their sigma bands,
+and the true obstacles when known."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from riskplan.scenario.model import CircleObstacle, PolygonObstacle  # noqa: E402
+from riskplan.viz.risk_plot import _outline  # noqa: E402
+
+
+def save_perception_figure(points, result, out, truth=None, origins=None, max_points: int = 200_000) -> Path:
+    pts = np.asarray(points)
+    if len(pts) > max_points:
+        pts = pts[np.random.default_rng(0).choice(len(pts), max_points, replace=False)]
+    h = result.ground.height(pts)
+    fig, ax = plt.subplots(figsize=(9, 7))
+    sc = ax.scatter(pts[:, 0], pts[:, 1], c=np.clip(h, -0.05, 0.6), s=0.3, cmap="viridis", rasterized=True)
+    fig.colorbar(sc, ax=ax, label="height above the fitted ground (m)", fraction=0.035)
+    for o in result.obstacles:
+        f = o.footprint
+        ob = CircleObstacle(f.center, f.radius, o.sigma) if f.kind == "circle" else PolygonObstacle(f.vertices, o.sigma)
+        for off, style in ((o.sigma, dict(color="tab:red", ls="--", lw=0.8)), (0.0, dict(color="tab:red", lw=1.6)),
+                           (-o.sigma, dict(color="tab:red", ls=":", lw=0.8))):
+            line = _outline(ob, off)
+            ax.plot(line[:, 0], line[:, 1], **style)
+        ax.text(f.center[0], f.center[1], f"σ={o.sigma:.2f}", fontsize=7, color="k", ha="center")
+    if truth is not None:
+        for t in truth.obstacles:
+            line = _outline(t, 0.0)
+            ax.plot(line[:, 0], line[:, 1], color="w", lw=1.0, alpha=0.9)
+    if origins is not None:
+        o = np.atleast_2d(origins)
+        ax.plot(o[:, 0], o[:, 1], "k^", ms=8, label="sensor")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(f"{len(result.obstacles)} obstacles (red: footprint and ±σ)" + (", white: truth" if truth else ""))
+    fig.tight_layout()
+    out = Path(out)
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out

@@ -1,0 +1,213 @@
+"""Perception: obstacles recovered from generated clouds, no phantoms from
+ground noise, sigma growing with range and noise, cloud -> scenario -> plan,
+and bad clouds.
+
+Documented recovery bounds, from two captures (at start and goal): every true
+obstacle is found; each within 0.3 m (centre) and IoU >= 0.25 (partly
+occluded polygons in clutter are the worst case); per scene the median centre
+error is <= 0.12 m (walls seen end-on are biased about 0.11 m) and the median footprint IoU >= 0.7."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import riskplan
+from riskplan.perception import CloudError, StereoSensor, perceive, read_cloud, simulate_cloud, write_ply
+from riskplan.perception.pipeline import PerceptionOptions, to_scenario_dict
+from riskplan.perception.uncertainty import SigmaRule
+from riskplan.scenario.model import CircleObstacle
+
+CENTRE_TOL_M, CENTRE_MEDIAN_M = 0.3, 0.12
+IOU_MIN, IOU_MEDIAN = 0.25, 0.7
+
+
+def _mask(obstacle, X, Y):
+    pts = np.stack([X.ravel(), Y.ravel()], axis=1)
+    d = riskplan.scenario_from_dict({
+        "name": "one", "workspace": [100.0, 100.0], "robot": {"radius": 0.01}, "start": [99.0, 99.0, 0, 0, 0],
+        "goal": [98.0, 99.0, 0, 0, 0], "goal_tolerance": {"position": 0.1}, "obstacles": [obstacle]}).sdf(pts)
+    return (d + 0.01 <= 0).reshape(X.shape)
+
+
+def _iou(a, b, center):
+    g = np.arange(-1.2, 1.2, 0.01)
+    X, Y = np.meshgrid(center[0] + g, center[1] + g)
+    ma, mb = _mask(a, X, Y), _mask(b, X, Y)
+    return (ma & mb).sum() / max((ma | mb).sum(), 1)
+
+
+def _two_views(s):
+    return np.array([[s.start[0], s.start[1], 0.6], [s.goal[0], s.goal[1], 0.6]])
+
+
+@pytest.mark.parametrize("name", ["paper", "corridor", "boulders"])
+def test_every_obstacle_recovered_without_phantoms(name):
+    s = riskplan.load_scenario(name)
+    origins = _two_views(s)
+    res = perceive(simulate_cloud(s, seed=1, origins=origins), origins)
+    found = list(res.obstacles)
+    assert len(found) == len(s.obstacles), [o.footprint.center for o in found]
+    errors, ious = [], []
+    for t in s.obstacles:
+        c = t.center if isinstance(t, CircleObstacle) else np.mean(t.vertices, axis=0)
+        k = int(np.argmin([np.linalg.norm(o.footprint.center - c) for o in found]))
+        o = found.pop(k)
+        errors.append(np.linalg.norm(o.footprint.center - c))
+        ious.append(_iou(t.to_dict(), o.to_dict(), c))
+    assert max(errors) <= CENTRE_TOL_M and min(ious) >= IOU_MIN, (errors, ious)
+    assert np.median(errors) <= CENTRE_MEDIAN_M and np.median(ious) >= IOU_MEDIAN, (errors, ious)
+
+
+def test_no_phantoms_from_rough_sloped_ground():
+    empty = riskplan.scenario_from_dict({
+        "name": "flat", "workspace": [8.0, 6.0], "robot": {"radius": 0.2}, "start": [1, 3, 0, 0, 0],
+        "goal": [7, 3, 0, 0, 0], "goal_tolerance": {"position": 0.2}, "obstacles": []})
+    sensor = StereoSensor(origin=(1.0, 3.0, 0.6), ground_slope=(0.08, 0.03), ground_roughness=0.015)
+    res = perceive(simulate_cloud(empty, sensor, seed=2), sensor.origin)
+    assert res.obstacles == ()
+    assert res.ground.normal[2] < np.cos(np.deg2rad(3.0))  # it did fit the slope (about 5 degrees)
+
+
+def _single(center, sensor, seed=3):
+    s = riskplan.scenario_from_dict({
+        "name": "one", "workspace": [20.0, 8.0], "robot": {"radius": 0.2}, "start": [0.5, 4, 0, 0, 0],
+        "goal": [19, 4, 0, 0, 0], "goal_tolerance": {"position": 0.2},
+        "obstacles": [{"circle": {"center": list(center), "radius": 0.35}, "sigma": 0.1}]})
+    res = perceive(simulate_cloud(s, sensor, seed=seed), sensor.origin)
+    assert len(res.obstacles) == 1
+    return res.obstacles[0].sigma
+
+
+def test_sigma_grows_with_range_and_noise():
+    sensor = StereoSensor(origin=(0.5, 4.0, 0.6), max_range=15.0)
+    near, mid, far = (_single((x, 4.0), sensor) for x in (2.5, 5.0, 8.0))
+    assert near < mid < far
+    noisy = StereoSensor(origin=(0.5, 4.0, 0.6), max_range=15.0, depth_noise=0.012)
+    assert _single((5.0, 4.0), noisy) > mid
+
+
+def test_sigma_rule_is_monotone_in_each_factor():
+    r = SigmaRule()
+    base = dict(range_m=3.0, density=2000.0, fit_residual=0.03, coverage=0.5, size=0.4)
+    s0 = r.sigma(**base)
+    for key, bigger in (("range_m", 6.0), ("fit_residual", 0.08), ("size", 0.8)):
+        assert r.sigma(**{**base, key: bigger}) > s0
+    for key, smaller in (("density", 500.0), ("coverage", 0.2)):
+        assert r.sigma(**{**base, key: smaller}) > s0
+
+
+def test_cloud_to_scenario_to_plan(tmp_path):
+    s = riskplan.load_scenario("paper")
+    origins = _two_views(s)
+    cloud = tmp_path / "c.ply"
+    write_ply(cloud, simulate_cloud(s, StereoSensor(azimuth_step_deg=0.5, elevation_step_deg=0.5), seed=4,
+                                    origins=origins))
+    out = tmp_path / "perceived.yaml"
+    proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "perceive", str(cloud), "--origin", "0.6", "3.0",
+                           "0.6", "--origin", "7.4", "3.0", "0.6", "--goal", "7.4", "3.0", "--out", str(out),
+                           "--figure", str(tmp_path / "p.png"), "--truth", "paper"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    perceived = riskplan.load_scenario(out)
+    assert len(perceived.obstacles) == len(s.obstacles)
+    from riskplan.planning import plan_aorrt
+    plan = plan_aorrt(perceived, time_limit=2.0, seed=1)
+    assert plan.has_solution
+    assert perceived.is_valid(plan.dense[:, 1:3]).all()
+    assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_simulate_cli_ascii_and_binary_ply_read_back(tmp_path):
+    for flag, name in (([], "b.ply"), (["--ascii"], "a.ply")):
+        f = tmp_path / name
+        proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "perceive", "simulate", "corridor", "--out",
+                               str(f), "--resolution", "1.0", *flag], capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr
+        pts, dropped = read_cloud(f)
+        assert pts.shape[1] == 3 and len(pts) > 2000 and dropped == 0
+    assert b"format ascii" in (tmp_path / "a.ply").read_bytes()[:200]
+
+
+# -- bad clouds ------------------------------------------------------------------------------
+def test_empty_cloud(tmp_path):
+    f = tmp_path / "e.npy"
+    np.save(f, np.zeros((0, 3)))
+    with pytest.raises(CloudError, match="empty"):
+        read_cloud(f)
+
+
+def test_nan_points_are_dropped_and_counted(tmp_path):
+    pts = simulate_cloud(riskplan.load_scenario("corridor"), StereoSensor(origin=(0.5, 2.0, 0.6)), seed=5)
+    pts[::50] = np.nan
+    f = tmp_path / "n.npy"
+    np.save(f, pts)
+    got, dropped = read_cloud(f)
+    assert dropped == len(pts[::50]) and np.isfinite(got).all()
+    np.save(f, np.full((10, 3), np.nan))
+    with pytest.raises(CloudError, match="all 10 points are non-finite"):
+        read_cloud(f)
+
+
+def test_wrong_columns(tmp_path):
+    f = tmp_path / "w.npy"
+    np.save(f, np.zeros((100, 2)))
+    with pytest.raises(CloudError, match=r"expected N x 3 points .* got shape \(100, 2\)"):
+        read_cloud(f)
+    x = tmp_path / "w.xyz"
+    x.write_text("1 2 3 4\n5 6 7 8\n")
+    with pytest.raises(CloudError, match="expected N x 3"):
+        read_cloud(x)
+
+
+def test_truncated_ply(tmp_path):
+    f = tmp_path / "t.ply"
+    write_ply(f, np.random.default_rng(0).uniform(size=(1000, 3)))
+    data = f.read_bytes()
+    f.write_bytes(data[: len(data) // 2])
+    with pytest.raises(CloudError, match="truncated or corrupt PLY|not a valid PLY"):
+        read_cloud(f)
+
+
+def test_ply_without_xyz(tmp_path):
+    from plyfile import PlyData, PlyElement
+    a = np.zeros(5, dtype=[("u", "f4"), ("v", "f4")])
+    f = tmp_path / "uv.ply"
+    PlyData([PlyElement.describe(a, "vertex")]).write(str(f))
+    with pytest.raises(CloudError, match="lack x, y, z"):
+        read_cloud(f)
+
+
+def test_cloud_without_ground_is_a_clear_error():
+    wall = np.column_stack([np.full(5000, 2.0), np.random.default_rng(1).uniform(0, 4, 5000),
+                            np.random.default_rng(2).uniform(0, 1, 5000)])
+    with pytest.raises(CloudError, match="no ground plane"):
+        perceive(wall, (0, 0, 0.6))
+
+
+def test_all_ground_gives_no_obstacles_and_cli_refuses_missing_goal(tmp_path):
+    g = np.random.default_rng(3)
+    ground = np.column_stack([g.uniform(0, 6, 50000), g.uniform(0, 4, 50000), g.normal(0, 0.005, 50000)])
+    assert perceive(ground, (0, 0, 0.6)).obstacles == ()
+    f = tmp_path / "g.npy"
+    np.save(f, ground)
+    proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "perceive", str(f), "--out",
+                           str(tmp_path / "s.yaml")], capture_output=True, text=True)
+    assert proc.returncode == 2 and "--goal" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_ten_million_points_are_voxel_downsampled():
+    g = np.random.default_rng(4)
+    n = 10_000_000
+    pts = np.empty((n, 3))
+    pts[:, 0] = g.uniform(0, 8, n)
+    pts[:, 1] = g.uniform(0, 6, n)
+    pts[:, 2] = g.normal(0, 0.005, n)
+    box = (pts[:, 0] > 3) & (pts[:, 0] < 3.5) & (pts[:, 1] > 2) & (pts[:, 1] < 2.5)
+    pts[box, 2] = g.uniform(0.1, 0.5, int(box.sum()))
+    res = perceive(pts, (0, 0, 0.6), PerceptionOptions())
+    assert res.voxel_m > 0 and res.n_used <= PerceptionOptions().max_points and res.n_input == n
+    assert len(res.obstacles) == 1
+    assert np.linalg.norm(res.obstacles[0].footprint.center - [3.25, 2.25]) < 0.1
