@@ -15,9 +15,14 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from timing import median_time  # noqa: E402
 
 import riskplan
 from riskplan import _core
@@ -50,13 +55,7 @@ def edge_throughput(repeats: int, n: int = 12):
     jax_edge(x0, u, W)[0].block_until_ready()
 
     def timed(fn, inner):
-        ts = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            for _ in range(inner):
-                fn()
-            ts.append((time.perf_counter() - t0) / inner)
-        return statistics.median(ts)
+        return median_time(fn, repeats, inner)
 
     t_cpp = timed(lambda: (ev.reference(x0, u, n), ev.track(ref, u)), 200)
     t_jax = timed(lambda: jax_edge(x0, u, W)[0].block_until_ready(), 50)

@@ -6,9 +6,14 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+from timing import median_time  # noqa: E402
 
 from riskplan import _core
 from riskplan.dynamics import load_conformal, load_model
@@ -19,14 +24,6 @@ from riskplan.dynamics.training import TrainOptions, train
 from riskplan.jax_config import jax
 
 
-def median_time(fn, repeats, inner=1):
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(inner):
-            fn()
-        ts.append((time.perf_counter() - t0) / inner)
-    return statistics.median(ts)
 
 
 def main():

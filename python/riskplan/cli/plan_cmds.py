@@ -3,10 +3,9 @@ table per stage, DIR/trajectory.json and DIR/plan.png."""
 
 from __future__ import annotations
 
-import os
 import sys
-from pathlib import Path
 
+from riskplan.cli.output import writable_dir
 from riskplan.errors import RiskplanError
 
 REFINERS = ("scp", "ipopt", "none")
@@ -28,17 +27,6 @@ def register(sub) -> None:
     p.set_defaults(run=_plan)
 
 
-def _out_dir(path) -> Path:
-    out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise RiskplanError(f"--out {out}: cannot create folder: {e.strerror}") from None
-    if not os.access(out, os.W_OK):
-        raise RiskplanError(f"--out {out}: folder is not writable")
-    return out
-
-
 def summary_table(stages: dict) -> str:
     head = f"{'stage':8s} {'status':12s} {'R_traj':>10s} {'effort':>8s} {'min clear (m)':>14s} {'CVaR (m s)':>10s} {'time (s)':>9s}"
     lines = [head, "-" * len(head)]
@@ -58,7 +46,7 @@ def _plan(args) -> int:
     from riskplan.scenario import load_scenario
     from riskplan.viz.plan_plot import save_plan_figure
 
-    out = _out_dir(args.out)
+    out = writable_dir(args.out)
     scenario = load_scenario(args.scenario)
     model, conformal = load_model(args.model), load_conformal(args.conformal)
     overrides = {k: v for k, v in (("risk_weight", args.risk_weight), ("alpha", args.alpha), ("seed", args.seed),

@@ -16,9 +16,9 @@ import time
 
 import numpy as np
 
-from riskplan.dynamics import ConformalSet, RoverModelFile, load_conformal, load_model
+from riskplan.dynamics import ConformalSet, RoverModelFile
 from riskplan.refine.options import ScpOptions
-from riskplan.refine.scp import ScpProblem, ScpResult, finish
+from riskplan.refine.scp import ScpProblem, ScpResult, finish, setup
 from riskplan.refine.subproblem import Layout
 
 
@@ -139,12 +139,8 @@ def refine_ipopt(scenario, states, controls, substeps, model: RoverModelFile | N
     import cyipopt
 
     t_start = time.perf_counter()
-    options = options or ScpOptions()
-    model = model if model is not None else load_model()
-    conformal = conformal if conformal is not None else load_conformal()
-    prob = ScpProblem(scenario, model, conformal, substeps, options)
-    x0 = np.array(states, dtype=float)
-    u0 = np.array(controls, dtype=float)
+    prob, model, x0, u0 = setup(scenario, states, controls, substeps, model, conformal, options)
+    options = prob.options
     goal = prob.goal_for(x0[-1])
     x_start = np.array(scenario.start, dtype=float)
     nlp = _Nlp(prob, goal, x_start)

@@ -134,6 +134,20 @@ class ScpProblem:
                    "terminal": term, "sdf_violation": sdf, "arc": arc}
 
 
+def setup(scenario, states, controls, substeps, model=None, conformal=None, options=None):
+    """(ScpProblem, model, states (K+1, 5), controls (K, 2)) with defaults and shape checks; shared by the refiners."""
+    options = options or ScpOptions()
+    model = model if model is not None else load_model()
+    conformal = conformal if conformal is not None else load_conformal()
+    prob = ScpProblem(scenario, model, conformal, substeps, options)
+    x = np.array(states, dtype=float)
+    u = np.array(controls, dtype=float)
+    if x.shape != (prob.K + 1, 5) or u.shape != (prob.K, 2):
+        raise ValueError(f"refine: expected states ({prob.K + 1}, 5) and controls ({prob.K}, 2) for "
+                         f"{prob.K} edges, got {x.shape} and {u.shape}")
+    return prob, model, x, u
+
+
 def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | None = None,
                conformal: ConformalSet | None = None, options: ScpOptions | None = None,
                callback=None, subproblem=None) -> ScpResult:
@@ -144,15 +158,8 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
     ``(problem, lin, xbar, ubar, goal, eta) -> SubproblemSolution``.
     """
     t_start = time.perf_counter()
-    options = options or ScpOptions()
-    model = model if model is not None else load_model()
-    conformal = conformal if conformal is not None else load_conformal()
-    prob = ScpProblem(scenario, model, conformal, substeps, options)
-    xbar = np.array(states, dtype=float)
-    ubar = np.array(controls, dtype=float)
-    if xbar.shape != (prob.K + 1, 5) or ubar.shape != (prob.K, 2):
-        raise ValueError(f"refine_scp: expected states ({prob.K + 1}, 5) and controls ({prob.K}, 2), "
-                         f"got {xbar.shape} and {ubar.shape}")
+    prob, model, xbar, ubar = setup(scenario, states, controls, substeps, model, conformal, options)
+    options = prob.options
     x_start = np.array(scenario.start, dtype=float)
     goal = prob.goal_for(xbar[-1])
     J_bar, parts_bar = prob.cost(xbar, ubar, goal)
