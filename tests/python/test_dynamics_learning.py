@@ -15,10 +15,10 @@ from riskplan.dynamics import load_conformal, load_model
 from riskplan.dynamics.conformal import calibrate, conformal_quantile, make_grid, min_calibration_size
 from riskplan.dynamics.logs import COLUMNS, LogError, read_log, write_log
 from riskplan.dynamics.model_file import parse_model
-from riskplan.dynamics.pipeline import build_default, calibrate_from_csv
+from riskplan.dynamics.pipeline import calibrate_from_csv
 from riskplan.dynamics.simulator import simulate_logs
 from riskplan.dynamics.targets import residual_targets
-from riskplan.dynamics.training import TrainOptions, model_errors
+from riskplan.dynamics.training import model_errors
 
 
 def _cli(*args):
@@ -182,15 +182,19 @@ def test_bad_logs_via_cli_have_no_traceback(small_log, tmp_path):
 
 # -- the pipeline ---------------------------------------------------------------------------
 def test_default_build_command_reproduces_end_to_end(tmp_path):
-    res = build_default(tmp_path, duration_s=60.0, seed=5,
-                        options=TrainOptions(seed=5, max_steps=150, eval_every=25, progress=False))
-    m = load_model(res["model"])
-    c = load_conformal(res["conformal"])
-    assert _core.load_model_file(str(res["model"])).stored_lipschitz_bound == m.lipschitz_bound
+    """The documented command (riskplan model build-default), at reduced size, twice: same model."""
+    for sub in ("a", "b"):
+        proc = _cli("model", "build-default", "--out-dir", tmp_path / sub, "--duration", "40", "--seed", "5",
+                    "--max-steps", "100")
+        assert proc.returncode == 0, proc.stderr
+        assert "nominal + residual" in proc.stdout and "grid M: 9 points" in proc.stdout
+    model_path, conf_path = tmp_path / "a" / "default_model.json", tmp_path / "a" / "default_conformal.json"
+    m, c = load_model(model_path), load_conformal(conf_path)
+    assert _core.load_model_file(str(model_path)).stored_lipschitz_bound == m.lipschitz_bound
     assert len(c.grid) == 9 and c.n_calibration >= 19 and c.coverage["n_test"] > 0
-    again = build_default(tmp_path / "again", duration_s=60.0, seed=5,
-                          options=TrainOptions(seed=5, max_steps=150, eval_every=25, progress=False))
-    assert json.loads(again["model"].read_text())["layers"] == json.loads(res["model"].read_text())["layers"]
+    assert m.metadata["build"]["command"] == "riskplan model build-default"
+    again = json.loads((tmp_path / "b" / "default_model.json").read_text())
+    assert again["layers"] == json.loads(model_path.read_text())["layers"]
 
 
 def test_cli_simulate_train_calibrate(tmp_path):
