@@ -27,7 +27,7 @@ def simulate_to_csv(out, duration: float, seed: int, progress: bool = True) -> P
     if progress:
         from tqdm import tqdm
         bar = tqdm(total=int(duration * SlipTerrain().sample_rate), desc="simulating", unit="sample", leave=False,
-                   mininterval=1.0)
+                   mininterval=1.0, disable=None)
     log = simulate_logs(duration, seed, progress=bar.update if bar else None)
     if bar:
         bar.close()

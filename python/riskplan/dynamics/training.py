@@ -107,7 +107,7 @@ def train(data: ResidualData, rover: "_core.RoverParams", options: TrainOptions 
     bar = None
     if options.progress:
         from tqdm import tqdm
-        bar = tqdm(total=options.max_steps, desc="training", unit="step", leave=False, mininterval=1.0)
+        bar = tqdm(total=options.max_steps, desc="training", unit="step", leave=False, mininterval=1.0, disable=None)
     step = 0
     key = jax.random.PRNGKey(options.seed + 1)
     for step in range(1, options.max_steps + 1):

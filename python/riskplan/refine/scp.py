@@ -171,7 +171,7 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
     bar = None
     if options.progress:
         from tqdm import tqdm
-        bar = tqdm(total=options.max_iterations, desc="SCP", unit="it", leave=False)
+        bar = tqdm(total=options.max_iterations, desc="SCP", unit="it", leave=False, disable=None)  # off without a TTY
     lin = None
     stalled = 0
     for it in range(1, options.max_iterations + 1):
