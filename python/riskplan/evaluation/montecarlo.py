@@ -1,0 +1,144 @@
+"""Monte Carlo validation of a plan on the ground-truth rover simulator.
+
+Each of N runs tracks the plan's dense nominal reference in closed loop on
+the *true* slip plant (riskplan.dynamics.simulator.SlipTerrain, not the
+learned model), with its coloured process noise drawn afresh per run, and
+with every obstacle's boundary displaced by delta_i ~ N(0, sigma_i) (its
+clearance becomes d_i - delta_i). A run collides when the rover disc meets a
+displaced obstacle at any step.
+
+Tracking: the Kanayama controller (gains as AO-RRT) with slip-adjusted
+feed-forward, as on the paper's rover: the reference command u_r is divided
+by the learned steady-state gain g(v_r) = 1 + tau Phi(v_r)_{ii} of the
+nominal + residual model (v = u + tau Phi(v) u at rest), so the commanded
+speed compensates the slip the model has learned. The controller runs at
+the planner's step dt; the plant is integrated at sub_dt with RK4.
+
+Returned: collision rate with its 95% Wilson interval, and the RMS position
+tracking error over all runs and steps (m).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from riskplan.dynamics import load_model
+from riskplan.dynamics.simulator import SlipTerrain
+
+
+def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple:
+    """95% Wilson score interval of a binomial proportion k/n."""
+    if n <= 0:
+        raise ValueError("wilson_interval: n must be > 0")
+    p = k / n
+    den = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / den
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    runs: int
+    collisions: int
+    collision_rate: float
+    ci95: tuple
+    rms_tracking_error_m: float
+    max_tracking_error_m: float
+    per_run_collided: np.ndarray  # (N,) bool
+    seed: int
+
+
+def _true_accel(t: SlipTerrain, v, w, u, n):
+    s_v = t.slip_v0 + t.slip_v1 * np.abs(u[:, 0]) / t.v_ref
+    s_w = t.slip_w0 + t.slip_w1 * np.abs(u[:, 1]) / t.omega_ref
+    v_eff = u[:, 0] * (1 - s_v) * (1 - t.turn_drag * np.abs(u[:, 1]))
+    w_eff = u[:, 1] * (1 - s_w)
+    a = np.clip((v_eff - v) / t.tau_v + n[:, 0], -t.accel_max, t.accel_max)
+    al = np.clip((w_eff - w) / t.tau_omega + n[:, 1], -t.alpha_max, t.alpha_max)
+    return a, al
+
+
+def monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, model=None, terrain: SlipTerrain = SlipTerrain(),
+                gains=(2.0, 6.0, 4.9), sub_steps: int = 5, progress: bool = False) -> MonteCarloResult:
+    """Validate a plan's dense reference (T, 6) [t, x, y, theta, v_x, omega] over `runs` runs."""
+    dense = np.asarray(dense, dtype=float)
+    if dense.ndim != 2 or dense.shape[1] != 6 or len(dense) < 2:
+        raise ValueError(f"monte_carlo: expected dense (T, 6) with T >= 2, got {dense.shape}")
+    if runs < 1:
+        raise ValueError("monte_carlo: runs must be >= 1")
+    model = model if model is not None else load_model()
+    p = model.rover
+    u_lo, u_hi = np.array([p.v_cmd_min, p.omega_cmd_min]), np.array([p.v_cmd_max, p.omega_cmd_max])
+    rng = np.random.default_rng(seed)
+    N, T = runs, len(dense)
+    dt = float(dense[1, 0] - dense[0, 0])
+    h = dt / sub_steps
+    kx, ky, kth = gains
+    # slip-adjusted feed-forward from the learned model's steady-state gain
+    ff = dense[:, 4:6].copy()
+    net = model.core().residual
+    gain = np.ones((T, 2))
+    for i in range(T):
+        ph = net.phi(dense[i, 4:6])
+        gain[i] = 1.0 + np.array([p.tau_v * ph[0, 0], p.tau_omega * ph[1, 1]])
+    ff = ff / np.clip(gain, 0.3, 3.0)
+    # per-run boundary displacements and process noise
+    sig = scenario.sigmas
+    delta = rng.normal(0.0, 1.0, (N, len(sig))) * sig
+    decay = math.exp(-h / terrain.noise_corr_time)
+    kick = np.array([terrain.noise_v, terrain.noise_omega]) * math.sqrt(1 - decay ** 2)
+    x = np.tile(dense[0, 1:], (N, 1))
+    noise = np.zeros((N, 2))
+    collided = np.zeros(N, dtype=bool)
+    sq_err, max_err = 0.0, 0.0
+
+    def check(x):
+        nonlocal collided
+        if len(sig):
+            d = scenario.sdf(x[:, :2], per_obstacle=True) - delta
+            collided |= np.any(d < 0.0, axis=1)
+
+    check(x)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=T - 1, desc="Monte Carlo", unit="step", leave=False, disable=None)
+    for i in range(T - 1):
+        ref = dense[i, 1:4]
+        c, s = np.cos(x[:, 2]), np.sin(x[:, 2])
+        dx, dy = ref[0] - x[:, 0], ref[1] - x[:, 1]
+        ex, ey = c * dx + s * dy, -s * dx + c * dy
+        eth = np.angle(np.exp(1j * (ref[2] - x[:, 2])))
+        vr, wr = ff[i]
+        u = np.stack([vr * np.cos(eth) + kx * ex, wr + vr * (ky * ey + kth * np.sin(eth))], axis=1)
+        u = np.clip(u, u_lo, u_hi)
+        for _ in range(sub_steps):
+            noise = decay * noise + kick * rng.standard_normal((N, 2))
+
+            def f(z):
+                a, al = _true_accel(terrain, z[:, 3], z[:, 4], u, noise)
+                return np.stack([z[:, 3] * np.cos(z[:, 2]), z[:, 3] * np.sin(z[:, 2]), z[:, 4], a, al], axis=1)
+
+            k1 = f(x)
+            k2 = f(x + 0.5 * h * k1)
+            k3 = f(x + 0.5 * h * k2)
+            k4 = f(x + h * k3)
+            x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+            x[:, 3] = np.clip(x[:, 3], -terrain.v_max, terrain.v_max)
+            x[:, 4] = np.clip(x[:, 4], -terrain.omega_max, terrain.omega_max)
+        check(x)
+        e = np.linalg.norm(x[:, :2] - dense[i + 1, 1:3], axis=1)
+        sq_err += float(np.sum(e ** 2))
+        max_err = max(max_err, float(e.max()))
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    k = int(collided.sum())
+    return MonteCarloResult(runs=N, collisions=k, collision_rate=k / N, ci95=wilson_interval(k, N),
+                            rms_tracking_error_m=math.sqrt(sq_err / (N * (T - 1))), max_tracking_error_m=max_err,
+                            per_run_collided=collided, seed=seed)

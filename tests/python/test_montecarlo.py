@@ -1,0 +1,56 @@
+"""Monte Carlo validation on the ground-truth simulator (a head start on the
+experiment issue): Wilson intervals, determinism, a clear path never
+collides, and a plan that squeezes past uncertain obstacles collides more
+often than one that keeps its distance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import riskplan
+from riskplan.evaluation import monte_carlo, wilson_interval
+
+
+@pytest.mark.parametrize("k,n,lo,hi", [(0, 10, 0.0, 0.27753), (5, 10, 0.23659, 0.76341), (10, 10, 0.72247, 1.0),
+                                       (30, 1000, 0.02107, 0.04254)])
+def test_wilson_interval_known_values(k, n, lo, hi):
+    a, b = wilson_interval(k, n)
+    assert a == pytest.approx(lo, abs=1e-4) and b == pytest.approx(hi, abs=1e-4)
+
+
+def _open():
+    return riskplan.scenario_from_dict({
+        "name": "open", "workspace": [8.0, 6.0], "robot": {"radius": 0.2}, "start": [0.6, 3.0, 0, 0, 0],
+        "goal": [7.0, 3.0, 0, 0, 0], "goal_tolerance": {"position": 0.25},
+        "obstacles": [{"circle": {"center": [4.0, 5.2], "radius": 0.3}, "sigma": 0.05}]})
+
+
+def test_clear_path_never_collides_and_tracks_well():
+    s = _open()
+    p = riskplan.plan_aorrt(s, max_iterations=2000, time_limit=60.0, seed=1)
+    r = monte_carlo(s, p.dense, runs=300, seed=3)
+    if p.metrics["min_clearance"] > 0.5:
+        assert r.collisions == 0
+    assert r.rms_tracking_error_m < 0.1
+    again = monte_carlo(s, p.dense, runs=300, seed=3)
+    np.testing.assert_array_equal(again.per_run_collided, r.per_run_collided)
+    assert again.rms_tracking_error_m == r.rms_tracking_error_m
+
+
+def test_squeezing_past_uncertain_obstacles_collides_more():
+    s = riskplan.load_scenario("paper")
+    neutral = riskplan.plan_aorrt(s, max_iterations=3000, time_limit=60.0, risk_weight=0.0, seed=2)
+    aware = riskplan.plan_aorrt(s, max_iterations=3000, time_limit=60.0, risk_weight=5.0, seed=2)
+    rn = monte_carlo(s, neutral.dense, runs=1000, seed=0)
+    ra = monte_carlo(s, aware.dense, runs=1000, seed=0)
+    assert neutral.metrics["min_clearance"] < aware.metrics["min_clearance"]
+    assert rn.ci95[0] > ra.ci95[1]  # non-overlapping 95% intervals
+    assert 0.0 <= ra.collision_rate <= rn.collision_rate <= 1.0
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="expected dense"):
+        monte_carlo(_open(), np.zeros((5, 3)))
+    with pytest.raises(ValueError, match="runs"):
+        monte_carlo(_open(), np.zeros((5, 6)) + [0, 1, 3, 0, 0, 0], runs=0)
