@@ -54,3 +54,17 @@ def test_bad_input():
         monte_carlo(_open(), np.zeros((5, 3)))
     with pytest.raises(ValueError, match="runs"):
         monte_carlo(_open(), np.zeros((5, 6)) + [0, 1, 3, 0, 0, 0], runs=0)
+
+
+def test_vectorised_plant_equals_the_simulator():
+    from riskplan.dynamics.simulator import SlipTerrain, true_acceleration
+    from riskplan.evaluation.montecarlo import _true_accel
+    t = SlipTerrain()
+    rng = np.random.default_rng(8)
+    v, w = rng.uniform(-0.5, 0.6, 500), rng.uniform(-1.2, 1.2, 500)
+    u = rng.uniform([-0.3, -1.2], [0.6, 1.2], (500, 2))
+    n = rng.normal(0, 0.5, (500, 2))
+    a, al = _true_accel(t, v, w, u, n)
+    for i in range(500):
+        ref = true_acceleration(t, (v[i], w[i]), (u[i, 0], u[i, 1]), (n[i, 0], n[i, 1]))
+        assert a[i] == pytest.approx(ref[0], abs=1e-14) and al[i] == pytest.approx(ref[1], abs=1e-14)

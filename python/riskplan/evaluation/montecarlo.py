@@ -53,6 +53,8 @@ class MonteCarloResult:
 
 
 def _true_accel(t: SlipTerrain, v, w, u, n):
+    """simulator.true_acceleration over N runs at once (arrays (N,), (N,), (N, 2), (N, 2)); the scalar
+    form there stays scalar for the simulator's speed, and tests/python/test_montecarlo.py holds the two equal."""
     s_v = t.slip_v0 + t.slip_v1 * np.abs(u[:, 0]) / t.v_ref
     s_w = t.slip_w0 + t.slip_w1 * np.abs(u[:, 1]) / t.omega_ref
     v_eff = u[:, 0] * (1 - s_v) * (1 - t.turn_drag * np.abs(u[:, 1]))

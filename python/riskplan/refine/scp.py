@@ -38,7 +38,6 @@ from riskplan.planning.metrics import trajectory_metrics
 from riskplan.refine.linearize import edge_functions
 from riskplan.refine.options import ScpOptions
 from riskplan.refine.subproblem import ConvexSubproblem
-from riskplan.risk import cvar_kappa  # noqa: F401  (kept: same alpha convention as AO-RRT)
 from riskplan import _core
 
 
