@@ -40,11 +40,13 @@ def test_clear_path_never_collides_and_tracks_well():
 
 def test_squeezing_past_uncertain_obstacles_collides_more():
     s = riskplan.load_scenario("paper")
-    neutral = riskplan.plan_aorrt(s, max_iterations=3000, time_limit=60.0, risk_weight=0.0, seed=2)
-    aware = riskplan.plan_aorrt(s, max_iterations=3000, time_limit=60.0, risk_weight=5.0, seed=2)
+    neutral = riskplan.plan_aorrt(s, max_iterations=3000, time_limit=60.0, risk_weight=0.0, seed=1)
+    aware = riskplan.plan_aorrt(s, max_iterations=3000, time_limit=60.0, risk_weight=50.0, alpha=0.01, seed=1)
+    y_at_rocks = [float(np.interp(4.0, p.dense[:, 1], p.dense[:, 2])) for p in (neutral, aware)]
+    assert y_at_rocks[0] < 3.25 < 3.55 < y_at_rocks[1]  # through the uncertain gap / over the upper rock
     rn = monte_carlo(s, neutral.dense, runs=1000, seed=0)
     ra = monte_carlo(s, aware.dense, runs=1000, seed=0)
-    assert neutral.metrics["min_clearance"] < aware.metrics["min_clearance"]
+    assert neutral.metrics["joint_collision_risk"] > aware.metrics["joint_collision_risk"]
     assert rn.ci95[0] > ra.ci95[1]  # non-overlapping 95% intervals
     assert 0.0 <= ra.collision_rate <= rn.collision_rate <= 1.0
 

@@ -82,7 +82,7 @@ BAD_CASES = [
     ("start", [-0.5, 3.0, 0.0, 0.0, 0.0], "start", "outside the workspace"),
     ("goal", [7.9, 3.0, 0.0, 0.0, 0.0], "goal", "outside the workspace"),
     ("goal", [4.0, 3.7, 0.0, 0.0, 0.0], "goal", "in collision with obstacles[0]"),
-    ("start", [5.4, 1.3, 0.0, 0.0, 0.0], "start", "in collision with obstacles[5]"),
+    ("start", [2.4, 1.45, 0.0, 0.0, 0.0], "start", "in collision with obstacles[5]"),
     ("goal_tolerance/position", -1.0, "goal_tolerance.position", "must be > 0"),
     ("obstacles/1", {"sigma": 0.3}, "obstacles[1]", "exactly one of 'circle' or 'polygon'"),
     ("obstacles", {"a": 1}, "obstacles", "expected a list"),

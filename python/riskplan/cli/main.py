@@ -13,7 +13,7 @@ from riskplan.errors import RiskplanError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from riskplan.cli import dynamics_cmds, perceive_cmds, plan_cmds, scenario_cmds
+    from riskplan.cli import dynamics_cmds, experiment_cmds, perceive_cmds, plan_cmds, scenario_cmds
 
     parser = argparse.ArgumentParser(prog="riskplan", description="Risk-aware kinodynamic planning for rovers.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -21,6 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
     dynamics_cmds.register(sub)
     plan_cmds.register(sub)
     perceive_cmds.register(sub)
+    experiment_cmds.register(sub)
     return parser
 
 

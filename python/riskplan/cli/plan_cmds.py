@@ -8,7 +8,7 @@ import sys
 from riskplan.cli.output import writable_dir
 from riskplan.errors import RiskplanError
 
-REFINERS = ("scp", "ipopt", "none")
+from riskplan.end_to_end import REFINERS
 
 
 def register(sub) -> None:
@@ -41,63 +41,34 @@ def summary_table(stages: dict) -> str:
 
 def _plan(args) -> int:
     from riskplan.dynamics import load_conformal, load_model
-    from riskplan.planning import plan_aorrt
-    from riskplan.planning.trajectory_io import trajectory_document, write_trajectory
+    from riskplan.end_to_end import plan
+    from riskplan.planning.trajectory_io import write_trajectory
     from riskplan.scenario import load_scenario
     from riskplan.viz.plan_plot import save_plan_figure
 
     out = writable_dir(args.out)
     scenario = load_scenario(args.scenario)
     model, conformal = load_model(args.model), load_conformal(args.conformal)
-    overrides = {k: v for k, v in (("risk_weight", args.risk_weight), ("alpha", args.alpha), ("seed", args.seed),
-                                   ("time_limit", args.time_limit)) if v is not None}
-    plan = plan_aorrt(scenario, model, conformal, **overrides)
-    if not plan.has_solution:
-        print(summary_table({"aorrt": (plan.status, plan.metrics)}))
-        print(f"no solution within the budget ({plan.options['time_limit']:g} s, {plan.stats['iterations']} iterations); "
-              "try a larger --time-limit")
+    aorrt = {k: v for k, v in (("risk_weight", args.risk_weight), ("alpha", args.alpha), ("seed", args.seed),
+                               ("time_limit", args.time_limit)) if v is not None}
+    scp = {"progress": not args.no_progress}
+    if args.scp_risk_weight is not None:
+        scp["w_risk"] = args.scp_risk_weight
+    if args.alpha is not None:
+        scp["alpha"] = args.alpha
+    result = plan(scenario, args.refiner, model, conformal, aorrt=aorrt, scp=scp)
+    first = result.stages["aorrt"]
+    if not result.has_solution:
+        print(summary_table({"aorrt": (first.status, first.metrics)}))
+        print(f"no solution within the budget ({first.options['time_limit']:g} s, {first.stats['iterations']} "
+              "iterations); try a larger --time-limit")
         return 3
-    stages = {"aorrt": plan}
-    stage_docs = {"aorrt": {"status": plan.status, "metrics": plan.metrics, "options": plan.options, "stats": plan.stats}}
-    final, status = plan, "aorrt_only"
-    if args.refiner != "none":
-        refined, note = refine(scenario, plan, model, conformal, args)
-        if refined is not None:
-            stages[args.refiner] = refined
-            stage_docs[args.refiner] = {"status": refined.status, "metrics": refined.metrics,
-                                        "options": refined.options}
-            final, status = refined, f"refined_{args.refiner}"
-        else:
-            stage_docs[args.refiner] = {"status": "failed", "error": note, "metrics": {}}
-            status = f"fallback_aorrt ({args.refiner} failed)"
-            print(f"warning: {args.refiner} refinement failed ({note}); keeping the AO-RRT trajectory", file=sys.stderr)
-    print(summary_table({k: (v.status, v.metrics) for k, v in stages.items()}))
-    doc = trajectory_document(scenario.name, final, stage_docs, status)
-    traj = write_trajectory(out / "trajectory.json", doc)
-    fig = save_plan_figure(scenario, stages, out / "plan.png")
+    if result.refiner_error:
+        print(f"warning: {args.refiner} refinement failed ({result.refiner_error}); keeping the AO-RRT trajectory",
+              file=sys.stderr)
+    print(summary_table({k: (v.status, v.metrics) for k, v in result.stages.items()}))
+    status = result.status + (f" ({args.refiner} failed)" if result.refiner_error else "")
+    traj = write_trajectory(out / "trajectory.json", result.trajectory_document())
+    fig = save_plan_figure(scenario, dict(result.stages), out / "plan.png")
     print(f"status: {status}\nwrote {traj} and {fig}")
     return 0
-
-
-def refine(scenario, plan, model, conformal, args):
-    """(refined result or None, failure note). Non-convergence is a status; an exception is a failure."""
-    from riskplan.refine import ScpOptions, refine_scp
-    from riskplan.refine.ipopt_ref import refine_ipopt
-
-    kw = {"progress": not args.no_progress}
-    if args.scp_risk_weight is not None:
-        kw["w_risk"] = args.scp_risk_weight
-    if args.alpha is not None:
-        kw["alpha"] = args.alpha
-    try:
-        options = ScpOptions(**kw)
-    except ValueError as e:
-        raise RiskplanError(str(e)) from None
-    fn = refine_scp if args.refiner == "scp" else refine_ipopt
-    try:
-        result = fn(scenario, plan.states, plan.controls, plan.substeps, model, conformal, options)
-    except (ArithmeticError, ValueError, RuntimeError, ImportError) as e:
-        return None, f"{type(e).__name__}: {e}"
-    if not scenario.is_valid(result.dense[:, 1:3]).all():
-        return None, "the refined trajectory leaves the workspace or touches an obstacle"
-    return result, ""

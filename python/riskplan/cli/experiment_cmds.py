@@ -1,0 +1,107 @@
+"""`riskplan experiment` (the paper's experiment) and `riskplan sweep` (the
+risk–cost trade-off), both in parallel on local processes or on Ray.
+
+Ctrl-C stops the workers; what finished is written out and the command
+exits with 130."""
+
+from __future__ import annotations
+
+import sys
+
+from riskplan.cli.output import writable_dir
+from riskplan.errors import RiskplanError
+from riskplan.end_to_end import REFINERS
+from riskplan.experiments.executors import EXECUTORS
+
+
+def _executor_args(p):
+    p.add_argument("--executor", default="process", choices=EXECUTORS,
+                   help="where cases run: local processes (default), a Ray cluster, or serially in this process")
+    p.add_argument("--workers", type=int, default=None, help="parallel workers (default: the CPU count, at most 8)")
+    p.add_argument("--address", default=None,
+                   help="Ray cluster to join ('auto' or 'ray://host:10001'); default: start a local one")
+    p.add_argument("--mc-runs", type=int, default=1000, help="Monte Carlo runs per plan (0 = none; default 1000)")
+    p.add_argument("--max-iterations", type=int, default=12000,
+                   help="AO-RRT iteration budget per plan (default 12000; machine-independent)")
+    p.add_argument("--scp-iterations", type=int, default=None, help="SCP iteration limit (default: ScpOptions)")
+    p.add_argument("--model", default=None, help="model file (default: bundled)")
+    p.add_argument("--conformal", default=None, help="conformal set (default: the bundled model's)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _seeds(n: int):
+    if n < 1:
+        raise RiskplanError(f"--seeds: need at least 1, got {n}")
+    return tuple(range(1, n + 1))
+
+
+def register(sub) -> None:
+    p = sub.add_parser("experiment", help="the paper's experiment: risk-neutral vs risk-aware, before/after SCP")
+    p.add_argument("scenario", nargs="?", default="paper", help="scenario YAML or bundled name (default: paper)")
+    p.add_argument("--seeds", type=int, default=10, help="seeds 1..N (default 10)")
+    p.add_argument("--risk-weight", type=float, default=50.0, help="w_risk of the risk-aware planner (default 50)")
+    p.add_argument("--alpha", type=float, default=0.01, help="CVaR alpha of the risk-aware planner (default 0.01)")
+    _executor_args(p)
+    p.set_defaults(run=_experiment)
+
+    s = sub.add_parser("sweep", help="Pareto curve of control cost against risk over AO-RRT risk weights")
+    s.add_argument("scenario", help="scenario YAML or bundled name")
+    s.add_argument("--risk-weights", type=float, nargs="+", default=[0.0, 5.0, 20.0, 50.0],
+                   help="AO-RRT w_risk values (default 0 5 20 50)")
+    s.add_argument("--seeds", type=int, default=3, help="seeds 1..N per weight (default 3)")
+    s.add_argument("--alpha", type=float, default=0.01, help="CVaR alpha of AO-RRT (default 0.01)")
+    s.add_argument("--refiner", default="scp", choices=REFINERS, help="refiner (default scp)")
+    _executor_args(s)
+    s.set_defaults(run=_sweep)
+
+
+def _common(args) -> dict:
+    if args.mc_runs < 0:
+        raise RiskplanError(f"--mc-runs: must be >= 0, got {args.mc_runs}")
+    if args.max_iterations < 1:
+        raise RiskplanError(f"--max-iterations: must be >= 1, got {args.max_iterations}")
+    scp = {} if args.scp_iterations is None else {"max_iterations": args.scp_iterations}
+    if args.scp_iterations is not None and args.scp_iterations < 1:
+        raise RiskplanError(f"--scp-iterations: must be >= 1, got {args.scp_iterations}")
+    if args.address is not None and args.executor != "ray":
+        raise RiskplanError("--address needs --executor ray")
+    return dict(aorrt={"max_iterations": args.max_iterations, "time_limit": 300.0}, scp=scp, mc_runs=args.mc_runs,
+                model=args.model, conformal=args.conformal)
+
+
+def _experiment(args) -> int:
+    from riskplan.experiments import ExperimentConfig, PlannerSetup, run_experiment
+
+    out = writable_dir(args.out)
+    if not args.risk_weight >= 0 or not 0 < args.alpha <= 1:
+        raise RiskplanError("--risk-weight must be >= 0 and --alpha in (0, 1]")
+    config = ExperimentConfig(scenario=args.scenario, seeds=_seeds(args.seeds),
+                              planners=(PlannerSetup("risk-neutral", {"risk_weight": 0.0}),
+                                        PlannerSetup("risk-aware", {"risk_weight": args.risk_weight,
+                                                                    "alpha": args.alpha})),
+                              **_common(args))
+    result = run_experiment(config, out, args.executor, args.workers, args.address, progress=not args.no_progress)
+    print(result.files["table"].read_text())
+    print("wrote " + ", ".join(str(f) for f in result.files.values()))
+    if result.interrupted:
+        print("interrupted: the table holds the cases finished before Ctrl-C", file=sys.stderr)
+        return 130
+    return 1 if result.errors else 0
+
+
+def _sweep(args) -> int:
+    from riskplan.experiments import SweepConfig, run_sweep
+
+    out = writable_dir(args.out)
+    if not 0 < args.alpha <= 1:
+        raise RiskplanError(f"--alpha: must be in (0, 1], got {args.alpha}")
+    config = SweepConfig(scenario=args.scenario, risk_weights=tuple(args.risk_weights), seeds=_seeds(args.seeds),
+                         alpha=args.alpha, refiner=args.refiner, **_common(args))
+    result = run_sweep(config, out, args.executor, args.workers, args.address, progress=not args.no_progress)
+    print(result.files["table"].read_text())
+    print("wrote " + ", ".join(str(f) for f in result.files.values()))
+    if result.interrupted:
+        print(f"interrupted: kept {len(result.points)} finished plans", file=sys.stderr)
+        return 130
+    return 1 if result.errors else 0

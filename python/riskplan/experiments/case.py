@@ -1,0 +1,94 @@
+"""One unit of experimental work: plan a scenario end to end with given
+options and seed, then validate every stage by Monte Carlo on the
+ground-truth slip simulator. Runs in a worker process; returns plain data.
+
+Every stage of one case is validated with the same Monte Carlo seed, and so
+are the cases of one seed: common random numbers (the same obstacle
+displacements and noise streams), so differences between plans are not
+sampling noise of the validation.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class PlanCase:
+    """label: the planner's name in tables ("risk-aware"); seed: AO-RRT seed;
+    scenario: ``Scenario.to_dict()`` (rebuilt in the worker); aorrt: AoRrtOptions
+    overrides (its seed is ``seed``); refiner: "scp", "ipopt" or "none"; scp:
+    ScpOptions overrides; mc_runs: Monte Carlo runs per stage (0 = none);
+    mc_seed: their seed; model / conformal: files (None = bundled)."""
+
+    label: str
+    seed: int
+    scenario: dict
+    aorrt: dict = field(default_factory=dict)
+    refiner: str = "scp"
+    scp: dict = field(default_factory=dict)
+    mc_runs: int = 1000
+    mc_seed: int = 0
+    model: str | None = None
+    conformal: str | None = None
+    tag: dict = field(default_factory=dict)  # caller's bookkeeping (e.g. the sweep's risk weight), copied to the record
+
+
+@functools.lru_cache(maxsize=4)
+def _model(path):
+    from riskplan.dynamics import load_model
+
+    return load_model(path)
+
+
+@functools.lru_cache(maxsize=4)
+def _conformal(path):
+    from riskplan.dynamics import load_conformal
+
+    return load_conformal(path)
+
+
+def _trajectory(stage) -> dict:
+    t = {"states": stage.states, "controls": stage.controls, "durations": stage.durations,
+         "substeps": stage.substeps, "dense": stage.dense}
+    return {k: np.asarray(v).tolist() for k, v in t.items()}
+
+
+def _montecarlo(scenario, stage, runs, seed, model) -> dict:
+    from riskplan.evaluation import monte_carlo
+
+    mc = monte_carlo(scenario, stage.dense, runs=runs, seed=seed, model=model)
+    return {"runs": mc.runs, "collisions": mc.collisions, "collision_rate": mc.collision_rate,
+            "ci95": list(mc.ci95), "rms_tracking_error_m": mc.rms_tracking_error_m,
+            "max_tracking_error_m": mc.max_tracking_error_m, "seed": mc.seed}
+
+
+def run_case(case: PlanCase) -> dict:
+    """Plan and validate one case; a JSON-able record (see ``PlanCase``)::
+
+        {"label", "seed", "tag", "status", "final_stage", "refiner_error", "time_s",
+         "stages": {name: {"status", "metrics", "montecarlo", "trajectory"}}}
+    """
+    from riskplan.end_to_end import plan
+    from riskplan.scenario import scenario_from_dict
+
+    t0 = time.perf_counter()
+    scenario = scenario_from_dict(case.scenario, source=f"case {case.label} seed {case.seed}")
+    model, conformal = _model(case.model), _conformal(case.conformal)
+    aorrt = dict(case.aorrt, seed=case.seed)
+    result = plan(scenario, case.refiner, model, conformal, aorrt=aorrt, scp=dict(case.scp, progress=False))
+    stages = {}
+    for name, stage in result.stages.items():
+        rec = {"status": stage.status, "metrics": dict(stage.metrics)}
+        if stage.metrics:
+            rec["trajectory"] = _trajectory(stage)
+            if case.mc_runs > 0:
+                rec["montecarlo"] = _montecarlo(scenario, stage, case.mc_runs, case.mc_seed, model)
+        stages[name] = rec
+    return {"label": case.label, "seed": case.seed, "tag": dict(case.tag), "status": result.status,
+            "final_stage": result.final_stage, "refiner_error": result.refiner_error,
+            "time_s": time.perf_counter() - t0, "stages": stages}

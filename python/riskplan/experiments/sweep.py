@@ -1,0 +1,166 @@
+"""The risk–cost trade-off: plan one scenario over a list of AO-RRT risk
+weights and seeds, validate each plan by Monte Carlo, and draw the Pareto
+curve of control cost against joint collision risk and collision rate.
+
+    result = run_sweep(SweepConfig("paper", risk_weights=(0, 5, 20, 50)), "out/sweep")
+
+Writes ``sweep.json`` (format ``riskplan.sweep/1``; rewritten after every
+finished plan, so an interrupted sweep keeps what finished), ``sweep.md``
+(one row per weight: median [min, max] over seeds) and ``pareto.png``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from riskplan.errors import RiskplanError
+from riskplan.experiments import summary
+from riskplan.experiments.case import PlanCase, run_case
+from riskplan.experiments.executors import run_tasks
+
+FORMAT = "riskplan.sweep/1"
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """scenario: bundled name or YAML path; risk_weights: AO-RRT w_risk values
+    (1/(m s)); seeds: AO-RRT seeds (each weight uses all of them, and one
+    seed's plans share their Monte Carlo draws); alpha: CVaR tail probability
+    of AO-RRT; aorrt: further AoRrtOptions (an iteration budget keeps the
+    sweep machine-independent); refiner and scp as in ``riskplan plan``;
+    mc_runs: Monte Carlo runs per plan (0 = none)."""
+
+    scenario: str = "paper"
+    risk_weights: tuple = (0.0, 5.0, 20.0, 50.0)
+    seeds: tuple = (1, 2, 3)
+    alpha: float = 0.01
+    aorrt: dict = field(default_factory=lambda: {"max_iterations": 12000, "time_limit": 300.0})
+    refiner: str = "scp"
+    scp: dict = field(default_factory=dict)
+    mc_runs: int = 1000
+    model: str | None = None
+    conformal: str | None = None
+
+    def __post_init__(self):
+        if not self.risk_weights:
+            raise RiskplanError("sweep: give at least one risk weight")
+        if any(not w >= 0 for w in self.risk_weights):
+            raise RiskplanError(f"sweep: risk weights must be >= 0, got {list(self.risk_weights)}")
+        if not self.seeds:
+            raise RiskplanError("sweep: at least one seed is needed")
+
+    def cases(self, scenario) -> list:
+        d = scenario.to_dict()
+        return [PlanCase(label=f"w={w:g}", seed=int(s), scenario=d,
+                         aorrt={**self.aorrt, "risk_weight": float(w), "alpha": self.alpha}, refiner=self.refiner,
+                         scp=dict(self.scp), mc_runs=self.mc_runs, mc_seed=int(s), model=self.model,
+                         conformal=self.conformal, tag={"risk_weight": float(w)})
+                for w in self.risk_weights for s in self.seeds]
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["risk_weights"], d["seeds"] = list(self.risk_weights), list(self.seeds)
+        return d
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    points: list       # one per finished plan (see pareto_points)
+    rows: list         # one per weight, final stage
+    interrupted: bool
+    errors: dict
+    files: dict
+
+
+def pareto_points(records: list) -> list:
+    """One point per finished plan: its final stage's cost, risk and Monte Carlo rate."""
+    pts = []
+    for r in records:
+        if r is None or not r["final_stage"]:
+            continue
+        s = r["stages"][r["final_stage"]]
+        mc = s.get("montecarlo")
+        pts.append({"risk_weight": r["tag"]["risk_weight"], "seed": r["seed"], "stage": r["final_stage"],
+                    "control_cost": s["metrics"]["control_cost"],
+                    "joint_collision_risk": s["metrics"]["joint_collision_risk"],
+                    "min_clearance": s["metrics"]["min_clearance"],
+                    "mc_collision_rate": mc["collision_rate"] if mc else None,
+                    "mc_ci95": mc["ci95"] if mc else None})
+    return pts
+
+
+def _rows(points: list, weights) -> list:
+    out = []
+    for w in weights:
+        mine = [p for p in points if p["risk_weight"] == float(w)]
+        out.append({"risk_weight": float(w), "plans": len(mine),
+                    **{k: summary.stat(p[k] for p in mine)
+                       for k in ("control_cost", "joint_collision_risk", "min_clearance", "mc_collision_rate")}})
+    return out
+
+
+def _markdown(scenario_name: str, config: SweepConfig, rows: list, interrupted: bool) -> str:
+    lines = [f"# Risk-weight sweep on `{scenario_name}`", "",
+             f"AO-RRT alpha {config.alpha:g}, refiner {config.refiner}, seeds {list(config.seeds)}; "
+             "median [min, max] over seeds of the final stage.", ""]
+    if interrupted:
+        lines += ["**Interrupted**: only the plans finished before Ctrl-C are here.", ""]
+    lines += ["| w_risk | plans | control cost | R_traj | min clearance (m) | MC collision rate |",
+              "|---|---|---|---|---|---|"]
+    for r in rows:
+        cells = [summary.cell(r[k], f) for k, f in (("control_cost", ".3f"), ("joint_collision_risk", ".3g"),
+                                                     ("min_clearance", ".3f"), ("mc_collision_rate", ".3f"))]
+        lines.append(f"| {r['risk_weight']:g} | {r['plans']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _write_json(path: Path, doc: dict):
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(doc, indent=1, default=float))
+    os.replace(tmp, path)
+
+
+def run_sweep(config: SweepConfig, out, executor: str = "process", workers: int | None = None,
+              address: str | None = None, progress: bool = True, log=None) -> SweepResult:
+    from riskplan.scenario import load_scenario
+    from riskplan.viz.experiment_plot import save_pareto_figure
+
+    out = Path(out)
+    scenario = load_scenario(config.scenario)
+    log = log or (lambda line: print(line, file=sys.stderr, flush=True))
+    cases = config.cases(scenario)
+    records = [None] * len(cases)
+    files = {"results": out / "sweep.json", "table": out / "sweep.md", "figure": out / "pareto.png"}
+
+    def document(interrupted: bool, errors: dict) -> dict:
+        pts = pareto_points(records)
+        return {"format": FORMAT, "scenario": scenario.name, "config": config.to_dict(),
+                "finished": len(pts), "total": len(cases), "interrupted": interrupted,
+                "errors": {str(k): v for k, v in errors.items()}, "points": pts,
+                "rows": _rows(pts, config.risk_weights)}
+
+    def on_result(i, r):
+        records[i] = r
+        _write_json(files["results"], document(False, {}))
+        final = r["stages"].get(r["final_stage"], {}).get("metrics", {})
+        log(f"w_risk {r['tag']['risk_weight']:g} seed {r['seed']}: "
+            + (f"R_traj {final['joint_collision_risk']:.3g} cost {final['control_cost']:.3f}" if final else r["status"])
+            + f" ({r['time_s']:.0f} s)")
+
+    run = run_tasks(run_case, cases, executor=executor, workers=workers, address=address, progress=progress,
+                    desc="sweep", on_result=on_result)
+    for i, e in run.errors.items():
+        log(f"w_risk {cases[i].tag['risk_weight']:g} seed {cases[i].seed} failed: {e}")
+    doc = document(run.interrupted, run.errors)
+    _write_json(files["results"], doc)
+    files["table"].write_text(_markdown(scenario.name, config, doc["rows"], run.interrupted))
+    if doc["points"]:
+        save_pareto_figure(doc["points"], files["figure"],
+                           title=f"{scenario.name}: control cost against risk over w_risk (alpha {config.alpha:g})")
+    else:
+        files.pop("figure")
+    return SweepResult(doc["points"], doc["rows"], run.interrupted, dict(run.errors), files)
