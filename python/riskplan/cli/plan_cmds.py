@@ -15,13 +15,18 @@ def register(sub) -> None:
     p = sub.add_parser("plan", help="plan a trajectory with risk-aware AO-RRT")
     p.add_argument("scenario", help="scenario YAML file or bundled scenario name")
     p.add_argument("--risk-weight", type=float, default=None, help="w_risk of the AO-RRT edge cost (0 = risk-neutral)")
-    p.add_argument("--alpha", type=float, default=None, help="CVaR tail probability")
+    p.add_argument("--alpha", type=float, default=None,
+                   help="AO-RRT's CVaR tail probability (edge CVaR over M and RiskSDF's kappa(alpha) margin)")
     p.add_argument("--seed", type=int, default=None, help="planner seed")
     p.add_argument("--time-limit", type=float, default=None, help="AO-RRT budget (s)")
+    p.add_argument("--max-iterations", type=int, default=None,
+                   help="AO-RRT iteration budget: the same plan on any machine (the time limit becomes 300 s "
+                        "unless given)")
     p.add_argument("--model", default=None, help="model file (default: bundled)")
     p.add_argument("--conformal", default=None, help="conformal set (default: the bundled model's)")
     p.add_argument("--refiner", default="scp", choices=REFINERS, help="refinement after AO-RRT (default scp)")
     p.add_argument("--scp-risk-weight", type=float, default=None, help="w_risk of the SCP objective")
+    p.add_argument("--scp-alpha", type=float, default=None, help="CVaR tail probability of the SCP objective")
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(run=_plan)
@@ -49,13 +54,16 @@ def _plan(args) -> int:
     out = writable_dir(args.out)
     scenario = load_scenario(args.scenario)
     model, conformal = load_model(args.model), load_conformal(args.conformal)
+    time_limit = args.time_limit
+    if args.max_iterations is not None and time_limit is None:
+        time_limit = 300.0
     aorrt = {k: v for k, v in (("risk_weight", args.risk_weight), ("alpha", args.alpha), ("seed", args.seed),
-                               ("time_limit", args.time_limit)) if v is not None}
+                               ("time_limit", time_limit), ("max_iterations", args.max_iterations)) if v is not None}
     scp = {"progress": not args.no_progress}
     if args.scp_risk_weight is not None:
         scp["w_risk"] = args.scp_risk_weight
-    if args.alpha is not None:
-        scp["alpha"] = args.alpha
+    if args.scp_alpha is not None:
+        scp["alpha"] = args.scp_alpha
     result = plan(scenario, args.refiner, model, conformal, aorrt=aorrt, scp=scp)
     first = result.stages["aorrt"]
     if not result.has_solution:

@@ -37,7 +37,9 @@ def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple:
     den = 1 + z * z / n
     centre = (p + z * z / (2 * n)) / den
     half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / den
-    return max(0.0, centre - half), min(1.0, centre + half)
+    lo = 0.0 if k == 0 else min(p, max(0.0, centre - half))  # exact at the ends, never past p by rounding
+    hi = 1.0 if k == n else max(p, min(1.0, centre + half))
+    return lo, hi
 
 
 @dataclass(frozen=True)

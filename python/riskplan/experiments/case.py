@@ -11,6 +11,7 @@ sampling noise of the validation.
 from __future__ import annotations
 
 import functools
+import json
 import time
 from dataclasses import dataclass, field
 
@@ -52,6 +53,14 @@ def _conformal(path):
     return load_conformal(path)
 
 
+@functools.lru_cache(maxsize=8)
+def _scenario(text: str, source: str):
+    """One Scenario object per distinct scenario in a worker, so the SCP's compiled functions are reused."""
+    from riskplan.scenario import scenario_from_dict
+
+    return scenario_from_dict(json.loads(text), source=source)
+
+
 def _trajectory(stage) -> dict:
     t = {"states": stage.states, "controls": stage.controls, "durations": stage.durations,
          "substeps": stage.substeps, "dense": stage.dense}
@@ -74,10 +83,9 @@ def run_case(case: PlanCase) -> dict:
          "stages": {name: {"status", "metrics", "montecarlo", "trajectory"}}}
     """
     from riskplan.end_to_end import plan
-    from riskplan.scenario import scenario_from_dict
 
     t0 = time.perf_counter()
-    scenario = scenario_from_dict(case.scenario, source=f"case {case.label} seed {case.seed}")
+    scenario = _scenario(json.dumps(case.scenario, sort_keys=True), f"scenario of case {case.label}")
     model, conformal = _model(case.model), _conformal(case.conformal)
     aorrt = dict(case.aorrt, seed=case.seed)
     result = plan(scenario, case.refiner, model, conformal, aorrt=aorrt, scp=dict(case.scp, progress=False))

@@ -5,7 +5,11 @@ over edges k (and disturbances m), lax.scan over substeps, float64, compiled
 once per problem size (K, n_max, M) and cached.
 
 Edges keep AO-RRT's substep counts n_k; rollouts run n_max substeps with the
-ones past n_k masked, so one compiled function serves every edge.
+ones past n_k masked, so one compiled function serves every edge. The edge
+count is padded up to a multiple of ``K_BUCKET`` with one-substep dummy
+edges whose outputs are dropped, so trajectories of nearby lengths (the
+seeds of an experiment) share one compilation; the padding costs at most
+K_BUCKET - 1 extra edges of work.
 
 Shapes: xbar (K+1, 5), ubar (K, 2), n (K,) int, W (M, 2).
 """
@@ -25,6 +29,22 @@ from jax.scipy.special import logsumexp
 from riskplan.dynamics import model_jax as mj
 from riskplan.planning import edge_jax as ej
 from riskplan.risk import fields_jax as fj
+
+
+K_BUCKET = 8
+
+
+def _padded(xbar, ubar, n):
+    """Pad K edges to the next multiple of K_BUCKET: repeated last knot, zero control, one substep."""
+    K = len(ubar)
+    extra = -K % K_BUCKET
+    if extra == 0:
+        return jnp.asarray(xbar), jnp.asarray(ubar), jnp.asarray(n), K
+    xbar, ubar, n = np.asarray(xbar), np.asarray(ubar), np.asarray(n)
+    xbar = np.concatenate([xbar, np.repeat(xbar[-1:], extra, axis=0)])
+    ubar = np.concatenate([ubar, np.zeros((extra, 2))])
+    n = np.concatenate([n, np.ones(extra, dtype=n.dtype)])
+    return jnp.asarray(xbar), jnp.asarray(ubar), jnp.asarray(n), K
 
 
 @dataclass(frozen=True)
@@ -113,12 +133,15 @@ class EdgeFunctions:
         self.risk_all = jax.jit(risk_all)
 
     def linearize(self, xbar, ubar, n, W) -> Linearization:
-        out = self._linearize(jnp.asarray(xbar), jnp.asarray(ubar), jnp.asarray(n), jnp.asarray(W))
-        return Linearization(*(np.asarray(o) for o in out))
+        xp, up, np_, K = _padded(xbar, ubar, n)
+        f, A, B, R, gs, gu, h, dh = self._linearize(xp, up, np_, jnp.asarray(W))
+        edges = (f, A, B, R, gs, gu)
+        return Linearization(*(np.asarray(o)[:K] for o in edges), np.asarray(h)[:K + 1], np.asarray(dh)[:K + 1])
 
     def evaluate(self, x, u, n, W) -> Evaluation:
-        f, R, h = self._evaluate(jnp.asarray(x), jnp.asarray(u), jnp.asarray(n), jnp.asarray(W))
-        return Evaluation(np.asarray(f), np.asarray(R), np.asarray(h))
+        xp, up, np_, K = _padded(x, u, n)
+        f, R, h = self._evaluate(xp, up, np_, jnp.asarray(W))
+        return Evaluation(np.asarray(f)[:K], np.asarray(R)[:K], np.asarray(h)[:K + 1])
 
 
 _CACHE: dict = {}
