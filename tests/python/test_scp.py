@@ -73,6 +73,31 @@ def test_jacobians_match_finite_differences(small, initial):
                                    lin.dh[k][j], atol=1e-6)
 
 
+def test_padding_to_a_bucket_changes_nothing_and_reuses_the_compilation(small, initial):
+    """K is padded to a multiple of K_BUCKET with dummy edges: the real edges' outputs equal the unpadded
+    compiled function's, and a shorter trajectory in the same bucket needs no new compilation."""
+    import jax.numpy as jnp
+
+    from riskplan.refine.linearize import K_BUCKET
+
+    model, W = load_model(), np.asarray(load_conformal().grid)
+    fns = edge_functions(model, small, ej.TrackingGains(), int(initial.substeps.max()), 50.0)
+    x, u, n = np.array(initial.states), np.array(initial.controls), np.asarray(initial.substeps)
+    K = (len(u) // K_BUCKET) * K_BUCKET or len(u)  # an unpadded length
+    x, u, n = x[:K + 1], u[:K], n[:K]
+    lin = fns.linearize(x, u, n, W)
+    raw = fns._linearize(jnp.asarray(x), jnp.asarray(u), jnp.asarray(n), jnp.asarray(W))
+    before = fns._linearize._cache_size()
+    short = fns.linearize(x[:K - 2], u[:K - 3], n[:K - 3], W)  # K - 3 edges: padded to K
+    assert fns._linearize._cache_size() == before
+    for name, full, s_ in zip(("f", "A", "B", "R", "gs", "gu"), raw[:6], (short.f, short.A, short.B, short.R,
+                                                                         short.gs, short.gu)):
+        np.testing.assert_array_equal(s_, np.asarray(full)[:K - 3], err_msg=name)
+    np.testing.assert_array_equal(short.h, np.asarray(raw[6])[:K - 2])
+    np.testing.assert_array_equal(lin.A, np.asarray(raw[1]))
+    assert short.A.shape == (K - 3, 5, 5) and short.h.shape == (K - 2,)
+
+
 def test_risk_aggregate_is_logsumexp_of_tracked_riskmap(small, initial):
     """R_{k,m} = (1/beta) log sum_i exp(beta RiskMap(x_i)) over the tracked substeps (eq. 6), checked in C++."""
     from riskplan import _core
