@@ -173,7 +173,7 @@ def _small_sweep(**kw):
 
 def test_sweep_on_ray_matches_the_process_pool(tmp_path):
     pytest.importorskip("ray")
-    a = run_sweep(_small_sweep(), tmp_path / "pool", executor="process", workers=2, progress=False, log=lambda s: 0)
+    a = run_sweep(_small_sweep(), tmp_path / "new" / "pool", executor="process", workers=2, progress=False, log=lambda s: 0)
     b = run_sweep(_small_sweep(), tmp_path / "ray", executor="ray", workers=2, progress=False, log=lambda s: 0)
     assert len(a.points) == len(b.points) == 2 and not a.errors and not b.errors
     key = lambda p: (p["risk_weight"], p["seed"])  # noqa: E731
@@ -183,6 +183,7 @@ def test_sweep_on_ray_matches_the_process_pool(tmp_path):
             assert q[k] == pytest.approx(p[k], rel=1e-9, abs=1e-12), k
     doc = json.loads((tmp_path / "ray" / "sweep.json").read_text())
     assert doc["finished"] == doc["total"] == 2 and [r["risk_weight"] for r in doc["rows"]] == [0.0, 50.0]
+    assert (tmp_path / "new" / "pool" / "sweep.json").exists()
     assert (tmp_path / "ray" / "pareto.png").stat().st_size > 10_000
     assert "| 50 | 1 |" in (tmp_path / "ray" / "sweep.md").read_text()
 

@@ -45,6 +45,18 @@ class TaskRun:
         return sum(r is not None for r in self.results)
 
 
+def output_folder(out) -> "Path":
+    """``out`` as an existing folder (created with its parents), or a RiskplanError saying why not."""
+    from pathlib import Path
+
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise RiskplanError(f"output folder {out}: cannot create it: {e.strerror}") from None
+    return out
+
+
 def default_workers() -> int:
     return max(1, min(os.cpu_count() or 1, 8))
 

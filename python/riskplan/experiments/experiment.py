@@ -35,7 +35,7 @@ import numpy as np
 from riskplan.errors import RiskplanError
 from riskplan.experiments import summary
 from riskplan.experiments.case import PlanCase, run_case
-from riskplan.experiments.executors import run_tasks
+from riskplan.experiments.executors import output_folder, run_tasks
 
 FORMAT = "riskplan.experiment/1"
 STAGES = ("aorrt", "scp")
@@ -240,7 +240,7 @@ def run_experiment(config: ExperimentConfig, out, executor: str = "process", wor
     ``log(line)`` receives one line per finished case (default: stderr)."""
     from riskplan.scenario import load_scenario
 
-    out = Path(out)
+    out = output_folder(out)
     scenario = load_scenario(config.scenario)
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     cases = config.cases(scenario)

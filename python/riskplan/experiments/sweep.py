@@ -20,7 +20,7 @@ from pathlib import Path
 from riskplan.errors import RiskplanError
 from riskplan.experiments import summary
 from riskplan.experiments.case import PlanCase, run_case
-from riskplan.experiments.executors import run_tasks
+from riskplan.experiments.executors import output_folder, run_tasks
 
 FORMAT = "riskplan.sweep/1"
 
@@ -129,7 +129,7 @@ def run_sweep(config: SweepConfig, out, executor: str = "process", workers: int 
     from riskplan.scenario import load_scenario
     from riskplan.viz.experiment_plot import save_pareto_figure
 
-    out = Path(out)
+    out = output_folder(out)
     scenario = load_scenario(config.scenario)
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     cases = config.cases(scenario)
