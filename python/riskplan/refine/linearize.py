@@ -6,7 +6,8 @@ once per problem size (K, n_max, M) and cached.
 
 Edges keep AO-RRT's substep counts n_k; rollouts run n_max substeps with the
 ones past n_k masked, so one compiled function serves every edge. The edge
-count is padded up to a multiple of ``K_BUCKET`` with one-substep dummy
+count is padded up to a multiple of ``K_BUCKET``, and n_max to a multiple
+of ``N_BUCKET``, with one-substep dummy
 edges whose outputs are dropped, so trajectories of nearby lengths (the
 seeds of an experiment) share one compilation; the padding costs at most
 K_BUCKET - 1 extra edges of work.
@@ -32,6 +33,13 @@ from riskplan.risk import fields_jax as fj
 
 
 K_BUCKET = 8
+N_BUCKET = 4
+
+
+def substep_bucket(n_max: int) -> int:
+    """The substep horizon compiled for a longest edge of n_max substeps: the next multiple of N_BUCKET, so
+    plans whose longest edges differ by a few substeps share a compilation (extra substeps are masked)."""
+    return -(-int(n_max) // N_BUCKET) * N_BUCKET
 
 
 def _padded(xbar, ubar, n):

@@ -35,7 +35,7 @@ import numpy as np
 from riskplan.dynamics import ConformalSet, RoverModelFile, load_conformal, load_model
 from riskplan.planning import edge_jax as ej
 from riskplan.planning.metrics import trajectory_metrics
-from riskplan.refine.linearize import edge_functions
+from riskplan.refine.linearize import edge_functions, substep_bucket
 from riskplan.refine.options import ScpOptions
 from riskplan.refine.subproblem import ConvexSubproblem
 from riskplan import _core
@@ -106,7 +106,7 @@ class ScpProblem:
         self.u_min = np.array([p.v_cmd_min, p.omega_cmd_min])
         self.u_max = np.array([p.v_cmd_max, p.omega_cmd_max])
         gains = ej.TrackingGains(options.k_x, options.k_y, options.k_theta)
-        self.fns = edge_functions(model, scenario, gains, int(self.n.max()), options.beta)
+        self.fns = edge_functions(model, scenario, gains, substep_bucket(int(self.n.max())), options.beta)
         self.sub = ConvexSubproblem(self.K, self.M, self.durations, scenario.workspace, scenario.robot_radius,
                                     self.u_min, self.u_max, options)
 
