@@ -196,6 +196,5 @@ def test_tracked_ensemble_parity_cpp_vs_jax(paper):
         jref, jtracked = edge.track_ensemble(x0, u, W, 12)
         np.testing.assert_allclose(np.asarray(jref), ref, atol=1e-9)
         np.testing.assert_allclose(np.asarray(jtracked), tracked, atol=1e-9)
-        zero = np.flatnonzero(np.all(np.abs(W) < 1e-15, axis=1))
         spread = np.abs(tracked[:, -1, :2] - ref[-1, :2]).max()
         assert spread > 1e-3  # the ensemble really disperses

@@ -17,7 +17,7 @@ import pytest
 
 import riskplan
 from riskplan.perception import CloudError, StereoSensor, perceive, read_cloud, simulate_cloud, write_ply
-from riskplan.perception.pipeline import PerceptionOptions, to_scenario_dict
+from riskplan.perception.pipeline import PerceptionOptions
 from riskplan.perception.uncertainty import SigmaRule
 from riskplan.scenario.model import CircleObstacle
 

@@ -4,7 +4,6 @@ the GIL released while planning, and Ctrl-C."""
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys

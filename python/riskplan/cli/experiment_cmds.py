@@ -12,6 +12,10 @@ from riskplan.cli.output import writable_dir
 from riskplan.errors import RiskplanError
 from riskplan.end_to_end import REFINERS
 from riskplan.experiments.executors import EXECUTORS
+from riskplan.experiments.experiment import AORRT_BUDGET, RISK_AWARE, RISK_NEUTRAL, ExperimentConfig
+from riskplan.experiments.sweep import SweepConfig
+
+_EXPERIMENT, _SWEEP = ExperimentConfig(), SweepConfig()
 
 
 def _executor_args(p):
@@ -20,9 +24,11 @@ def _executor_args(p):
     p.add_argument("--workers", type=int, default=None, help="parallel workers (default: the CPU count, at most 8)")
     p.add_argument("--address", default=None,
                    help="Ray cluster to join ('auto' or 'ray://host:10001'); default: start a local one")
-    p.add_argument("--mc-runs", type=int, default=1000, help="Monte Carlo runs per plan (0 = none; default 1000)")
-    p.add_argument("--max-iterations", type=int, default=12000,
-                   help="AO-RRT iteration budget per plan (default 12000; machine-independent)")
+    p.add_argument("--mc-runs", type=int, default=_EXPERIMENT.mc_runs,
+                   help=f"Monte Carlo runs per plan (0 = none; default {_EXPERIMENT.mc_runs})")
+    p.add_argument("--max-iterations", type=int, default=AORRT_BUDGET["max_iterations"],
+                   help=f"AO-RRT iteration budget per plan (default {AORRT_BUDGET['max_iterations']}; "
+                        "machine-independent)")
     p.add_argument("--scp-iterations", type=int, default=None, help="SCP iteration limit (default: ScpOptions)")
     p.add_argument("--model", default=None, help="model file (default: bundled)")
     p.add_argument("--conformal", default=None, help="conformal set (default: the bundled model's)")
@@ -39,18 +45,22 @@ def _seeds(n: int):
 def register(sub) -> None:
     p = sub.add_parser("experiment", help="the paper's experiment: risk-neutral vs risk-aware, before/after SCP")
     p.add_argument("scenario", nargs="?", default="paper", help="scenario YAML or bundled name (default: paper)")
-    p.add_argument("--seeds", type=int, default=10, help="seeds 1..N (default 10)")
-    p.add_argument("--risk-weight", type=float, default=50.0, help="w_risk of the risk-aware planner (default 50)")
-    p.add_argument("--alpha", type=float, default=0.01, help="CVaR alpha of the risk-aware planner (default 0.01)")
+    p.add_argument("--seeds", type=int, default=len(_EXPERIMENT.seeds),
+                   help=f"seeds 1..N (default {len(_EXPERIMENT.seeds)})")
+    p.add_argument("--risk-weight", type=float, default=RISK_AWARE["risk_weight"],
+                   help=f"w_risk of the risk-aware planner (default {RISK_AWARE['risk_weight']:g})")
+    p.add_argument("--alpha", type=float, default=RISK_AWARE["alpha"],
+                   help=f"CVaR alpha of the risk-aware planner (default {RISK_AWARE['alpha']:g})")
     _executor_args(p)
     p.set_defaults(run=_experiment)
 
     s = sub.add_parser("sweep", help="Pareto curve of control cost against risk over AO-RRT risk weights")
     s.add_argument("scenario", help="scenario YAML or bundled name")
-    s.add_argument("--risk-weights", type=float, nargs="+", default=[0.0, 5.0, 20.0, 50.0],
-                   help="AO-RRT w_risk values (default 0 5 20 50)")
-    s.add_argument("--seeds", type=int, default=3, help="seeds 1..N per weight (default 3)")
-    s.add_argument("--alpha", type=float, default=0.01, help="CVaR alpha of AO-RRT (default 0.01)")
+    s.add_argument("--risk-weights", type=float, nargs="+", default=list(_SWEEP.risk_weights),
+                   help="AO-RRT w_risk values (default " + " ".join(f"{w:g}" for w in _SWEEP.risk_weights) + ")")
+    s.add_argument("--seeds", type=int, default=len(_SWEEP.seeds),
+                   help=f"seeds 1..N per weight (default {len(_SWEEP.seeds)})")
+    s.add_argument("--alpha", type=float, default=_SWEEP.alpha, help=f"CVaR alpha of AO-RRT (default {_SWEEP.alpha:g})")
     s.add_argument("--refiner", default="scp", choices=REFINERS, help="refiner (default scp)")
     _executor_args(s)
     s.set_defaults(run=_sweep)
@@ -66,18 +76,18 @@ def _common(args) -> dict:
         raise RiskplanError(f"--scp-iterations: must be >= 1, got {args.scp_iterations}")
     if args.address is not None and args.executor != "ray":
         raise RiskplanError("--address needs --executor ray")
-    return dict(aorrt={"max_iterations": args.max_iterations, "time_limit": 300.0}, scp=scp, mc_runs=args.mc_runs,
+    return dict(aorrt={**AORRT_BUDGET, "max_iterations": args.max_iterations}, scp=scp, mc_runs=args.mc_runs,
                 model=args.model, conformal=args.conformal)
 
 
 def _experiment(args) -> int:
-    from riskplan.experiments import ExperimentConfig, PlannerSetup, run_experiment
+    from riskplan.experiments import PlannerSetup, run_experiment
 
     out = writable_dir(args.out)
     if not args.risk_weight >= 0 or not 0 < args.alpha <= 1:
         raise RiskplanError("--risk-weight must be >= 0 and --alpha in (0, 1]")
     config = ExperimentConfig(scenario=args.scenario, seeds=_seeds(args.seeds),
-                              planners=(PlannerSetup("risk-neutral", {"risk_weight": 0.0}),
+                              planners=(PlannerSetup("risk-neutral", RISK_NEUTRAL),
                                         PlannerSetup("risk-aware", {"risk_weight": args.risk_weight,
                                                                     "alpha": args.alpha})),
                               **_common(args))
@@ -91,7 +101,7 @@ def _experiment(args) -> int:
 
 
 def _sweep(args) -> int:
-    from riskplan.experiments import SweepConfig, run_sweep
+    from riskplan.experiments import run_sweep
 
     out = writable_dir(args.out)
     if not 0 < args.alpha <= 1:

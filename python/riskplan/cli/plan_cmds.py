@@ -6,7 +6,6 @@ from __future__ import annotations
 import sys
 
 from riskplan.cli.output import writable_dir
-from riskplan.errors import RiskplanError
 
 from riskplan.end_to_end import REFINERS
 

@@ -8,7 +8,10 @@ processes (the default), on a Ray cluster, or serially.
 
 ``fn`` must be a module-level function and tasks picklable. Worker
 processes are *spawned* (JAX is not fork-safe) with one XLA thread each, so
-``workers`` processes share the cores without oversubscription, and they
+``workers`` processes share the cores without oversubscription, and a
+shared JAX compilation cache (``$JAX_COMPILATION_CACHE_DIR`` if set, else
+``$XDG_CACHE_HOME/riskplan/jax``, by default ``~/.cache/riskplan/jax``), so
+one worker's SCP compilation serves the others and later runs; and they
 ignore SIGINT: the parent alone handles Ctrl-C, stops them and returns what
 finished. ``on_result(index, result)`` runs in the parent as each task ends,
 so a caller can save partial results as they come.
@@ -27,6 +30,7 @@ import signal
 import sys
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from riskplan.errors import RiskplanError
 
@@ -45,10 +49,8 @@ class TaskRun:
         return sum(r is not None for r in self.results)
 
 
-def output_folder(out) -> "Path":
+def output_folder(out) -> Path:
     """``out`` as an existing folder (created with its parents), or a RiskplanError saying why not."""
-    from pathlib import Path
-
     out = Path(out)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -73,18 +75,35 @@ def _call(payload):
         return index, None, f"{type(e).__name__}: {e}"
 
 
+def compilation_cache_dir() -> str:
+    """The JAX compilation cache the workers share (see the module docstring)."""
+    if os.environ.get("JAX_COMPILATION_CACHE_DIR"):
+        return os.environ["JAX_COMPILATION_CACHE_DIR"]
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "riskplan", "jax")
+
+
+def worker_env_vars() -> dict:
+    """Environment variables of every worker: one XLA thread, the shared compilation cache."""
+    old = os.environ.get("XLA_FLAGS")
+    return {"XLA_FLAGS": f"{old} {_SINGLE_THREAD_XLA}" if old else _SINGLE_THREAD_XLA,
+            "JAX_COMPILATION_CACHE_DIR": compilation_cache_dir()}
+
+
 @contextmanager
 def _worker_environment():
-    """Environment the spawned workers inherit: one XLA thread each."""
-    old = os.environ.get("XLA_FLAGS")
-    os.environ["XLA_FLAGS"] = f"{old} {_SINGLE_THREAD_XLA}" if old else _SINGLE_THREAD_XLA
+    """Environment the spawned workers inherit (``worker_env_vars``), restored afterwards."""
+    new = worker_env_vars()
+    old = {k: os.environ.get(k) for k in new}
+    os.environ.update(new)
     try:
         yield
     finally:
-        if old is None:
-            os.environ.pop("XLA_FLAGS", None)
-        else:
-            os.environ["XLA_FLAGS"] = old
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _progress(total: int, desc: str, enabled: bool):
@@ -160,7 +179,7 @@ def _run_ray(fn, tasks, workers, address, record):
     if not ray.is_initialized():
         kw = dict(include_dashboard=False, log_to_driver=False, configure_logging=False)
         if address is None:
-            kw.update(num_cpus=workers, runtime_env={"env_vars": {"XLA_FLAGS": _SINGLE_THREAD_XLA}})
+            kw.update(num_cpus=workers, runtime_env={"env_vars": worker_env_vars()})
         try:
             ray.init(address=address, **kw)
         except (ConnectionError, RuntimeError, ValueError) as e:

@@ -48,6 +48,12 @@ PAPER = {
 }
 
 
+# The experiment's planners and budget, one definition (the CLI's defaults and the sweep's come from here).
+RISK_NEUTRAL = {"risk_weight": 0.0}
+RISK_AWARE = {"risk_weight": 50.0, "alpha": 0.01}
+AORRT_BUDGET = {"max_iterations": 12000, "time_limit": 300.0}
+
+
 @dataclass(frozen=True)
 class PlannerSetup:
     """label: row name; aorrt: AoRrtOptions overrides of this planner."""
@@ -69,9 +75,8 @@ class ExperimentConfig:
 
     scenario: str = "paper"
     seeds: tuple = tuple(range(1, 11))
-    planners: tuple = (PlannerSetup("risk-neutral", {"risk_weight": 0.0}),
-                       PlannerSetup("risk-aware", {"risk_weight": 50.0, "alpha": 0.01}))
-    aorrt: dict = field(default_factory=lambda: {"max_iterations": 12000, "time_limit": 300.0})
+    planners: tuple = (PlannerSetup("risk-neutral", RISK_NEUTRAL), PlannerSetup("risk-aware", RISK_AWARE))
+    aorrt: dict = field(default_factory=lambda: dict(AORRT_BUDGET))
     refiner: str = "scp"
     scp: dict = field(default_factory=dict)
     mc_runs: int = 1000

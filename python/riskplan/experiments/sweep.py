@@ -21,6 +21,7 @@ from riskplan.errors import RiskplanError
 from riskplan.experiments import summary
 from riskplan.experiments.case import PlanCase, run_case
 from riskplan.experiments.executors import output_folder, run_tasks
+from riskplan.experiments.experiment import AORRT_BUDGET, RISK_AWARE
 
 FORMAT = "riskplan.sweep/1"
 
@@ -37,8 +38,8 @@ class SweepConfig:
     scenario: str = "paper"
     risk_weights: tuple = (0.0, 5.0, 20.0, 50.0)
     seeds: tuple = (1, 2, 3)
-    alpha: float = 0.01
-    aorrt: dict = field(default_factory=lambda: {"max_iterations": 12000, "time_limit": 300.0})
+    alpha: float = RISK_AWARE["alpha"]
+    aorrt: dict = field(default_factory=lambda: dict(AORRT_BUDGET))
     refiner: str = "scp"
     scp: dict = field(default_factory=dict)
     mc_runs: int = 1000

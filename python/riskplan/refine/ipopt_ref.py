@@ -144,7 +144,7 @@ def refine_ipopt(scenario, states, controls, substeps, model: RoverModelFile | N
     goal = prob.goal_for(x0[-1])
     x_start = np.array(scenario.start, dtype=float)
     nlp = _Nlp(prob, goal, x_start)
-    L, K, M = nlp.L, prob.K, prob.M
+    L, K = nlp.L, prob.K
     lb, ub = np.full(L.n, -np.inf), np.full(L.n, np.inf)
     for k in range(K + 1):
         for i in range(2):

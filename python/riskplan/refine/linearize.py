@@ -18,7 +18,6 @@ Shapes: xbar (K+1, 5), ubar (K, 2), n (K,) int, W (M, 2).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 
