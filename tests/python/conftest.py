@@ -34,3 +34,17 @@ def write_yaml(tmp_path):
         return p
 
     return write
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _jax_cache_in_tmp(tmp_path_factory):
+    """Worker processes share a JAX compilation cache; keep the tests' one out of the home folder."""
+    import os
+
+    old = os.environ.get("JAX_COMPILATION_CACHE_DIR")
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = str(tmp_path_factory.mktemp("jax-cache"))
+    yield
+    if old is None:
+        os.environ.pop("JAX_COMPILATION_CACHE_DIR", None)
+    else:
+        os.environ["JAX_COMPILATION_CACHE_DIR"] = old

@@ -78,6 +78,19 @@ def test_run_tasks_keeps_order_and_reports_errors(executor):
     assert sorted(seen) == [0, 2, 3] and not run.interrupted and run.finished == 3
 
 
+def test_workers_get_one_xla_thread_and_a_shared_compilation_cache(monkeypatch, tmp_path):
+    from riskplan.experiments.executors import worker_env_vars
+
+    monkeypatch.delenv("JAX_COMPILATION_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    monkeypatch.setenv("XLA_FLAGS", "--xla_dump_to=/nowhere")
+    env = worker_env_vars()
+    assert env["JAX_COMPILATION_CACHE_DIR"] == str(tmp_path / "riskplan" / "jax")
+    assert env["XLA_FLAGS"].startswith("--xla_dump_to=/nowhere ") and "intra_op_parallelism_threads=1" in env["XLA_FLAGS"]
+    monkeypatch.setenv("JAX_COMPILATION_CACHE_DIR", str(tmp_path / "mine"))
+    assert worker_env_vars()["JAX_COMPILATION_CACHE_DIR"] == str(tmp_path / "mine")
+
+
 def test_run_tasks_rejects_bad_arguments():
     with pytest.raises(RiskplanError, match="executor"):
         run_tasks(math.sqrt, [1.0], executor="threads")
