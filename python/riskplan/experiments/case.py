@@ -39,6 +39,27 @@ class PlanCase:
     tag: dict = field(default_factory=dict)  # caller's bookkeeping (e.g. the sweep's risk weight), copied to the record
 
 
+@dataclass(frozen=True)
+class BatchSettings:
+    """What every case of a batch (experiment or sweep) shares: aorrt (AoRrtOptions
+    overrides; an iteration budget keeps a batch machine-independent), refiner,
+    scp (ScpOptions overrides), mc_runs (Monte Carlo runs per stage, 0 = none),
+    model / conformal files (None = bundled)."""
+
+    aorrt: dict = field(default_factory=dict)
+    refiner: str = "scp"
+    scp: dict = field(default_factory=dict)
+    mc_runs: int = 1000
+    model: str | None = None
+    conformal: str | None = None
+
+    def case(self, label: str, seed: int, scenario: dict, aorrt: dict, tag: dict | None = None) -> PlanCase:
+        """One case of this batch; ``aorrt`` overrides the shared AO-RRT options; Monte Carlo seed = ``seed``."""
+        return PlanCase(label=label, seed=int(seed), scenario=scenario, aorrt={**self.aorrt, **aorrt},
+                        refiner=self.refiner, scp=dict(self.scp), mc_runs=self.mc_runs, mc_seed=int(seed),
+                        model=self.model, conformal=self.conformal, tag=dict(tag or {}))
+
+
 @functools.lru_cache(maxsize=4)
 def _model(path):
     from riskplan.dynamics import load_model

@@ -34,7 +34,7 @@ import numpy as np
 
 from riskplan.errors import RiskplanError
 from riskplan.experiments import summary
-from riskplan.experiments.case import PlanCase, run_case
+from riskplan.experiments.case import BatchSettings, run_case
 from riskplan.experiments.executors import output_folder, run_tasks
 
 FORMAT = "riskplan.experiment/1"
@@ -63,7 +63,7 @@ class PlannerSetup:
 
 
 @dataclass(frozen=True)
-class ExperimentConfig:
+class ExperimentConfig(BatchSettings):
     """scenario: bundled name or YAML path; seeds: AO-RRT seeds (Monte Carlo
     uses the same seed for every plan of one seed). The AO-RRT budget
     ``aorrt`` (shared by both planners) is an iteration count; time_limit is
@@ -77,11 +77,6 @@ class ExperimentConfig:
     seeds: tuple = tuple(range(1, 11))
     planners: tuple = (PlannerSetup("risk-neutral", RISK_NEUTRAL), PlannerSetup("risk-aware", RISK_AWARE))
     aorrt: dict = field(default_factory=lambda: dict(AORRT_BUDGET))
-    refiner: str = "scp"
-    scp: dict = field(default_factory=dict)
-    mc_runs: int = 1000
-    model: str | None = None
-    conformal: str | None = None
 
     def __post_init__(self):
         if not self.seeds:
@@ -93,10 +88,7 @@ class ExperimentConfig:
 
     def cases(self, scenario) -> list:
         d = scenario.to_dict()
-        return [PlanCase(label=p.label, seed=int(s), scenario=d, aorrt={**self.aorrt, **p.aorrt},
-                         refiner=self.refiner, scp=dict(self.scp), mc_runs=self.mc_runs, mc_seed=int(s),
-                         model=self.model, conformal=self.conformal)
-                for s in self.seeds for p in self.planners]
+        return [self.case(p.label, s, d, p.aorrt) for s in self.seeds for p in self.planners]
 
     def to_dict(self) -> dict:
         d = asdict(self)

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from riskplan.errors import RiskplanError
 from riskplan.experiments import summary
-from riskplan.experiments.case import PlanCase, run_case
+from riskplan.experiments.case import BatchSettings, run_case
 from riskplan.experiments.executors import output_folder, run_tasks
 from riskplan.experiments.experiment import AORRT_BUDGET, RISK_AWARE
 
@@ -27,7 +27,7 @@ FORMAT = "riskplan.sweep/1"
 
 
 @dataclass(frozen=True)
-class SweepConfig:
+class SweepConfig(BatchSettings):
     """scenario: bundled name or YAML path; risk_weights: AO-RRT w_risk values
     (1/(m s)); seeds: AO-RRT seeds (each weight uses all of them, and one
     seed's plans share their Monte Carlo draws); alpha: CVaR tail probability
@@ -40,11 +40,6 @@ class SweepConfig:
     seeds: tuple = (1, 2, 3)
     alpha: float = RISK_AWARE["alpha"]
     aorrt: dict = field(default_factory=lambda: dict(AORRT_BUDGET))
-    refiner: str = "scp"
-    scp: dict = field(default_factory=dict)
-    mc_runs: int = 1000
-    model: str | None = None
-    conformal: str | None = None
 
     def __post_init__(self):
         if not self.risk_weights:
@@ -56,10 +51,7 @@ class SweepConfig:
 
     def cases(self, scenario) -> list:
         d = scenario.to_dict()
-        return [PlanCase(label=f"w={w:g}", seed=int(s), scenario=d,
-                         aorrt={**self.aorrt, "risk_weight": float(w), "alpha": self.alpha}, refiner=self.refiner,
-                         scp=dict(self.scp), mc_runs=self.mc_runs, mc_seed=int(s), model=self.model,
-                         conformal=self.conformal, tag={"risk_weight": float(w)})
+        return [self.case(f"w={w:g}", s, d, {"risk_weight": float(w), "alpha": self.alpha}, {"risk_weight": float(w)})
                 for w in self.risk_weights for s in self.seeds]
 
     def to_dict(self) -> dict:
