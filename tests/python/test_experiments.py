@@ -206,7 +206,9 @@ def test_ctrl_c_during_a_sweep_stops_workers_and_keeps_finished(tmp_path):
     cmd = [sys.executable, "-m", "riskplan.cli.main", "sweep", "paper", "--risk-weights", "0", "5", "20", "50",
            "100", "200", "400", "--seeds", "1", "--refiner", "none", "--mc-runs", "20", "--max-iterations", "4000",
            "--executor", "process", "--workers", "1", "--no-progress", "--out", str(out)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    # SIG_DFL before exec: a background job of a shell inherits SIGINT ignored (then no KeyboardInterrupt)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 240
     finished = 0
     while time.monotonic() < deadline and proc.poll() is None:

@@ -137,7 +137,10 @@ def test_planning_releases_the_gil():
 def test_ctrl_c_stops_planning_promptly(tmp_path):
     code = ("import riskplan\nfrom riskplan.planning import plan_aorrt\n"
             "print('ready', flush=True)\nplan_aorrt(riskplan.load_scenario('paper'), time_limit=60.0)\n")
-    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # SIG_DFL before exec: a shell's background job inherits SIGINT ignored, and Python then never raises
+    # KeyboardInterrupt; a user's terminal does not do that
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     assert proc.stdout.readline().strip() == "ready"
     time.sleep(1.0)
     t0 = time.perf_counter()
