@@ -29,7 +29,8 @@ def _cli(*args, **kw):
 
 
 def test_cli_plan_refiner_none_writes_trajectory_and_figure(tmp_path):
-    proc = _cli("plan", "corridor", "--refiner", "none", "--time-limit", "1.5", "--seed", "2", "--out", tmp_path)
+    # an iteration budget, not a time limit: a loaded machine must not turn this into "no solution"
+    proc = _cli("plan", "corridor", "--refiner", "none", "--max-iterations", "3000", "--seed", "2", "--out", tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "aorrt" in proc.stdout and "R_traj" in proc.stdout
     doc = read_trajectory(tmp_path / "trajectory.json")
@@ -66,7 +67,7 @@ def test_onboard_tool_plans_from_json_without_python(tmp_path):
     out = tmp_path / "traj.json"
     env = {"PATH": "/usr/bin:/bin"}  # no Python environment needed
     proc = subprocess.run([str(ONBOARD), "--scenario", scen, "--model", default_model_path(), "--conformal",
-                           default_conformal_path(), "--time-limit", "1.0", "--seed", "4", "--out", out],
+                           default_conformal_path(), "--time-limit", "4.0", "--seed", "4", "--out", out],
                           capture_output=True, text=True, env=env)
     assert proc.returncode == 0, proc.stderr
     doc = read_trajectory(out)
