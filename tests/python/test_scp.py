@@ -54,23 +54,25 @@ def test_jacobians_match_finite_differences(small, initial):
     x, u = np.array(initial.states), np.array(initial.controls)
     lin = fns.linearize(x, u, n, W)
     k, h = min(2, len(n) - 1), 1e-6
+
+    def central(j, on_state):
+        """(evaluate at +h, evaluate at -h) along coordinate j of the state (or control) of knot/edge k."""
+        base = x if on_state else u
+        d = np.zeros(base.shape[1]); d[j] = h
+        p, m = base.copy(), base.copy(); p[k] += d; m[k] -= d
+        return ((fns.evaluate(p, u, n, W), fns.evaluate(m, u, n, W)) if on_state
+                else (fns.evaluate(x, p, n, W), fns.evaluate(x, m, n, W)))
+
     for j in range(5):
-        dx = np.zeros(5); dx[j] = h
-        xp, xm = x.copy(), x.copy(); xp[k] += dx; xm[k] -= dx
-        fp, fm = fns.evaluate(xp, u, n, W), fns.evaluate(xm, u, n, W)
+        fp, fm = central(j, True)
         np.testing.assert_allclose((fp.f[k] - fm.f[k]) / (2 * h), lin.A[k][:, j], atol=1e-6)
         np.testing.assert_allclose((fp.R[k] - fm.R[k]) / (2 * h), lin.gs[k][:, j], atol=1e-5)
+        if j < 2:
+            np.testing.assert_allclose((fp.h[k] - fm.h[k]) / (2 * h), lin.dh[k][j], atol=1e-6)
     for j in range(2):
-        du = np.zeros(2); du[j] = h
-        up, um = u.copy(), u.copy(); up[k] += du; um[k] -= du
-        fp, fm = fns.evaluate(x, up, n, W), fns.evaluate(x, um, n, W)
+        fp, fm = central(j, False)
         np.testing.assert_allclose((fp.f[k] - fm.f[k]) / (2 * h), lin.B[k][:, j], atol=1e-6)
         np.testing.assert_allclose((fp.R[k] - fm.R[k]) / (2 * h), lin.gu[k][:, j], atol=1e-5)
-    for j in range(2):
-        d = np.zeros(5); d[j] = h
-        xp, xm = x.copy(), x.copy(); xp[k] += d; xm[k] -= d
-        np.testing.assert_allclose((fns.evaluate(xp, u, n, W).h[k] - fns.evaluate(xm, u, n, W).h[k]) / (2 * h),
-                                   lin.dh[k][j], atol=1e-6)
 
 
 def test_padding_to_a_bucket_changes_nothing_and_reuses_the_compilation(small, initial):

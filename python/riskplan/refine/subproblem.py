@@ -142,29 +142,21 @@ class ConvexSubproblem:
             for j in range(count):
                 add(row, start + j, -1.0)
                 row += 1
-        # control bounds
-        self.r_ubox = row
-        for k in range(K):
-            for j in range(2):
-                add(row, L.ui(k, j), 1.0); row += 1
-                add(row, L.ui(k, j), -1.0); row += 1
-        # workspace bounds on both position coordinates
-        self.r_pbox = row
-        for k in range(K + 1):
-            for i in range(2):
-                add(row, L.xi(k, i), 1.0); row += 1
-                add(row, L.xi(k, i), -1.0); row += 1
-        # trust region
-        self.r_trust_x = row
-        for k in range(K + 1):
-            for i in range(5):
-                add(row, L.xi(k, i), 1.0); row += 1
-                add(row, L.xi(k, i), -1.0); row += 1
-        self.r_trust_u = row
-        for k in range(K):
-            for j in range(2):
-                add(row, L.ui(k, j), 1.0); row += 1
-                add(row, L.ui(k, j), -1.0); row += 1
+        def box(index, outer: int, inner: int) -> int:
+            """Rows +v <= hi, -v <= -lo for v = index(a, b), a < outer, b < inner; returns the first row."""
+            nonlocal row
+            first = row
+            for a in range(outer):
+                for b in range(inner):
+                    add(row, index(a, b), 1.0)
+                    add(row + 1, index(a, b), -1.0)
+                    row += 2
+            return first
+
+        self.r_ubox = box(L.ui, K, 2)            # control bounds
+        self.r_pbox = box(L.xi, K + 1, 2)        # workspace bounds on both position coordinates
+        self.r_trust_x = box(L.xi, K + 1, 5)     # trust region
+        self.r_trust_u = box(L.ui, K, 2)
         self.m = row
         self.n_static = len(V)
 
