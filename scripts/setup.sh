@@ -42,12 +42,22 @@ quiet_pip() { "${PIP[@]}" "$@" 2> >(grep -v "is ignored: it is neither a file no
 build_stamp=$(find CMakeLists.txt cpp -type f \( -name '*.cpp' -o -name '*.hpp' -o -name 'CMakeLists.txt' \) -print0 \
   | sort -z | xargs -0 cat | sha256sum | cut -c1-16)
 
-deps_stamp=$(hash_of pyproject.toml scripts/setup.sh)
+# Requirements have one home, pyproject.toml. Dependencies are installed *with*
+# build isolation, so one that comes as a source distribution (cyipopt builds
+# against Debian's Ipopt) gets the build requirements it declares (Cython,
+# wheel, ...) whatever pip's cache holds; only riskplan itself is installed with
+# --no-build-isolation, to reuse the persistent build/ folder. CMake and Ninja
+# are also the tools of the ctest tree below.
+deps_stamp=$(hash_of pyproject.toml scripts/setup.sh scripts/requirements_from_pyproject.py)
 if [ "$(cat .venv/.riskplan-deps 2>/dev/null)" != "$deps_stamp" ]; then
-  echo "[setup] installing build tools and Python dependencies"
+  echo "[setup] installing build tools and Python dependencies (first run: a few minutes)"
   quiet_pip install --upgrade pip
-  quiet_pip install "scikit-build-core>=0.10" "pybind11>=2.12" "cmake>=3.18" ninja
-  quiet_pip install --no-build-isolation -e ".[test]"
+  .venv/bin/python -c 'import tomllib' 2>/dev/null || quiet_pip install tomli
+  mapfile -t build_reqs < <(.venv/bin/python scripts/requirements_from_pyproject.py build)
+  mapfile -t run_reqs < <(.venv/bin/python scripts/requirements_from_pyproject.py run test)
+  quiet_pip install "${build_reqs[@]}" "cmake>=3.18" ninja
+  quiet_pip install "${run_reqs[@]}"
+  quiet_pip install --no-build-isolation --no-deps -e .
   echo "$deps_stamp" > .venv/.riskplan-deps
   echo "$build_stamp" > .venv/.riskplan-build
 fi
