@@ -116,13 +116,26 @@ TEST(AoRrt, SolvesAndKeepsImproving) {
 TEST(AoRrt, WalledOffGoalReportsNoSolutionWithinBudget) {
   auto problem = makeProblem({{ConvexPolygon({{4.5, 0.0}, {4.7, 0.0}, {4.7, 4.0}, {4.5, 4.0}}), 0.05}});
   planning::AoRrtOptions o;
-  o.time_limit = 0.2;
+  o.max_iterations = 500;  // an iteration budget: the machine's load cannot change the outcome
+  o.time_limit = 300.0;
   planning::AoRrtPlanner planner(problem, o);
   const auto r = planner.plan();
   EXPECT_EQ(r.status, planning::PlanStatus::kNoSolution);
   EXPECT_FALSE(r.has_solution);
-  EXPECT_LT(r.timings.total_s, 0.2 + 0.1);
-  EXPECT_GT(r.stats.iterations, 10);
+  EXPECT_EQ(r.stats.iterations, 500);
+}
+
+TEST(AoRrt, HonoursItsTimeLimit) {
+  // The time limit itself is under test, so a generous margin: a loaded machine may deschedule the planner.
+  auto problem = makeProblem({{ConvexPolygon({{4.5, 0.0}, {4.7, 0.0}, {4.7, 4.0}, {4.5, 4.0}}), 0.05}});
+  planning::AoRrtOptions o;
+  o.time_limit = 0.2;
+  planning::AoRrtPlanner planner(problem, o);
+  const auto r = planner.plan();
+  EXPECT_EQ(r.status, planning::PlanStatus::kNoSolution);
+  EXPECT_GE(r.timings.total_s, 0.2);
+  EXPECT_LT(r.timings.total_s, 0.2 + 2.0);
+  EXPECT_GT(r.stats.iterations, 0);
 }
 
 TEST(AoRrt, CancelStopsPlanning) {

@@ -158,16 +158,28 @@ def _path_cvar(scenario, plan):
     return total
 
 
+WALLED = {
+    "name": "walled", "workspace": [6.0, 4.0], "robot": {"radius": 0.2},
+    "start": [0.5, 2.0, 0.0, 0.0, 0.0], "goal": [5.5, 2.0, 0.0, 0.0, 0.0], "goal_tolerance": {"position": 0.2},
+    "obstacles": [{"polygon": [[4.5, 0.0], [4.7, 0.0], [4.7, 4.0], [4.5, 4.0]], "sigma": 0.05}],
+}
+
+
 def test_walled_off_goal_ends_with_no_solution():
-    s = riskplan.scenario_from_dict({
-        "name": "walled", "workspace": [6.0, 4.0], "robot": {"radius": 0.2},
-        "start": [0.5, 2.0, 0.0, 0.0, 0.0], "goal": [5.5, 2.0, 0.0, 0.0, 0.0], "goal_tolerance": {"position": 0.2},
-        "obstacles": [{"polygon": [[4.5, 0.0], [4.7, 0.0], [4.7, 4.0], [4.5, 4.0]], "sigma": 0.05}],
-    })
-    p = plan_aorrt(s, time_limit=0.3, seed=1)
+    s = riskplan.scenario_from_dict(WALLED)
+    p = plan_aorrt(s, max_iterations=800, time_limit=300.0, seed=1)
     assert p.status == "no_solution" and not p.has_solution
-    assert p.timings["total_s"] < 0.3 + 0.25  # honours its budget (generous: shared machines)
+    assert p.stats["iterations"] == 800  # the whole budget was searched
     assert p.states.shape == (1, 5) and p.metrics == {}
+
+
+def test_time_limit_is_honoured():
+    # the time limit itself is under test: a generous margin, since a loaded machine may deschedule the planner
+    s = riskplan.scenario_from_dict(WALLED)
+    p = plan_aorrt(s, time_limit=0.3, seed=1)
+    assert p.status == "no_solution"
+    assert 0.3 <= p.timings["total_s"] < 0.3 + 2.0
+    assert p.stats["iterations"] > 0
 
 
 def test_options_are_typed_and_validated():

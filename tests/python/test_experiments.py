@@ -37,7 +37,7 @@ def test_plan_one_call_refiner_none_and_no_solution():
     assert doc["format"] == "riskplan.trajectory/1" and len(doc["states"]) == len(doc["controls"]) + 1
     with pytest.raises(TypeError):
         r.stages["scp"] = None  # frozen
-    walled = riskplan.plan(riskplan.scenario_from_dict(WALLED), aorrt={"max_iterations": 300, "time_limit": 0.3})
+    walled = riskplan.plan(riskplan.scenario_from_dict(WALLED), aorrt={"max_iterations": 300, "time_limit": 300.0})
     assert walled.status == "no_solution" and not walled.has_solution and walled.metrics == {}
     with pytest.raises(RiskplanError, match="no trajectory"):
         walled.final

@@ -114,7 +114,7 @@ def test_cloud_to_scenario_to_plan(tmp_path):
     perceived = riskplan.load_scenario(out)
     assert len(perceived.obstacles) == len(s.obstacles)
     from riskplan.planning import plan_aorrt
-    plan = plan_aorrt(perceived, time_limit=2.0, seed=1)
+    plan = plan_aorrt(perceived, max_iterations=4000, time_limit=300.0, seed=1)
     assert plan.has_solution
     assert perceived.is_valid(plan.dense[:, 1:3]).all()
     assert (tmp_path / "p.png").read_bytes()[:4] == b"\x89PNG"

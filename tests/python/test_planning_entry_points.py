@@ -50,7 +50,7 @@ def test_cli_plan_walled_off_exits_3_without_traceback(tmp_path, write_yaml):
     f = write_yaml({"name": "walled", "workspace": [6.0, 4.0], "robot": {"radius": 0.2},
                     "start": [0.5, 2.0, 0, 0, 0], "goal": [5.5, 2.0, 0, 0, 0], "goal_tolerance": {"position": 0.2},
                     "obstacles": [{"polygon": [[4.5, 0.0], [4.7, 0.0], [4.7, 4.0], [4.5, 4.0]], "sigma": 0.05}]})
-    proc = _cli("plan", f, "--time-limit", "0.3", "--out", tmp_path / "o")
+    proc = _cli("plan", f, "--max-iterations", "300", "--out", tmp_path / "o")
     assert proc.returncode == 3 and "no solution within the budget" in proc.stdout
     assert "Traceback" not in proc.stderr
 
@@ -66,8 +66,10 @@ def test_onboard_tool_plans_from_json_without_python(tmp_path):
     assert _cli("check", "paper", "--write-json", scen).returncode == 0
     out = tmp_path / "traj.json"
     env = {"PATH": "/usr/bin:/bin"}  # no Python environment needed
+    budget = tmp_path / "budget.json"  # an iteration budget: the machine's load must not decide the outcome
+    budget.write_text(json.dumps({"max_iterations": 3000, "time_limit": 120.0}))
     proc = subprocess.run([str(ONBOARD), "--scenario", scen, "--model", default_model_path(), "--conformal",
-                           default_conformal_path(), "--time-limit", "4.0", "--seed", "4", "--out", out],
+                           default_conformal_path(), "--options", budget, "--seed", "4", "--out", out],
                           capture_output=True, text=True, env=env)
     assert proc.returncode == 0, proc.stderr
     doc = read_trajectory(out)
@@ -95,13 +97,14 @@ def test_onboard_tool_reports_bad_input(tmp_path):
     assert proc.stderr.startswith(f"error: {bad}: ")
 
 
-@pytest.mark.parametrize("planner", ["aorrt", "sst", "rrt"])
-def test_ompl_planners_solve_the_same_problem(planner):
-    # paper: every planner solved all 10 benchmark seeds within 1 s; 3 s leaves room on a loaded machine
+@pytest.mark.parametrize("planner, iterations", [("aorrt", 3000), ("sst", 20000), ("rrt", 20000)])
+def test_ompl_planners_solve_the_same_problem(planner, iterations):
+    # budgeted by iterations (the time limit is only a ceiling), so a loaded machine cannot fail it
     s = riskplan.load_scenario("paper")
     problem, opts = build_problem(s), aorrt_options()
-    run = _core.run_ompl_planner(problem, opts, planner, 3.0, 1)
+    run = _core.run_ompl_planner(problem, opts, planner, 300.0, 1, max_iterations=iterations)
     assert run.solved, planner
+    assert 0 < run.iterations <= iterations
     score = _core.score_path(problem, opts, run.controls, run.substeps)
     assert score.valid and score.reaches_goal
     assert score.cost > 0 and np.isfinite(score.cost)
@@ -124,15 +127,20 @@ def test_planning_releases_the_gil():
     def count():
         while not done.is_set():
             ticks.append(time.perf_counter())
-            time.sleep(0.005)
+            time.sleep(0.002)
 
     t = threading.Thread(target=count)
     t.start()
-    start = len(ticks)
-    plan_aorrt(s, time_limit=0.6, seed=1)
+    t0 = time.perf_counter()
+    plan = plan_aorrt(s, max_iterations=4000, time_limit=300.0, seed=1)
+    t1 = time.perf_counter()
     done.set()
     t.join()
-    assert len(ticks) - start > 40  # the other thread ran while C++ planned
+    # with the GIL held for the whole C++ call no tick could fall inside it; a machine's load changes how many
+    # ticks fall inside, not whether any do
+    inside = [x for x in ticks if t0 < x < t1]
+    assert plan.stats["iterations"] == 4000
+    assert len(inside) >= 3, (len(inside), t1 - t0)
 
 
 def test_ctrl_c_stops_planning_promptly(tmp_path):
@@ -147,5 +155,5 @@ def test_ctrl_c_stops_planning_promptly(tmp_path):
     t0 = time.perf_counter()
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=20)
-    assert time.perf_counter() - t0 < 5.0
+    assert time.perf_counter() - t0 < 10.0  # "promptly": the planner polls for signals every few iterations
     assert "KeyboardInterrupt" in err

@@ -3,6 +3,8 @@ clear message naming the file, the key and the problem."""
 
 from __future__ import annotations
 
+import ctypes
+import os
 import subprocess
 import sys
 
@@ -139,17 +141,28 @@ def test_cli_check_and_show(tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+def _without_root_file_powers():
+    """preexec_fn: drop CAP_DAC_OVERRIDE and CAP_DAC_READ_SEARCH from the bounding set, so that a child run as
+    root (the documented way to run the set-up) obeys file permissions like any user."""
+    if os.geteuid() != 0:
+        return
+    libc = ctypes.CDLL(None, use_errno=True)
+    PR_CAPBSET_DROP, CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH = 24, 1, 2
+    for cap in (CAP_DAC_OVERRIDE, CAP_DAC_READ_SEARCH):
+        if libc.prctl(PR_CAPBSET_DROP, cap, 0, 0, 0) != 0:
+            raise OSError(ctypes.get_errno(), "prctl(PR_CAPBSET_DROP)")
+
+
 def test_cli_show_to_unwritable_folder_is_clear(tmp_path):
     ro = tmp_path / "ro"
     ro.mkdir()
     ro.chmod(0o500)
     try:
-        import os
-        if os.access(ro, os.W_OK):
-            pytest.skip("running as a user who can write anywhere (root ignores permissions)")
         proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "show", "paper", "--out",
-                               str(ro / "x.png")], capture_output=True, text=True)
-        assert proc.returncode == 2 and "not writable" in proc.stderr and "Traceback" not in proc.stderr
+                               str(ro / "x.png")], capture_output=True, text=True, preexec_fn=_without_root_file_powers)
+        assert proc.returncode == 2, proc.stderr
+        assert "not writable" in proc.stderr and "Traceback" not in proc.stderr
+        assert not (ro / "x.png").exists()
     finally:
         ro.chmod(0o700)
 

@@ -17,9 +17,6 @@ from riskplan.refine import ScpOptions, refine_scp
 from riskplan.refine.linearize import edge_functions
 from riskplan.refine.scp import ScpProblem
 
-cp = pytest.importorskip("cvxpy")
-
-
 def _small():
     return riskplan.scenario_from_dict({
         "name": "small", "workspace": [4.0, 3.0], "robot": {"radius": 0.2},
@@ -118,6 +115,7 @@ def test_risk_aggregate_is_logsumexp_of_tracked_riskmap(small, initial):
 
 
 def _cvxpy_solve(prob: ScpProblem, lin, xbar, ubar, goal, eta):
+    cp = pytest.importorskip("cvxpy")  # only this comparison needs CVXPY (the test extra installs it)
     """The subproblem of the paper written independently in CVXPY (same data)."""
     o, K, M = prob.options, prob.K, prob.M
     x = cp.Variable((K + 1, 5)); u = cp.Variable((K, 2)); tau = cp.Variable(K); e = cp.Variable((K, M), nonneg=True)

@@ -14,6 +14,7 @@
 #include <ompl/util/Console.h>
 #include <ompl/util/RandomNumbers.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <stdexcept>
@@ -119,6 +120,7 @@ class AoRrtOmplPlanner : public ob::Planner {
     o.time_limit = 1e9;  // the termination condition decides
     planning::AoRrtPlanner planner(p_, o);
     const auto r = planner.plan([&ptc] { return ptc(); });
+    iterations_ = r.stats.iterations;
     if (!r.has_solution) return ob::PlannerStatus::TIMEOUT;
     auto path = std::make_shared<oc::PathControl>(csi_);
     ob::State* s = csi_->allocState();
@@ -140,8 +142,10 @@ class AoRrtOmplPlanner : public ob::Planner {
     pdef_->addSolutionPath(path, false, 0.0, getName());
     return ob::PlannerStatus::EXACT_SOLUTION;
   }
+  std::int64_t iterations() const { return iterations_; }
 
  private:
+  std::int64_t iterations_ = 0;
   oc::SpaceInformationPtr csi_;
   const PlanningProblem& p_;
   planning::AoRrtOptions o_;
@@ -158,7 +162,7 @@ std::string omplVersion() {
 }
 
 OmplRun runOmplPlanner(const PlanningProblem& problem, const planning::AoRrtOptions& options, const std::string& name,
-                       double time_limit, std::uint64_t seed) {
+                       double time_limit, std::uint64_t seed, std::size_t max_iterations) {
   if (!(time_limit > 0.0)) throw std::invalid_argument("runOmplPlanner: time_limit must be > 0");
   if (!g_seeded) {
     ompl::RNG::setSeed(static_cast<std::uint_fast32_t>(seed));
@@ -214,6 +218,7 @@ OmplRun runOmplPlanner(const PlanningProblem& problem, const planning::AoRrtOpti
   pdef->setOptimizationObjective(std::make_shared<AccumulatedCost>(si));
 
   ob::PlannerPtr planner;
+  std::shared_ptr<AoRrtOmplPlanner> aorrt;
   if (name == "sst") {
     auto sst = std::make_shared<oc::SST>(si);
     sst->setGoalBias(options.goal_bias);
@@ -225,18 +230,31 @@ OmplRun runOmplPlanner(const PlanningProblem& problem, const planning::AoRrtOpti
     rrt->setGoalBias(options.goal_bias);
     planner = rrt;
   } else if (name == "aorrt") {
-    planner = std::make_shared<AoRrtOmplPlanner>(si, problem, options);
+    planning::AoRrtOptions o = options;
+    if (max_iterations > 0) o.max_iterations = max_iterations;
+    aorrt = std::make_shared<AoRrtOmplPlanner>(si, problem, o);
+    planner = aorrt;
   } else {
     throw std::invalid_argument("runOmplPlanner: unknown planner '" + name + "' (expected aorrt, sst or rrt)");
   }
   planner->setProblemDefinition(pdef);
   planner->setup();
   const auto t0 = std::chrono::steady_clock::now();
-  planner->solve(ob::timedPlannerTerminationCondition(time_limit));
+  std::size_t checks = 0;
+  const auto deadline = t0 + std::chrono::duration<double>(time_limit);
+  const bool count_checks = !aorrt;
+  planner->solve(ob::PlannerTerminationCondition([&] {
+    if (count_checks && ++checks > max_iterations && max_iterations > 0) return true;
+    return std::chrono::steady_clock::now() >= deadline;
+  }));
   OmplRun run;
   run.planner = name;
   run.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   run.solved = pdef->hasExactSolution();
+  if (aorrt)
+    run.iterations = static_cast<std::size_t>(aorrt->iterations());
+  else
+    run.iterations = max_iterations > 0 ? std::min(checks, max_iterations) : checks;
   if (run.solved) {
     auto* path = pdef->getSolutionPath()->as<oc::PathControl>();
     const std::size_t K = path->getControlCount();

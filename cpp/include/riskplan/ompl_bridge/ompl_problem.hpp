@@ -29,15 +29,21 @@ struct OmplRun {
   std::string planner;     ///< "aorrt", "sst" or "rrt"
   bool solved = false;     ///< an exact solution was found
   double time_s = 0.0;     ///< wall time of solve()
+  std::size_t iterations = 0;  ///< planner iterations run (termination checks for SST/RRT)
   Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> controls;  ///< (K, 2)
   Eigen::VectorXi substeps;                                             ///< (K,)
 };
 
-/// Plan `problem` with one of "aorrt", "sst", "rrt" through OMPL for
-/// `time_limit` seconds. OMPL's random seed is process-global: it is set
-/// (ompl::RNG::setSeed) on the first call only, from `seed`.
+/// Plan `problem` with one of "aorrt", "sst", "rrt" through OMPL for at
+/// most `time_limit` seconds and, when `max_iterations` > 0, at most that
+/// many planner iterations (an iteration budget makes a run independent of
+/// the machine's load: for SST and RRT one iteration is one evaluation of the
+/// termination condition, i.e. one pass of their sampling loop; for AO-RRT it
+/// is AoRrtOptions::max_iterations). OMPL's random seed is process-global: it
+/// is set (ompl::RNG::setSeed) on the first call only, from `seed`.
 OmplRun runOmplPlanner(const planning::PlanningProblem& problem, const planning::AoRrtOptions& options,
-                       const std::string& planner, double time_limit, std::uint64_t seed);
+                       const std::string& planner, double time_limit, std::uint64_t seed,
+                       std::size_t max_iterations = 0);
 
 /// OMPL's version, e.g. "1.5.2".
 std::string omplVersion();
