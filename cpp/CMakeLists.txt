@@ -10,6 +10,7 @@ add_library(riskplan_core STATIC
   src/risk/cvar.cpp
   src/planning/problem.cpp
   src/planning/edge_evaluator.cpp
+  src/planning/state_cost_nearest.cpp
   src/planning/aorrt_options.cpp
   src/planning/aorrt.cpp
   src/planning/path_score.cpp
@@ -20,8 +21,10 @@ target_include_directories(riskplan_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/incl
 target_link_libraries(riskplan_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE fcl)
 # -fno-trapping-math: floating-point exceptions are never enabled, so results
 # are unchanged; it lets the compiler vectorise branch-free kernels such as
-# the network's tanh (dynamics/tanh_kernel.hpp).
-target_compile_options(riskplan_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -fno-trapping-math>)
+# the network's tanh (dynamics/tanh_kernel.hpp). -fno-math-errno: errno is
+# never read after a math call, so results are unchanged; it lets the
+# compiler fuse sin and cos of one angle into one sincos call.
+target_compile_options(riskplan_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -fno-trapping-math -fno-math-errno>)
 
 # The OMPL bridge: AO-RRT as an ompl::base::Planner, and OMPL's SST and RRT on
 # the same problem (comparison peers). A separate library so the on-board

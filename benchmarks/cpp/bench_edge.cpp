@@ -50,5 +50,7 @@ int main(int argc, char** argv) {
   planning::EnsembleResult res;
   std::printf("track (12 steps x 9)   %8.0f ns\n", medianNs([&] { ev.track(ref, u, res); }, 500));
   std::printf("riskSdf (one point)    %8.0f ns\n", medianNs([&] { sink = sink + field.riskSdfWithKappa({3.0, 2.0}, 1.7); }, 20000));
+  std::printf("isValid (one point)    %8.0f ns\n", medianNs([&] { sink = sink + problem.checker->isValid({3.0, 2.0}); }, 20000));
+  std::printf("network kernel: %s\n", file.residual.kernelName().c_str());
   return 0;
 }

@@ -15,3 +15,5 @@ target_compile_definitions(test_dynamics PRIVATE RISKPLAN_SOURCE_DIR="${PROJECT_
 riskplan_test(test_tanh_kernel)
 riskplan_test(test_planning)
 target_compile_definitions(test_planning PRIVATE RISKPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+riskplan_test(test_nearest)
+riskplan_test(test_trig_kernel)

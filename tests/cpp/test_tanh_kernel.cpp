@@ -14,23 +14,29 @@ TEST(TanhKernel, MatchesStdTanhEverywhere) {
     const double err = std::abs(tanhKernel(x) - std::tanh(x));
     if (err > worst) { worst = err; at = x; }
   }
-  EXPECT_LE(worst, 4e-16) << "at x = " << at;
+  EXPECT_LE(worst, 1e-15) << "at x = " << at;
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int i = 0; i < 100000; ++i) {
-    const double x = u(rng) * std::pow(10.0, 3.0 * u(rng));  // magnitudes 1e-3 .. 1e3
-    EXPECT_LE(std::abs(tanhKernel(x) - std::tanh(x)), 4e-16 + 2e-16 * std::abs(std::tanh(x))) << x;
+    const double x = u(rng) * std::pow(10.0, 150.0 * (u(rng) - 1.0) + 3.0);  // magnitudes 1e-297 .. 1e3
+    EXPECT_LE(std::abs(tanhKernel(x) - std::tanh(x)), 4e-15 * std::abs(std::tanh(x))) << x;  // relative, near 0 too
+  }
+  for (double big : {40.0, 1e3, 1e300}) {
+    EXPECT_EQ(tanhKernel(big), 1.0);
+    EXPECT_EQ(tanhKernel(-big), -1.0);
   }
   EXPECT_EQ(tanhKernel(0.0), 0.0);
   EXPECT_EQ(tanhKernel(1e3), 1.0);
   EXPECT_EQ(tanhKernel(-1e3), -1.0);
 }
 
-TEST(TanhKernel, ExpKernelIsAccurate) {
-  double worst = 0.0;
-  for (int i = -5000; i <= 5000; ++i) {
-    const double x = i * 0.01;
-    worst = std::max(worst, std::abs(expKernel(x) / std::exp(x) - 1.0));
+TEST(TanhKernel, IsOddAndMonotone) {
+  double prev = -1.0;
+  for (int i = -200000; i <= 200000; ++i) {
+    const double x = i * 1e-4;
+    const double t = tanhKernel(x);
+    EXPECT_EQ(t, -tanhKernel(-x)) << x;
+    EXPECT_GE(t, prev - 2.3e-16) << x;  // monotone to within an ulp of 1
+    prev = t;
   }
-  EXPECT_LE(worst, 5e-16);
 }

@@ -13,6 +13,33 @@ namespace {
 
 [[noreturn]] void fail(const std::string& what) { throw std::invalid_argument(what); }
 
+// The fixed-size kernel is the hot path of every rollout. On x86-64 the
+// portable baseline (SSE2, no FMA) runs it at about 40% of the speed of the
+// AVX2 + FMA code that every x86-64 CPU since 2013-2015 can run, so the
+// default build compiles it twice and picks one at load time (GCC/Clang
+// function multi-versioning through ifunc): the binary still runs on any
+// x86-64, and uses AVX2 + FMA where the CPU has them. A host-tuned build
+// (RISKPLAN_NATIVE, -march=native) or one for aarch64 (NEON and FMA are
+// baseline there) needs no dispatch. RISKPLAN_NO_DISPATCH turns it off.
+// FMA rounds once where mul + add rounds twice: the same build on CPUs with
+// and without AVX2 agrees to ~1e-16 per operation, not bit for bit.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__AVX2__) && !defined(RISKPLAN_NO_DISPATCH) && \
+    defined(__linux__)
+#define RISKPLAN_DISPATCH_X86 __attribute__((target_clones("arch=x86-64-v3", "default")))
+#else
+#define RISKPLAN_DISPATCH_X86
+#endif
+
+using Fixed16x16 = FixedTanhMlp<16, 16>;
+
+RISKPLAN_DISPATCH_X86 void fixedPhi(const Fixed16x16& net, double v_x, double omega, double* out) {
+  net.phi(v_x, omega, out);
+}
+
+RISKPLAN_DISPATCH_X86 void fixedPhiLanes(const Fixed16x16& net, const double* v, long stride, long M, double* out) {
+  for (long m = 0; m < M; ++m) net.phi(v[m * stride], v[m * stride + 1], out + 4 * m);
+}
+
 Eigen::VectorXd vectorOf(const nlohmann::json& j, const std::string& what) {
   if (!j.is_array()) fail(what + ": expected an array");
   Eigen::VectorXd v(j.size());
@@ -94,10 +121,45 @@ ResidualNetwork ResidualNetwork::fromJson(const nlohmann::json& doc) {
   for (std::size_t i = 0; i < hidden.size(); ++i)
     if (hidden[i].get<Eigen::Index>() != net.layers_[i].W.rows())
       fail("model: architecture.hidden[" + std::to_string(i) + "] does not match layers[" + std::to_string(i) + "]");
+  const auto& L = net.layers_;
+  if (L.size() == 3 && L[0].W.rows() == Fixed16x16::kHidden1 && L[1].W.rows() == Fixed16x16::kHidden2)
+    net.fixed_ = std::make_shared<const Fixed16x16>(L[0].W, L[0].b, L[1].W, L[1].b, L[2].W, L[2].b, net.mean_,
+                                                    net.inv_std_, net.output_scale_);
   return net;
 }
 
+void ResidualNetwork::phiInto(double v_x, double omega, double* out) const {
+  if (fixed_) {
+    fixedPhi(*fixed_, v_x, omega, out);
+    return;
+  }
+  const Eigen::Matrix2d p = phiDynamic(Eigen::Vector2d(v_x, omega));
+  out[0] = p(0, 0), out[1] = p(0, 1), out[2] = p(1, 0), out[3] = p(1, 1);
+}
+
+void ResidualNetwork::phiLanes(const double* v, long stride, long M, double* out) const {
+  if (fixed_) {
+    fixedPhiLanes(*fixed_, v, stride, M, out);
+    return;
+  }
+  for (long m = 0; m < M; ++m) phiInto(v[m * stride], v[m * stride + 1], out + 4 * m);
+}
+
 Eigen::Matrix2d ResidualNetwork::phi(const Eigen::Vector2d& v) const {
+  if (!fixed_) return phiDynamic(v);
+  double p[4];
+  fixedPhi(*fixed_, v[0], v[1], p);
+  Eigen::Matrix2d out;
+  out << p[0], p[1], p[2], p[3];
+  return out;
+}
+
+std::string ResidualNetwork::kernelName() const {
+  if (fixed_) return "fixed " + std::to_string(Fixed16x16::kHidden1) + "x" + std::to_string(Fixed16x16::kHidden2);
+  return layers_.empty() ? "zero" : "dynamic";
+}
+
+Eigen::Matrix2d ResidualNetwork::phiDynamic(const Eigen::Vector2d& v) const {
   if (layers_.empty()) return Eigen::Matrix2d::Zero();
   // Stack buffers (widths are checked <= kMaxWidth when the file is read): no heap traffic.
   using Buffer = Eigen::Matrix<double, Eigen::Dynamic, 1, Eigen::ColMajor, kMaxWidth, 1>;
@@ -122,6 +184,10 @@ void ResidualNetwork::phiBatch(const Eigen::Ref<const Eigen::Matrix<double, 2, E
                                 std::to_string(out.cols()));
   if (layers_.empty()) {
     out.setZero();
+    return;
+  }
+  if (fixed_) {
+    for (Eigen::Index m = 0; m < M; ++m) fixedPhi(*fixed_, V(0, m), V(1, m), out.col(m).data());
     return;
   }
   if (ws.h.size() != layers_.size() + 1) ws.h.resize(layers_.size() + 1);

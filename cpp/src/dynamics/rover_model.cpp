@@ -1,5 +1,7 @@
 #include "riskplan/dynamics/rover_model.hpp"
 
+#include "riskplan/dynamics/sincos_kernel.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -13,11 +15,14 @@ RoverModel::RoverModel(RoverParams params, ResidualNetwork residual)
 }
 
 State RoverModel::derivative(const State& x, const Control& u, const Disturbance& w) const {
-  const Eigen::Vector2d v(x[3], x[4]);
-  const Eigen::Vector2d d = residual_.residual(v, u);
+  double ph[4];
+  residual_.phiInto(x[3], x[4], ph);
+  double sin_th, cos_th;
+  sinCosKernel(x[2], &sin_th, &cos_th);
   State dx;
-  dx << x[3] * std::cos(x[2]), x[3] * std::sin(x[2]), x[4], (u[0] - x[3]) / params_.tau_v + d[0] + w[0],
-      (u[1] - x[4]) / params_.tau_omega + d[1] + w[1];
+  dx << x[3] * cos_th, x[3] * sin_th, x[4],
+      (u[0] - x[3]) * (1.0 / params_.tau_v) + (ph[0] * u[0] + ph[1] * u[1]) + w[0],
+      (u[1] - x[4]) * (1.0 / params_.tau_omega) + (ph[2] * u[0] + ph[3] * u[1]) + w[1];
   return dx;
 }
 

@@ -38,14 +38,6 @@ double AoRrtPlanner::heuristic(const State& x) const {
   return options_.time_weight * std::max(0.0, problem_.goalDistance(x) - problem_.goal_tolerance_position) / vmax;
 }
 
-double AoRrtPlanner::stateDistance(const State& a, const State& b) const {
-  const double dx = a[0] - b[0], dy = a[1] - b[1];
-  const double dth = options_.heading_weight * wrapAngle(a[2] - b[2]);
-  const double dv = options_.velocity_weight * (a[3] - b[3]);
-  const double dw = options_.yaw_rate_weight * (a[4] - b[4]);
-  return std::sqrt(dx * dx + dy * dy + dth * dth + dv * dv + dw * dw);
-}
-
 PlanResult AoRrtPlanner::plan(const std::function<bool()>& should_stop) {
   const auto t_start = Clock::now();
   const auto& params = problem_.model.params();
@@ -59,8 +51,11 @@ PlanResult AoRrtPlanner::plan(const std::function<bool()>& should_stop) {
   Trajectory candidate, best_candidate;
 
   PlanResult result;
+  const StateDistanceWeights weights{o.heading_weight, o.velocity_weight, o.yaw_rate_weight};
+  StateCostNearest index(Eigen::Vector2d::Zero(), problem_.workspace, weights);
   nodes_.clear();
   nodes_.push_back(Node{problem_.start, 0.0, -1, Control::Zero(), 0, 0.0, 0.0, false});
+  index.add(problem_.start, 0.0);
   double c_best = std::numeric_limits<double>::infinity();
   int best_node = -1;
   const double r = problem_.checker->robotRadius();
@@ -100,18 +95,7 @@ PlanResult AoRrtPlanner::plan(const std::function<bool()>& should_stop) {
 
     // 2. nearest in state-cost space
     const auto t_nn = Clock::now();
-    int near = -1;
-    double best_d = std::numeric_limits<double>::infinity();
-    for (int i = 0; i < static_cast<int>(nodes_.size()); ++i) {
-      const Node& nd = nodes_[i];
-      if (nd.pruned) continue;
-      double d = stateDistance(nd.x, xs);
-      if (bounded) d += o.cost_weight * std::max(0.0, nd.cost - cs);
-      if (d < best_d) {
-        best_d = d;
-        near = i;
-      }
-    }
+    const int near = index.nearest(xs, bounded, cs, o.cost_weight);
     result.timings.nearest_s += seconds(t_nn, Clock::now());
     if (near < 0) break;  // everything pruned: the bound is optimal within the tree
     const State x_near = nodes_[near].x;
@@ -127,7 +111,7 @@ PlanResult AoRrtPlanner::plan(const std::function<bool()>& should_stop) {
       const int n = o.min_substeps + static_cast<int>(unit(rng) * (o.max_substeps - o.min_substeps + 1));
       const int n_clamped = std::min(n, o.max_substeps);
       if (!evaluator.reference(x_near, u, n_clamped, candidate)) continue;
-      const double d = stateDistance(candidate.row(n_clamped).transpose(), xs);
+      const double d = stateDistance(candidate.row(n_clamped).transpose(), xs, weights);
       if (d < best_end) {
         best_end = d;
         best_u = u;
@@ -167,6 +151,7 @@ PlanResult AoRrtPlanner::plan(const std::function<bool()>& should_stop) {
       continue;
     }
     nodes_.push_back(Node{x_new, c_new, near, best_u, best_n, edge_cvar, edge_cost, false});
+    index.add(x_new, c_new);
 
     // 5. goal and pruning
     if (problem_.inGoal(x_new) && c_new < c_best) {
@@ -176,11 +161,14 @@ PlanResult AoRrtPlanner::plan(const std::function<bool()>& should_stop) {
       const double t = seconds(t_start, Clock::now());
       if (result.timings.first_solution_s < 0.0) result.timings.first_solution_s = t;
       result.trace.push_back({t, result.stats.iterations, c_best});
-      for (Node& nd : nodes_)
+      for (std::size_t i = 0; i < nodes_.size(); ++i) {
+        Node& nd = nodes_[i];
         if (!nd.pruned && nd.cost + heuristic(nd.x) >= c_best) {
           nd.pruned = true;
+          index.prune(static_cast<int>(i));
           ++result.stats.pruned_nodes;
         }
+      }
     }
   }
 

@@ -15,10 +15,12 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <memory>
 #include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
 
+#include "riskplan/dynamics/mlp_kernel.hpp"
 #include "riskplan/dynamics/rover_params.hpp"
 
 namespace riskplan::dynamics {
@@ -35,6 +37,17 @@ class ResidualNetwork {
 
   /// Phi(v) for the velocity state v = [v_x (m/s), omega (rad/s)]; 2x2, maps u to (m/s^2, rad/s^2).
   Eigen::Matrix2d phi(const Eigen::Vector2d& v) const;
+  /// vec(Phi(v)) row-major into out[4]: the hot-path form (the fixed-size
+  /// kernel when the architecture has one, else the dynamic pass).
+  void phiInto(double v_x, double omega, double* out) const;
+  /// Phi for M lanes: lane m reads v_x = v[m * stride], omega = v[m * stride + 1]
+  /// and writes vec(Phi) to out[4 m .. 4 m + 3]. The ensemble rollouts' form.
+  void phiLanes(const double* v, long stride, long M, double* out) const;
+  /// The dynamic-size pass for any architecture: the reference the fixed
+  /// kernel is tested against.
+  Eigen::Matrix2d phiDynamic(const Eigen::Vector2d& v) const;
+  /// "fixed 16x16" where a fixed-size kernel serves this architecture, else "dynamic".
+  std::string kernelName() const;
   /// d(v, u) = Phi(v) u.
   Eigen::Vector2d residual(const Eigen::Vector2d& v, const Eigen::Vector2d& u) const { return phi(v) * u; }
 
@@ -59,6 +72,9 @@ class ResidualNetwork {
     Eigen::MatrixXd W;
     Eigen::VectorXd b;
   };
+  /// Architectures with a compile-time kernel (the bundled model's); others use the dynamic pass.
+  using Fixed16x16 = FixedTanhMlp<16, 16>;
+  std::shared_ptr<const Fixed16x16> fixed_;  // set when the architecture is 2-16-16-4
   std::vector<Layer> layers_;
   Eigen::Vector2d mean_ = Eigen::Vector2d::Zero();
   Eigen::Vector2d inv_std_ = Eigen::Vector2d::Ones();

@@ -2,87 +2,61 @@
 // hidden layers, written so the compiler can vectorise it (plain C++17, no
 // intrinsics; builds the same on x86 and ARM).
 //
-// glibc's std::tanh costs ~23 ns per call on the reference machine and was
-// three quarters of an AO-RRT edge. This kernel:
-//   |x| <= 0.625: tanh x = x + x z P(z) / Q(z), z = x^2 (the Cephes rational form);
-//   |x| >  0.625: tanh x = sign(x) (1 - 2 / (exp(2|x|) + 1)), with exp by
-//                 range reduction x = n ln2 + r and a degree-13 Taylor
-//                 polynomial on |r| <= ln2 / 2, scaled by 2^n through its bits.
-// Both branches are computed and one is selected. tests/cpp/test_tanh_kernel
-// holds it to within 4e-16 (absolute) of std::tanh over [-30, 30].
+// glibc's std::tanh costs ~23 ns per call and is not vectorised. This kernel:
+//   y = 2|x| clamped to 40 (tanh(20) rounds to 1), the sign restored at the end;
+//   e^y = 2^n e^r with y = n ln2 + r, |r| <= ln2 / 2 (Cody-Waite reduction),
+//   e^r ~ P(r) / Q(r), the (5, 5) Pade approximant, Q(r) = P(-r), written as
+//   P = E(r^2) + O(r), Q = E - O with E even and O odd (error < 1e-15 on |r|);
+//   tanh x = (e^y - 1) / (e^y + 1) = ((s - 1) P + 2 O) / (s P + Q), s = 2^n,
+//   which keeps full relative accuracy near 0 (the numerator is 2 O when n = 0).
+// One division and ~30 other operations, no table, no branch. 2^n is built
+// from the bits of the rounding shift, in 64-bit integer lanes only.
+// tests/cpp/test_tanh_kernel holds it to 1e-15 (absolute) of std::tanh over
+// [-30, 30] and to 4e-15 relative on magnitudes 1e-300 .. 1e3.
 #pragma once
 
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 
+// Kernels are forced inline so that a caller compiled for another target
+// (the x86-64-v3 clone of the network kernel) compiles them for that target.
+#if defined(__GNUC__)
+#define RISKPLAN_KERNEL_INLINE inline __attribute__((always_inline))
+#else
+#define RISKPLAN_KERNEL_INLINE inline
+#endif
+
 namespace riskplan::dynamics {
 
-inline double expKernel(double x) {
-  // caller keeps x in [-700, 700]
+RISKPLAN_KERNEL_INLINE double tanhKernel(double x) {
   constexpr double kInvLn2 = 1.44269504088896338700e+00;
   constexpr double kLn2Hi = 6.93147180369123816490e-01;
   constexpr double kLn2Lo = 1.90821492927058770002e-10;
-  constexpr double kShift = 6755399441055744.0;  // 1.5 * 2^52: rounds to the nearest integer
-  const double t = x * kInvLn2 + kShift;
+  constexpr double kShift = 6755399441055744.0;  // 1.5 * 2^52: adding it rounds to the nearest integer
+  const double ax = std::fabs(x);
+  const double y = ax < 20.0 ? 2.0 * ax : 40.0;
+  const double t = y * kInvLn2 + kShift;
   const double n = t - kShift;
-  const double r = (x - n * kLn2Hi) - n * kLn2Lo;
-  double p = 1.0 / 6227020800.0;  // 1/13!
-  p = p * r + 1.0 / 479001600.0;
-  p = p * r + 1.0 / 39916800.0;
-  p = p * r + 1.0 / 3628800.0;
-  p = p * r + 1.0 / 362880.0;
-  p = p * r + 1.0 / 40320.0;
-  p = p * r + 1.0 / 5040.0;
-  p = p * r + 1.0 / 720.0;
-  p = p * r + 1.0 / 120.0;
-  p = p * r + 1.0 / 24.0;
-  p = p * r + 1.0 / 6.0;
-  p = p * r + 0.5;
-  p = p * r + 1.0;
-  p = p * r + 1.0;
-  // t = 1.5 * 2^52 + n exactly, so its bit pattern minus that of 1.5 * 2^52 is n
-  // (64-bit integer lanes only, which keeps the loop vectorisable).
+  const double r = (y - n * kLn2Hi) - n * kLn2Lo;
+  const double r2 = r * r;
+  const double E = 1.0 + r2 * (1.0 / 9.0 + r2 * (1.0 / 1008.0));
+  const double O = r * (0.5 + r2 * (1.0 / 72.0 + r2 * (1.0 / 30240.0)));
+  // t = 1.5 * 2^52 + n exactly, so its bit pattern minus that of 1.5 * 2^52 is n.
   std::uint64_t t_bits, shift_bits;
   std::memcpy(&t_bits, &t, sizeof t_bits);
   std::memcpy(&shift_bits, &kShift, sizeof shift_bits);
   const std::uint64_t scale_bits = (t_bits - shift_bits + 1023u) << 52;
-  double scale;
-  std::memcpy(&scale, &scale_bits, sizeof scale);
-  return p * scale;
+  double s;
+  std::memcpy(&s, &scale_bits, sizeof s);
+  const double P = E + O, Q = E - O;
+  return std::copysign(((s - 1.0) * P + 2.0 * O) / (s * P + Q), x);  // odd by construction
 }
 
-inline double tanhSmall(double x) {  // |x| <= 0.625
-  const double z = x * x;
-  const double P = (-9.64399179425052238628e-1 * z - 9.92877231001918586564e1) * z - 1.61468768441708447952e3;
-  const double Q = ((z + 1.12811678491632931402e2) * z + 2.23548839060100448583e3) * z + 4.84406305325125486048e3;
-  return x + x * z * (P / Q);
-}
-
-inline double tanhLarge(double x) {  // |x| > 0.625; tanh(20) rounds to 1, so clamp there
-  const double ax = std::fabs(x);
-  const double e = expKernel(2.0 * (ax < 20.0 ? ax : 20.0));
-  return std::copysign(1.0 - 2.0 / (e + 1.0), x);
-}
-
-inline double tanhKernel(double x) { return (x <= 0.625 && x >= -0.625) ? tanhSmall(x) : tanhLarge(x); }
-
-/// In place over n contiguous values. Three straight-line passes per chunk
-/// (both branches, then a select) so that GCC and Clang vectorise them
-/// (with -fno-trapping-math, set on riskplan_core).
-inline void tanhInPlace(double* v, long n) {
-  constexpr long kChunk = 64;
-  double small[kChunk], large[kChunk];
-  for (long start = 0; start < n; start += kChunk) {
-    const long m = n - start < kChunk ? n - start : kChunk;
-    double* x = v + start;
-    for (long i = 0; i < m; ++i) small[i] = tanhSmall(x[i]);
-    for (long i = 0; i < m; ++i) large[i] = tanhLarge(x[i]);
-    for (long i = 0; i < m; ++i) {
-      const double a = small[i], b = large[i], xi = x[i];
-      x[i] = (xi <= 0.625 && xi >= -0.625) ? a : b;
-    }
-  }
+/// In place over n contiguous values (a straight-line loop the compiler
+/// vectorises; -fno-trapping-math is set on riskplan_core).
+RISKPLAN_KERNEL_INLINE void tanhInPlace(double* v, long n) {
+  for (long i = 0; i < n; ++i) v[i] = tanhKernel(v[i]);
 }
 
 }  // namespace riskplan::dynamics

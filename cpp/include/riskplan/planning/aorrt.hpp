@@ -8,8 +8,8 @@
 //  2. nearest node by d = d_X(x, x_s) + cost_weight * max(0, c - c_s), with
 //     d_X^2 = dx^2 + dy^2 + (heading_weight wrap(dtheta))^2
 //             + (velocity_weight dv)^2 + (yaw_rate_weight domega)^2
-//     (Hauser's one-sided state-cost distance; the search is a linear scan
-//     over a flat array, so no metric property is needed);
+//     (Hauser's one-sided state-cost distance; an exact grid search over
+//     position and heading, state_cost_nearest.hpp, needs no metric property);
 //  3. extension: `extension_candidates` random controls, each held for a
 //     random number of substeps in [min_substeps, max_substeps]; the valid
 //     candidate whose nominal end state is nearest the sample is kept;
@@ -31,6 +31,7 @@
 #include "riskplan/planning/aorrt_options.hpp"
 #include "riskplan/planning/edge_evaluator.hpp"
 #include "riskplan/planning/problem.hpp"
+#include "riskplan/planning/state_cost_nearest.hpp"
 
 namespace riskplan::planning {
 
@@ -106,7 +107,6 @@ class AoRrtPlanner {
   };
 
   double heuristic(const State& x) const;
-  double stateDistance(const State& a, const State& b) const;
   void extractPath(int goal_node, PlanResult& out) const;
 
   const PlanningProblem& problem_;

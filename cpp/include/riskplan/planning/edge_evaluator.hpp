@@ -58,7 +58,6 @@ class EdgeEvaluator {
   double alpha_;
   double kappa_;
   // workspace (sized once)
-  dynamics::ResidualNetwork::Workspace net_ws_;
   Eigen::Matrix<double, 4, Eigen::Dynamic> phi_;
   Eigen::Matrix<double, 5, Eigen::Dynamic> S_, K1_, K2_, K3_, K4_, T_;
   Eigen::Matrix<double, 2, Eigen::Dynamic> U_;

@@ -13,6 +13,8 @@
 #include <Eigen/Core>
 #include <cmath>
 
+#include "riskplan/dynamics/sincos_kernel.hpp"
+
 namespace riskplan::planning {
 
 struct TrackingGains {
@@ -32,12 +34,15 @@ inline double wrapAngle(double a) {
 /// (xr, yr, thr) with feed-forward command (v_r, omega_r).
 inline Eigen::Vector2d kanayamaCommand(const TrackingGains& g, double x, double y, double theta, double xr,
                                        double yr, double thr, double v_r, double omega_r) {
-  const double c = std::cos(theta), s = std::sin(theta);
+  double s, c;
+  dynamics::sinCosKernel(theta, &s, &c);
   const double dx = xr - x, dy = yr - y;
   const double ex = c * dx + s * dy;
   const double ey = -s * dx + c * dy;
   const double eth = wrapAngle(thr - theta);
-  return {v_r * std::cos(eth) + g.k_x * ex, omega_r + v_r * (g.k_y * ey + g.k_theta * std::sin(eth))};
+  double sin_eth, cos_eth;
+  dynamics::sinCosKernel(eth, &sin_eth, &cos_eth);
+  return {v_r * cos_eth + g.k_x * ex, omega_r + v_r * (g.k_y * ey + g.k_theta * sin_eth)};
 }
 
 }  // namespace riskplan::planning
