@@ -6,6 +6,13 @@ project(riskplan VERSION 0.1.0 LANGUAGES CXX)
 # its tests (ctest) and the on-board tools without Python.
 option(RISKPLAN_BUILD_PYTHON "Build the pybind11 extension module (pyproject.toml turns it on)" OFF)
 option(RISKPLAN_BUILD_TESTS "Build the C++ tests (ctest)" OFF)
+# Host-tuned on-board builds: -march=native (x86-64: the host's AVX2/AVX-512 and
+# FMA; aarch64, e.g. a Jetson Orin: -mcpu=native, its NEON and FMA). Off by
+# default: the default build is portable and, on x86-64, still runs the
+# network kernel with AVX2 + FMA where the CPU has them (load-time dispatch,
+# cpp/src/dynamics/residual_network.cpp).
+option(RISKPLAN_NATIVE "Tune the C++ core for the build host's CPU (not portable)" OFF)
+option(RISKPLAN_NO_DISPATCH "x86-64: no load-time dispatch of the network kernel (baseline SSE2 only)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -26,6 +26,17 @@ target_link_libraries(riskplan_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann
 # compiler fuse sin and cos of one angle into one sincos call.
 target_compile_options(riskplan_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic -fno-trapping-math -fno-math-errno>)
 
+if(RISKPLAN_NATIVE)
+  if(CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64|arm64|ARM64")
+    target_compile_options(riskplan_core PUBLIC -mcpu=native)
+  else()
+    target_compile_options(riskplan_core PUBLIC -march=native)
+  endif()
+endif()
+if(RISKPLAN_NO_DISPATCH)
+  target_compile_definitions(riskplan_core PRIVATE RISKPLAN_NO_DISPATCH)
+endif()
+
 # The OMPL bridge: AO-RRT as an ompl::base::Planner, and OMPL's SST and RRT on
 # the same problem (comparison peers). A separate library so the on-board
 # planner need not link OMPL.

@@ -14,30 +14,54 @@ namespace {
 [[noreturn]] void fail(const std::string& what) { throw std::invalid_argument(what); }
 
 // The fixed-size kernel is the hot path of every rollout. On x86-64 the
-// portable baseline (SSE2, no FMA) runs it at about 40% of the speed of the
-// AVX2 + FMA code that every x86-64 CPU since 2013-2015 can run, so the
-// default build compiles it twice and picks one at load time (GCC/Clang
-// function multi-versioning through ifunc): the binary still runs on any
-// x86-64, and uses AVX2 + FMA where the CPU has them. A host-tuned build
-// (RISKPLAN_NATIVE, -march=native) or one for aarch64 (NEON and FMA are
-// baseline there) needs no dispatch. RISKPLAN_NO_DISPATCH turns it off.
-// FMA rounds once where mul + add rounds twice: the same build on CPUs with
-// and without AVX2 agrees to ~1e-16 per operation, not bit for bit.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__AVX2__) && !defined(RISKPLAN_NO_DISPATCH) && \
-    defined(__linux__)
-#define RISKPLAN_DISPATCH_X86 __attribute__((target_clones("arch=x86-64-v3", "default")))
-#else
-#define RISKPLAN_DISPATCH_X86
+// portable baseline (SSE2, no FMA) runs it at about a fifth of the speed of
+// the AVX2 + FMA code that every x86-64 CPU since 2013-2015 can run, so the
+// default build compiles it twice and picks one at load time: the binary
+// still runs on any x86-64 and uses AVX2 + FMA where the CPU has them. A
+// host-tuned build (RISKPLAN_NATIVE) or one for aarch64 (NEON and FMA are
+// baseline there) needs no dispatch; RISKPLAN_NO_DISPATCH turns it off.
+// FMA rounds once where mul + add rounds twice, and the two paths sum in
+// another order: the same build on CPUs with and without AVX2 agrees to
+// ~1e-16 per operation, not bit for bit.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__AVX2__) && !defined(RISKPLAN_NO_DISPATCH)
+#define RISKPLAN_X86_DISPATCH 1
 #endif
 
 using Fixed16x16 = FixedTanhMlp<16, 16>;
 
-RISKPLAN_DISPATCH_X86 void fixedPhi(const Fixed16x16& net, double v_x, double omega, double* out) {
-  net.phi(v_x, omega, out);
+#if defined(__SSE2__) && !defined(__AVX__)
+constexpr bool kSplitHere = false;  // 16 xmm registers: one set of accumulators
+#else
+constexpr bool kSplitHere = true;
+#endif
+
+void phiLanesHere(const Fixed16x16& net, const double* v, long stride, long M, double* out) {
+  for (long m = 0; m < M; ++m) net.phi<kSplitHere>(v[m * stride], v[m * stride + 1], out + 4 * m);
 }
 
-RISKPLAN_DISPATCH_X86 void fixedPhiLanes(const Fixed16x16& net, const double* v, long stride, long M, double* out) {
-  for (long m = 0; m < M; ++m) net.phi(v[m * stride], v[m * stride + 1], out + 4 * m);
+#ifdef RISKPLAN_X86_DISPATCH
+__attribute__((target("arch=x86-64-v3"))) void phiLanesAvx2(const Fixed16x16& net, const double* v, long stride,
+                                                            long M, double* out) {
+  for (long m = 0; m < M; ++m) net.phi<true>(v[m * stride], v[m * stride + 1], out + 4 * m);
+}
+
+using LanesFn = void (*)(const Fixed16x16&, const double*, long, long, double*);
+LanesFn pickLanes() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") ? phiLanesAvx2 : phiLanesHere;
+}
+const LanesFn kPhiLanes = pickLanes();
+#else
+constexpr auto kPhiLanes = phiLanesHere;
+#endif
+
+void fixedPhiLanes(const Fixed16x16& net, const double* v, long stride, long M, double* out) {
+  kPhiLanes(net, v, stride, M, out);
+}
+
+void fixedPhi(const Fixed16x16& net, double v_x, double omega, double* out) {
+  const double v[2] = {v_x, omega};
+  kPhiLanes(net, v, 2, 1, out);
 }
 
 Eigen::VectorXd vectorOf(const nlohmann::json& j, const std::string& what) {

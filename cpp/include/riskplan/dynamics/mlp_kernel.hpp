@@ -9,9 +9,9 @@
 // group of 4 output units, with the columns of W stored as such vectors:
 // "h_out += W[:, j] * h_in[j]" is then one vector multiply-add per group,
 // which the compiler lowers to whatever the target has (two SSE2 or NEON
-// registers, or one AVX register) without intrinsics. Each layer keeps two
-// sets of accumulators (even and odd j) to halve its dependency chain.
-// The tanh layers are the auto-vectorised kernel of tanh_kernel.hpp.
+// registers, or one AVX register) without intrinsics.
+// The tanh layers run tanh_kernel.hpp's loop over the layer's values, which
+// the compiler auto-vectorises for the target (SSE2, AVX2 or NEON).
 #pragma once
 
 #include <Eigen/Core>
@@ -21,13 +21,17 @@
 #if !defined(__GNUC__)
 #error "riskplan's network kernel uses GCC/Clang generic vectors (any target GCC or Clang supports)"
 #endif
+// The kernels are always inlined, so no 4-double vector crosses a call
+// boundary: GCC's note that their ABI differs with AVX does not apply.
+#pragma GCC diagnostic ignored "-Wpsabi"
 
 namespace riskplan::dynamics {
 
+typedef double Vec4 __attribute__((vector_size(32)));
+
 template <int H1, int H2>
 class FixedTanhMlp {
-  static_assert(H1 % 4 == 0 && H2 % 4 == 0, "hidden widths must be multiples of 4");
-  typedef double Vec4 __attribute__((vector_size(32)));
+  static_assert(H1 % 4 == 0 && H2 % 4 == 0, "hidden widths must be multiples of 4 (and even, for kSplit)");
   static constexpr int kG1 = H1 / 4, kG2 = H2 / 4;
 
  public:
@@ -56,6 +60,10 @@ class FixedTanhMlp {
   }
 
   /// vec(Phi(v)) (row-major 2x2) into out[4], for v = (v_x m/s, omega rad/s).
+  /// kSplit: two sets of accumulators (even and odd j), which halves each
+  /// layer's dependency chain where the target has the registers for them
+  /// (AVX: 16 ymm, NEON: 32 q); SSE2's 16 xmm registers hold one set only.
+  template <bool kSplit>
   RISKPLAN_KERNEL_INLINE void phi(double v_x, double omega, double* out) const {
     const double z0 = (v_x - mean0_) * inv_std0_, z1 = (omega - mean1_) * inv_std1_;
     Vec4 h1[kG1];
@@ -64,21 +72,21 @@ class FixedTanhMlp {
     const double* a = reinterpret_cast<const double*>(h1);
     Vec4 even[kG2], odd[kG2];
     for (int g = 0; g < kG2; ++g) even[g] = odd[g] = Vec4{0.0, 0.0, 0.0, 0.0};
-    for (int j = 0; j + 1 < H1; j += 2)
+    for (int j = 0; j < H1; j += 1 + kSplit)
       for (int g = 0; g < kG2; ++g) {
         even[g] += w2_[j][g] * a[j];
-        odd[g] += w2_[j + 1][g] * a[j + 1];
+        if (kSplit) odd[g] += w2_[j + 1][g] * a[j + 1];
       }
     Vec4 h2[kG2];
-    for (int g = 0; g < kG2; ++g) h2[g] = (even[g] + odd[g]) + b2_[g];
+    for (int g = 0; g < kG2; ++g) h2[g] = (kSplit ? even[g] + odd[g] : even[g]) + b2_[g];
     tanhInPlace(reinterpret_cast<double*>(h2), H2);
     const double* b = reinterpret_cast<const double*>(h2);
     Vec4 o_even = {0.0, 0.0, 0.0, 0.0}, o_odd = {0.0, 0.0, 0.0, 0.0};
-    for (int j = 0; j + 1 < H2; j += 2) {
+    for (int j = 0; j < H2; j += 1 + kSplit) {
       o_even += w3_[j] * b[j];
-      o_odd += w3_[j + 1] * b[j + 1];
+      if (kSplit) o_odd += w3_[j + 1] * b[j + 1];
     }
-    const Vec4 o = ((o_even + o_odd) + b3_) * scale_;
+    const Vec4 o = ((kSplit ? o_even + o_odd : o_even) + b3_) * scale_;
     for (int l = 0; l < 4; ++l) out[l] = o[l];
   }
 
