@@ -16,6 +16,31 @@ using namespace riskplan::planning;
 
 namespace riskplan::bindings {
 
+namespace {
+
+/// Run plan()/grow() with the GIL released, polling for Ctrl-C.
+template <class Method>
+PlanResult runInterruptibly(AoRrtPlanner& planner, Method method) {
+  bool interrupted = false;
+  PlanResult result;
+  {
+    py::gil_scoped_release release;
+    result = (planner.*method)([&interrupted] {
+      py::gil_scoped_acquire acquire;
+      if (PyErr_CheckSignals() != 0) {
+        interrupted = true;
+        return true;
+      }
+      return false;
+    });
+  }
+  if (interrupted) throw py::error_already_set();
+  return result;
+}
+
+}  // namespace
+
+
 void bind_planning(py::module_& m) {
   py::class_<AoRrtOptions> opts(m, "AoRrtOptions",
                                 "Options of risk-aware AO-RRT (keyword constructor; AoRrtOptions.fields() lists "
@@ -102,6 +127,16 @@ void bind_planning(py::module_& m) {
                                d["solutions"] = s.solutions;
                                return d;
                              })
+      .def_property_readonly("growth",
+                             [](const PlanResult& r) {
+                               Eigen::MatrixXd g(r.growth.size(), 3);
+                               for (std::size_t i = 0; i < r.growth.size(); ++i)
+                                 g.row(i) << double(r.growth[i].nodes), double(r.growth[i].iterations),
+                                     r.growth[i].time_s;
+                               return g;
+                             },
+                             "(G, 3): nodes, iterations, search time (s), each time the tree reaches a multiple of "
+                             "1000 nodes")
       .def_property_readonly("timings", [](const PlanResult& r) {
         const auto& t = r.timings;
         py::dict d;
@@ -117,25 +152,12 @@ void bind_planning(py::module_& m) {
       .def(py::init<const PlanningProblem&, AoRrtOptions>(), py::arg("problem"), py::arg("options"),
            py::keep_alive<1, 2>())
       .def(
-          "plan",
-          [](AoRrtPlanner& planner) {
-            bool interrupted = false;
-            PlanResult result;
-            {
-              py::gil_scoped_release release;
-              result = planner.plan([&interrupted] {
-                py::gil_scoped_acquire acquire;
-                if (PyErr_CheckSignals() != 0) {
-                  interrupted = true;
-                  return true;
-                }
-                return false;
-              });
-            }
-            if (interrupted) throw py::error_already_set();
-            return result;
-          },
-          "Plan until the time or iteration budget is spent (KeyboardInterrupt on Ctrl-C).")
+          "plan", [](AoRrtPlanner& planner) { return runInterruptibly(planner, &AoRrtPlanner::plan); },
+          "Plan from scratch until the time or iteration budget is spent (KeyboardInterrupt on Ctrl-C).")
+      .def(
+          "grow", [](AoRrtPlanner& planner) { return runInterruptibly(planner, &AoRrtPlanner::grow); },
+          "Go on from the current tree with a fresh budget (the anytime search resumed).")
+      .def("clear", &AoRrtPlanner::clear, "Forget the tree; the next grow() starts from the seed.")
       .def("tree_nodes", &AoRrtPlanner::treeNodes, "(nodes, 6): x, y, theta, v_x, omega, cost")
       .def("tree_parents", &AoRrtPlanner::treeParents);
 

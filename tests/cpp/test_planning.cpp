@@ -157,3 +157,46 @@ TEST(AoRrtOptions, Validation) {
   o.max_substeps = 2;
   EXPECT_THROW(o.validate(), std::invalid_argument);
 }
+
+TEST(AoRrt, GrowContinuesTheSameSearch) {
+  // two grow() calls of N iterations build the very tree one plan() of 2N builds
+  auto problem = makeProblem({{Circle({3.0, 2.0}, 0.5), 0.1}});
+  planning::AoRrtOptions o;
+  o.time_limit = 300.0;
+  o.max_iterations = 1200;
+  planning::AoRrtPlanner whole(problem, o);
+  const auto a = whole.plan();
+  o.max_iterations = 600;
+  planning::AoRrtPlanner parts(problem, o);
+  const auto b1 = parts.plan();
+  const auto b2 = parts.grow();
+  EXPECT_EQ(b1.stats.iterations, 600);
+  EXPECT_EQ(b2.stats.iterations, 1200);
+  ASSERT_EQ(whole.treeNodes().rows(), parts.treeNodes().rows());
+  EXPECT_EQ(whole.treeNodes(), parts.treeNodes());
+  EXPECT_EQ(whole.treeParents(), parts.treeParents());
+  EXPECT_EQ(a.has_solution, b2.has_solution);
+  if (a.has_solution) EXPECT_EQ(a.cost, b2.cost);
+  EXPECT_GE(b2.timings.total_s, b1.timings.total_s);
+  // clear() starts again from the seed
+  parts.clear();
+  const auto c1 = parts.grow();
+  EXPECT_EQ(c1.stats.iterations, 600);
+  EXPECT_EQ(c1.stats.nodes, b1.stats.nodes);
+}
+
+TEST(AoRrt, GrowthIsRecordedEveryThousandNodes) {
+  auto problem = makeProblem({});
+  planning::AoRrtOptions o;
+  o.time_limit = 300.0;
+  o.max_iterations = 6000;
+  o.risk_weight = 0.0;
+  o.goal_bias = 0.0;
+  planning::AoRrtPlanner planner(problem, o);
+  const auto r = planner.plan();
+  ASSERT_EQ(static_cast<std::int64_t>(r.growth.size()), r.stats.nodes / 1000);
+  for (std::size_t i = 0; i < r.growth.size(); ++i) {
+    EXPECT_EQ(r.growth[i].nodes, 1000 * static_cast<std::int64_t>(i + 1));
+    if (i) EXPECT_GT(r.growth[i].iterations, r.growth[i - 1].iterations);
+  }
+}

@@ -28,8 +28,42 @@ std::string toString(PlanStatus s) {
 }
 
 AoRrtPlanner::AoRrtPlanner(const PlanningProblem& problem, AoRrtOptions options)
-    : problem_(problem), options_(options) {
-  options_.validate();
+    : problem_(problem),
+      options_(options),
+      index_(Eigen::Vector2d::Zero(), problem.workspace, StateDistanceWeights{}) {
+  setOptions(options);
+}
+
+void AoRrtPlanner::setOptions(const AoRrtOptions& options) {
+  options.validate();
+  const bool weights_changed = options.heading_weight != options_.heading_weight ||
+                               options.velocity_weight != options_.velocity_weight ||
+                               options.yaw_rate_weight != options_.yaw_rate_weight;
+  options_ = options;
+  evaluator_ = std::make_unique<EdgeEvaluator>(
+      problem_, TrackingGains{options_.k_x, options_.k_y, options_.k_theta}, options_.alpha);
+  if (!started_ || weights_changed) clear();  // the index is built for one distance
+}
+
+void AoRrtPlanner::clear() {
+  started_ = false;
+  nodes_.clear();
+  index_ = StateCostNearest(Eigen::Vector2d::Zero(), problem_.workspace,
+                            StateDistanceWeights{options_.heading_weight, options_.velocity_weight,
+                                                 options_.yaw_rate_weight});
+  stats_ = TreeStats{};
+  timings_ = Timings{};
+  trace_.clear();
+  growth_.clear();
+  c_best_ = std::numeric_limits<double>::infinity();
+  best_node_ = -1;
+}
+
+void AoRrtPlanner::start() {
+  clear();
+  started_ = true;
+  rng_.seed(options_.seed);
+  insertNode(Node{problem_.start, 0.0, -1, Control::Zero(), 0, 0.0, 0.0, false});
 }
 
 double AoRrtPlanner::heuristic(const State& x) const {
@@ -38,35 +72,90 @@ double AoRrtPlanner::heuristic(const State& x) const {
   return options_.time_weight * std::max(0.0, problem_.goalDistance(x) - problem_.goal_tolerance_position) / vmax;
 }
 
-PlanResult AoRrtPlanner::plan(const std::function<bool()>& should_stop) {
-  const auto t_start = Clock::now();
+State AoRrtPlanner::sampleState(double* cost_bound) {
   const auto& params = problem_.model.params();
-  const auto& o = options_;
-  std::mt19937_64 rng(o.seed);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
-  auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * unit(rng); };
-
-  EdgeEvaluator evaluator(problem_, TrackingGains{o.k_x, o.k_y, o.k_theta}, o.alpha);
-  EnsembleResult ensemble;
-  Trajectory candidate, best_candidate;
-
-  PlanResult result;
-  const StateDistanceWeights weights{o.heading_weight, o.velocity_weight, o.yaw_rate_weight};
-  StateCostNearest index(Eigen::Vector2d::Zero(), problem_.workspace, weights);
-  nodes_.clear();
-  nodes_.push_back(Node{problem_.start, 0.0, -1, Control::Zero(), 0, 0.0, 0.0, false});
-  index.add(problem_.start, 0.0);
-  double c_best = std::numeric_limits<double>::infinity();
-  int best_node = -1;
+  auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * unit(rng_); };
   const double r = problem_.checker->robotRadius();
   const double W = problem_.workspace.x(), H = problem_.workspace.y();
-  auto last_poll = t_start;
+  State xs;
+  if (unit(rng_) < options_.goal_bias) {
+    const double a = uniform(-kPi, kPi), rad = problem_.goal_tolerance_position * std::sqrt(unit(rng_));
+    xs << problem_.goal[0] + rad * std::cos(a), problem_.goal[1] + rad * std::sin(a),
+        problem_.goal_tolerance_heading > 0.0
+            ? problem_.goal[2] + uniform(-problem_.goal_tolerance_heading, problem_.goal_tolerance_heading)
+            : uniform(-kPi, kPi),
+        uniform(params.v_cmd_min, params.v_cmd_max), uniform(params.omega_cmd_min, params.omega_cmd_max);
+  } else {
+    xs << uniform(r, W - r), uniform(r, H - r), uniform(-kPi, kPi), uniform(params.v_cmd_min, params.v_cmd_max),
+        uniform(params.omega_cmd_min, params.omega_cmd_max);
+  }
+  *cost_bound = std::isfinite(c_best_) ? uniform(0.0, c_best_) : 0.0;
+  return xs;
+}
+
+AoRrtPlanner::Extension AoRrtPlanner::bestCandidate(const State& x_near, const State& sample) {
+  const auto& params = problem_.model.params();
+  const auto& o = options_;
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * unit(rng_); };
+  Extension best;
+  double best_end = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < o.extension_candidates; ++k) {
+    const double v_cmd = uniform(params.v_cmd_min, params.v_cmd_max);  // draws in a fixed order, any compiler
+    const double omega_cmd = uniform(params.omega_cmd_min, params.omega_cmd_max);
+    const Control u(v_cmd, omega_cmd);
+    const int n = std::min(o.min_substeps + static_cast<int>(unit(rng_) * (o.max_substeps - o.min_substeps + 1)),
+                           o.max_substeps);
+    if (!evaluator_->reference(x_near, u, n, candidate_)) continue;
+    const double d = stateDistance(candidate_.row(n).transpose(), sample, index_.weights());
+    if (d < best_end) {
+      best_end = d;
+      best = Extension{u, n};
+      std::swap(best_candidate_, candidate_);
+    }
+  }
+  return best;
+}
+
+void AoRrtPlanner::insertNode(const Node& node) {
+  nodes_.push_back(node);
+  index_.add(node.x, node.cost);
+  if (nodes_.size() % 1000 == 0)
+    growth_.push_back({static_cast<std::int64_t>(nodes_.size()), stats_.iterations, timings_.total_s});
+}
+
+void AoRrtPlanner::pruneAbove(double c_best) {
+  for (std::size_t i = 0; i < nodes_.size(); ++i) {
+    Node& nd = nodes_[i];
+    if (!nd.pruned && nd.cost + heuristic(nd.x) >= c_best) {
+      nd.pruned = true;
+      index_.prune(static_cast<int>(i));
+      ++stats_.pruned_nodes;
+    }
+  }
+}
+
+PlanResult AoRrtPlanner::plan(const std::function<bool()>& should_stop) {
+  start();
+  return grow(should_stop);
+}
+
+PlanResult AoRrtPlanner::grow(const std::function<bool()>& should_stop) {
+  const auto t_call = Clock::now();
+  const double t_before = timings_.total_s;  // search time of earlier calls
+  auto search_time = [&] { return t_before + seconds(t_call, Clock::now()); };
+  if (!started_) start();
+  const auto& params = problem_.model.params();
+  const auto& o = options_;
+  const std::int64_t first_iteration = stats_.iterations;
+  auto last_poll = t_call;
   bool cancelled = false;
 
   while (true) {
     const auto now = Clock::now();
-    if (seconds(t_start, now) >= o.time_limit) break;
-    if (o.max_iterations > 0 && result.stats.iterations >= o.max_iterations) break;
+    if (seconds(t_call, now) >= o.time_limit) break;
+    if (o.max_iterations > 0 && stats_.iterations - first_iteration >= o.max_iterations) break;
     if (static_cast<int>(nodes_.size()) >= o.max_nodes) break;
     if (should_stop && seconds(last_poll, now) > 0.01) {
       last_poll = now;
@@ -75,63 +164,35 @@ PlanResult AoRrtPlanner::plan(const std::function<bool()>& should_stop) {
         break;
       }
     }
-    ++result.stats.iterations;
+    ++stats_.iterations;
+    timings_.total_s = search_time();
 
-    // 1. sample state and cost bound
-    State xs;
-    if (unit(rng) < o.goal_bias) {
-      const double a = uniform(-kPi, kPi), rad = problem_.goal_tolerance_position * std::sqrt(unit(rng));
-      xs << problem_.goal[0] + rad * std::cos(a), problem_.goal[1] + rad * std::sin(a),
-          problem_.goal_tolerance_heading > 0.0
-              ? problem_.goal[2] + uniform(-problem_.goal_tolerance_heading, problem_.goal_tolerance_heading)
-              : uniform(-kPi, kPi),
-          uniform(params.v_cmd_min, params.v_cmd_max), uniform(params.omega_cmd_min, params.omega_cmd_max);
-    } else {
-      xs << uniform(r, W - r), uniform(r, H - r), uniform(-kPi, kPi), uniform(params.v_cmd_min, params.v_cmd_max),
-          uniform(params.omega_cmd_min, params.omega_cmd_max);
-    }
-    const bool bounded = std::isfinite(c_best);
-    const double cs = bounded ? uniform(0.0, c_best) : 0.0;
-
-    // 2. nearest in state-cost space
+    // 1. sample a state and a cost bound; 2. nearest in state-cost space
+    double cs = 0.0;
+    const State xs = sampleState(&cs);
     const auto t_nn = Clock::now();
-    const int near = index.nearest(xs, bounded, cs, o.cost_weight);
-    result.timings.nearest_s += seconds(t_nn, Clock::now());
+    const int near = index_.nearest(xs, std::isfinite(c_best_), cs, o.cost_weight);
+    timings_.nearest_s += seconds(t_nn, Clock::now());
     if (near < 0) break;  // everything pruned: the bound is optimal within the tree
     const State x_near = nodes_[near].x;
     const double c_near = nodes_[near].cost;
 
     // 3. best of k candidate extensions (nominal rollouts only)
     const auto t_ref = Clock::now();
-    Control best_u = Control::Zero();
-    double best_end = std::numeric_limits<double>::infinity();
-    int best_n = 0;
-    for (int k = 0; k < o.extension_candidates; ++k) {
-      const Control u(uniform(params.v_cmd_min, params.v_cmd_max), uniform(params.omega_cmd_min, params.omega_cmd_max));
-      const int n = o.min_substeps + static_cast<int>(unit(rng) * (o.max_substeps - o.min_substeps + 1));
-      const int n_clamped = std::min(n, o.max_substeps);
-      if (!evaluator.reference(x_near, u, n_clamped, candidate)) continue;
-      const double d = stateDistance(candidate.row(n_clamped).transpose(), xs, weights);
-      if (d < best_end) {
-        best_end = d;
-        best_u = u;
-        best_n = n_clamped;
-        std::swap(best_candidate, candidate);
-      }
-    }
-    result.timings.reference_s += seconds(t_ref, Clock::now());
-    if (best_n == 0) {
-      ++result.stats.invalid_extensions;
+    const Extension ext = bestCandidate(x_near, xs);
+    timings_.reference_s += seconds(t_ref, Clock::now());
+    if (ext.substeps == 0) {
+      ++stats_.invalid_extensions;
       continue;
     }
-    const State x_new = best_candidate.row(best_n).transpose();
-    const double T = best_n * params.dt;
+    const State x_new = best_candidate_.row(ext.substeps).transpose();
+    const double T = ext.substeps * params.dt;
     const double nominal_cost =
-        (o.effort_weight_v * best_u[0] * best_u[0] + o.effort_weight_omega * best_u[1] * best_u[1]) * T +
+        (o.effort_weight_v * ext.u[0] * ext.u[0] + o.effort_weight_omega * ext.u[1] * ext.u[1]) * T +
         o.time_weight * T;
     const double h_new = heuristic(x_new);
-    if (c_near + nominal_cost + h_new >= c_best) {
-      ++result.stats.bound_rejections;
+    if (c_near + nominal_cost + h_new >= c_best_) {
+      ++stats_.bound_rejections;
       continue;
     }
 
@@ -139,51 +200,51 @@ PlanResult AoRrtPlanner::plan(const std::function<bool()>& should_stop) {
     double edge_cvar = 0.0;
     if (o.risk_weight > 0.0) {
       const auto t_ens = Clock::now();
-      evaluator.track(best_candidate, best_u, ensemble);
-      result.timings.ensemble_s += seconds(t_ens, Clock::now());
-      ++result.stats.ensemble_rollouts;
-      edge_cvar = ensemble.cvar;
+      evaluator_->track(best_candidate_, ext.u, ensemble_);
+      timings_.ensemble_s += seconds(t_ens, Clock::now());
+      ++stats_.ensemble_rollouts;
+      edge_cvar = ensemble_.cvar;
     }
     const double edge_cost = nominal_cost + o.risk_weight * edge_cvar;
     const double c_new = c_near + edge_cost;
-    if (c_new + h_new >= c_best) {
-      ++result.stats.bound_rejections;
+    if (c_new + h_new >= c_best_) {
+      ++stats_.bound_rejections;
       continue;
     }
-    nodes_.push_back(Node{x_new, c_new, near, best_u, best_n, edge_cvar, edge_cost, false});
-    index.add(x_new, c_new);
+    insertNode(Node{x_new, c_new, near, ext.u, ext.substeps, edge_cvar, edge_cost, false});
 
     // 5. goal and pruning
-    if (problem_.inGoal(x_new) && c_new < c_best) {
-      c_best = c_new;
-      best_node = static_cast<int>(nodes_.size()) - 1;
-      ++result.stats.solutions;
-      const double t = seconds(t_start, Clock::now());
-      if (result.timings.first_solution_s < 0.0) result.timings.first_solution_s = t;
-      result.trace.push_back({t, result.stats.iterations, c_best});
-      for (std::size_t i = 0; i < nodes_.size(); ++i) {
-        Node& nd = nodes_[i];
-        if (!nd.pruned && nd.cost + heuristic(nd.x) >= c_best) {
-          nd.pruned = true;
-          index.prune(static_cast<int>(i));
-          ++result.stats.pruned_nodes;
-        }
-      }
+    if (problem_.inGoal(x_new) && c_new < c_best_) {
+      c_best_ = c_new;
+      best_node_ = static_cast<int>(nodes_.size()) - 1;
+      ++stats_.solutions;
+      const double t = search_time();
+      if (timings_.first_solution_s < 0.0) timings_.first_solution_s = t;
+      trace_.push_back({t, stats_.iterations, c_best_});
+      pruneAbove(c_best_);
     }
   }
+  timings_.total_s = search_time();
+  return snapshot(cancelled);
+}
 
+PlanResult AoRrtPlanner::snapshot(bool cancelled) const {
+  PlanResult result;
+  result.stats = stats_;
   result.stats.nodes = static_cast<std::int64_t>(nodes_.size());
-  result.has_solution = best_node >= 0;
+  result.timings = timings_;
+  result.trace = trace_;
+  result.growth = growth_;
+  result.has_solution = best_node_ >= 0;
   result.status = cancelled ? PlanStatus::kCancelled : (result.has_solution ? PlanStatus::kSolved : PlanStatus::kNoSolution);
   if (result.has_solution) {
-    result.cost = c_best;
-    extractPath(best_node, result);
+    result.cost = c_best_;
+    extractPath(best_node_, result);
   } else {
     result.states = problem_.start.transpose();
     result.dense.resize(1, 6);
     result.dense << 0.0, problem_.start.transpose();
   }
-  result.timings.total_s = seconds(t_start, Clock::now());
   return result;
 }
 

@@ -19,6 +19,8 @@
 
 #include <Eigen/Core>
 #include <memory>
+#include <ompl/base/ProblemDefinition.h>
+#include <ompl/control/SpaceInformation.h>
 #include <string>
 
 #include "riskplan/planning/aorrt.hpp"
@@ -33,6 +35,15 @@ struct OmplRun {
   Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> controls;  ///< (K, 2)
   Eigen::VectorXi substeps;                                             ///< (K,)
 };
+
+/// The problem on OMPL's types: space information (state space, control
+/// space, propagator, validity checker) and a problem definition with the
+/// start, riskplan's goal region and the accumulated-cost objective.
+struct OmplProblem {
+  ompl::control::SpaceInformationPtr si;
+  ompl::base::ProblemDefinitionPtr pdef;
+};
+OmplProblem makeOmplProblem(const planning::PlanningProblem& problem, const planning::AoRrtOptions& options);
 
 /// Plan `problem` with one of "aorrt", "sst", "rrt" through OMPL for at
 /// most `time_limit` seconds and, when `max_iterations` > 0, at most that

@@ -21,10 +21,15 @@
 //  6. a node in the goal region that beats c_best becomes the solution; nodes
 //     with c + h >= c_best are then pruned from the search.
 // All randomness comes from one std::mt19937_64 seeded with options.seed.
+// The search is anytime and resumable: plan() starts afresh, grow() goes on
+// from the tree, bound and random stream the last call left, so two grow()
+// calls of N iterations build the same tree as one plan() of 2 N.
 #pragma once
 
 #include <Eigen/Core>
 #include <functional>
+#include <memory>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -54,6 +59,13 @@ struct TreeStats {
   std::int64_t solutions = 0;            ///< times the best cost improved
 };
 
+/// How the tree grew: one point each time the node count reaches a multiple of 1000.
+struct GrowthPoint {
+  std::int64_t nodes;
+  std::int64_t iterations;
+  double time_s;  ///< search time since the tree was started (s)
+};
+
 struct Timings {
   double total_s = 0.0;
   double ensemble_s = 0.0;       ///< closed-loop tracking under M
@@ -75,6 +87,7 @@ struct PlanResult {
   Eigen::VectorXd edge_cost;                    ///< (K,)
   Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> dense;     ///< (sum n + 1, 6): t, x, y, theta, v_x, omega
   std::vector<CostTracePoint> trace;            ///< best cost versus time (non-increasing)
+  std::vector<GrowthPoint> growth;              ///< tree size versus iterations and time
   TreeStats stats;
   Timings timings;
 };
@@ -83,16 +96,24 @@ class AoRrtPlanner {
  public:
   AoRrtPlanner(const PlanningProblem& problem, AoRrtOptions options);
 
-  /// Plan until a budget is spent. `should_stop` (optional) is polled about
-  /// every 10 ms; when it returns true the planner returns what it has with
-  /// status kCancelled.
+  /// Plan from scratch until a budget is spent. `should_stop` (optional) is
+  /// polled about every 10 ms; when it returns true the planner returns what
+  /// it has with status kCancelled.
   PlanResult plan(const std::function<bool()>& should_stop = {});
+  /// Go on from the current tree (or start one) with a fresh budget:
+  /// options().time_limit seconds and options().max_iterations more
+  /// iterations. Times, statistics and the trace accumulate across calls.
+  PlanResult grow(const std::function<bool()>& should_stop = {});
+  /// Forget the tree: the next grow() starts from the seed again.
+  void clear();
 
   /// The tree after plan(): (nodes, 6) rows [x, y, theta, v_x, omega, cost] and parent indices (-1 root).
   Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> treeNodes() const;
   Eigen::VectorXi treeParents() const;
 
   const AoRrtOptions& options() const { return options_; }
+  /// Change options between calls (validated). The seed takes effect at the next clear().
+  void setOptions(const AoRrtOptions& options);
 
  private:
   struct Node {
@@ -105,13 +126,37 @@ class AoRrtPlanner {
     double edge_cost;
     bool pruned;
   };
+  /// One extension: the kept candidate's control, substeps and nominal rollout.
+  struct Extension {
+    Control u = Control::Zero();
+    int substeps = 0;
+  };
 
   double heuristic(const State& x) const;
+  void start();
+  State sampleState(double* cost_bound);
+  Extension bestCandidate(const State& x_near, const State& sample);
+  void insertNode(const Node& node);
+  void pruneAbove(double c_best);
+  PlanResult snapshot(bool cancelled) const;
   void extractPath(int goal_node, PlanResult& out) const;
 
   const PlanningProblem& problem_;
   AoRrtOptions options_;
+  // the search, kept across grow() calls
+  bool started_ = false;
+  std::mt19937_64 rng_;
   std::vector<Node> nodes_;
+  StateCostNearest index_;
+  std::unique_ptr<EdgeEvaluator> evaluator_;
+  EnsembleResult ensemble_;
+  Trajectory candidate_, best_candidate_;
+  double c_best_ = 0.0;
+  int best_node_ = -1;
+  TreeStats stats_;
+  Timings timings_;
+  std::vector<CostTracePoint> trace_;
+  std::vector<GrowthPoint> growth_;
 };
 
 }  // namespace riskplan::planning
