@@ -1,21 +1,36 @@
-"""AO-RRT benchmarks, side by side in one run, medians over seeds.
+"""AO-RRT benchmarks, side by side in one run, medians over repeats and seeds.
 
-(a) Ensemble edge-rollout throughput: one edge (n substeps, tracked under
-    all M disturbances with the Kanayama controller, CVaR of the RiskSDF
-    violation) in C++ against the same rollout in JAX (jit + vmap over M, CPU).
-(b) AO-RRT against OMPL's SST and RRT on the bundled scenarios, every plan
+(a) One ensemble edge (12 substeps, nominal reference + tracked under all M
+    disturbances with the Kanayama controller + CVaR of the RiskSDF
+    violation): C++ through pybind11 against the JAX twin (jit + vmap over M,
+    CPU), and the C++ micro-benchmark (benchmarks/cpp/bench_edge.cpp) of the
+    portable build and of the host-tuned build (RISKPLAN_NATIVE), if built.
+(b) The demo's AO-RRT stage (paper, w_risk 50, alpha 0.01, 12 000
+    iterations, seed 1), median wall time.
+(c) Nearest-neighbour scaling: iterations per second at 10^3, 10^4 and 10^5
+    nodes, from the tree's growth record, on a walled-off goal (no solution,
+    so no pruning and no bound rejection: every iteration is the same work)
+    and with the default risk weight.
+(d) AO-RRT against OMPL's SST and RRT on every bundled scenario, each plan
     scored by the same closed-loop CVaR edge cost (riskplan._core.score_path):
-    success rate, time to first solution, and best cost at fixed budgets.
+    success rate, time to first solution, cost at fixed budgets. OMPL's
+    random seed is process-global (ompl::RNG::setSeed acts once per
+    process), so every (scenario, seed) runs in a process of its own, and a
+    seed in the table is a seed.
 
     .venv/bin/python benchmarks/bench_aorrt.py            # full: 10 seeds, budgets 0.25 1 4 s
-    .venv/bin/python benchmarks/bench_aorrt.py --quick    # 3 seeds, budgets 0.25 1 s
+    .venv/bin/python benchmarks/bench_aorrt.py --quick    # 3 seeds, budgets 0.25 1 s, smaller trees
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import re
 import statistics
+import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -23,15 +38,28 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from timing import median_time  # noqa: E402
 
-import riskplan
-from riskplan import _core
-from riskplan.dynamics import load_conformal, load_model
-from riskplan.dynamics import model_jax as mj
-from riskplan.planning import aorrt_options, build_problem, plan_aorrt
-from riskplan.planning import edge_jax as ej
+import riskplan  # noqa: E402
+from riskplan import _core  # noqa: E402
+from riskplan.planning import aorrt_options, build_problem, plan_aorrt  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+WALLED = {
+    "name": "walled", "workspace": [6.0, 4.0], "robot": {"radius": 0.2},
+    "start": [0.5, 2.0, 0.0, 0.0, 0.0], "goal": [5.5, 2.0, 0.0, 0.0, 0.0], "goal_tolerance": {"position": 0.2},
+    "obstacles": [{"polygon": [[4.5, 0.0], [4.7, 0.0], [4.7, 4.0], [4.5, 4.0]], "sigma": 0.05},
+                  {"circle": {"center": [2.5, 2.0], "radius": 0.4}, "sigma": 0.1}],
+}
 
 
 def edge_throughput(repeats: int, n: int = 12):
+    import jax
+    import jax.numpy as jnp
+
+    from riskplan.dynamics import load_conformal, load_model
+    from riskplan.dynamics import model_jax as mj
+    from riskplan.planning import edge_jax as ej
+    from riskplan.risk import fields_jax as fj
+
     s = riskplan.load_scenario("paper")
     problem = build_problem(s)
     W = np.asarray(load_conformal().grid)
@@ -39,10 +67,7 @@ def edge_throughput(repeats: int, n: int = 12):
     x0, u = np.array([2.5, 3.2, 0.1, 0.3, 0.0]), np.array([0.4, 0.3])
     ok, ref = ev.reference(x0, u, n)
     edge = ej.JaxEdge(mj.JaxRover.from_model(load_model()))
-    from riskplan.risk import fields_jax as fj
     obs = fj.JaxObstacles.from_scenario(s)
-    import jax
-    import jax.numpy as jnp
 
     @jax.jit
     def jax_edge(x0, u, W):
@@ -52,62 +77,136 @@ def edge_throughput(repeats: int, n: int = 12):
         return viol, k[0]  # CVaR at alpha M < 1 is the maximum
 
     jax_edge(x0, u, W)[0].block_until_ready()
-
-    def timed(fn, inner):
-        return median_time(fn, repeats, inner)
-
-    t_cpp = timed(lambda: (ev.reference(x0, u, n), ev.track(ref, u)), 200)
-    t_jax = timed(lambda: jax_edge(x0, u, W)[0].block_until_ready(), 50)
+    t_cpp = median_time(lambda: (ev.reference(x0, u, n), ev.track(ref, u)), repeats, 500)
+    t_jax = median_time(lambda: jax_edge(x0, u, W)[0].block_until_ready(), repeats, 50)
     print(f"(a) one edge: {n} substeps x M = {len(W)} tracked rollouts + CVaR, median of {repeats}")
-    print(f"    C++ (Eigen, SoA, via pybind11)  {1 / t_cpp:9.0f} edges/s  ({t_cpp * 1e6:7.1f} us)")
-    print(f"    JAX (jit + vmap over M, CPU)    {1 / t_jax:9.0f} edges/s  ({t_jax * 1e6:7.1f} us)")
-    print(f"    ratio C++ / JAX                 {t_jax / t_cpp:9.1f} x")
+    print(f"    C++ (via pybind11: reference + track)  {1 / t_cpp:9.0f} edges/s  ({t_cpp * 1e6:7.1f} us)")
+    print(f"    JAX twin (jit + vmap over M, CPU)      {1 / t_jax:9.0f} edges/s  ({t_jax * 1e6:7.1f} us)")
+    print(f"    ratio C++ / JAX                        {t_jax / t_cpp:9.1f} x")
+    for label, build in (("portable build (default)", "cpp"), ("host-tuned build (RISKPLAN_NATIVE)", "cpp-native")):
+        exe = ROOT / "build" / build / "bench_edge"
+        if not exe.exists():
+            print(f"    {label}: {exe} not built")
+            continue
+        runs = [subprocess.run([str(exe), str(ROOT / "python/riskplan/models/default_model.json")],
+                               capture_output=True, text=True, check=True).stdout for _ in range(3)]
+        table = {}
+        for out in runs:
+            for line in out.splitlines():
+                m = re.match(r"^(.*?)\s+([\d.]+) ns$", line)
+                if m:
+                    table.setdefault(m.group(1), []).append(float(m.group(2)))
+        print(f"    C++ micro-benchmark, {label}, median of 3 runs (each a median of 7):")
+        for name, values in table.items():
+            print(f"      {name:24s} {statistics.median(values):9.0f} ns")
+        kernel = [line for line in runs[0].splitlines() if line.startswith("network kernel")]
+        if kernel:
+            print(f"      {kernel[0]}")
+
+
+def demo_stage(repeats: int):
+    s = riskplan.load_scenario("paper")
+    times, cost = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        p = plan_aorrt(s, risk_weight=50.0, alpha=0.01, max_iterations=12000, time_limit=600.0, seed=1)
+        times.append(time.perf_counter() - t0)
+        cost = p.cost
+    print(f"\n(b) demo AO-RRT stage (paper, w_risk 50, alpha 0.01, 12 000 iterations, seed 1): "
+          f"{statistics.median(times):.3f} s median of {repeats} ({12000 / statistics.median(times):.0f} it/s), "
+          f"cost {cost:.4f}, {p.stats['nodes']} nodes")
+
+
+def rate_at(growth: np.ndarray, nodes: int, window: int) -> float:
+    """Iterations per second while the tree grew from `nodes` to `nodes + window`."""
+    rows = {int(r[0]): r for r in growth}
+    a, b = rows.get(nodes), rows.get(nodes + window)
+    if a is None or b is None:
+        return float("nan")
+    return (b[1] - a[1]) / (b[2] - a[2])
+
+
+def nn_scaling(sizes):
+    print(f"\n(c) iterations/s against tree size (nodes {', '.join(format(n, ',') for n in sizes)}), "
+          "from the growth record (window: the next 1000 nodes; 10,000 at 10^5)")
+    s = riskplan.scenario_from_dict(WALLED)
+    top = max(sizes)
+    window = {n: (10000 if n >= 100000 else 1000) for n in sizes}
+    for label, kw in (("walled-off goal, risk-neutral", {"risk_weight": 0.0}),
+                      ("walled-off goal, w_risk 5 (ensemble every edge)", {})):
+        t0 = time.perf_counter()
+        p = plan_aorrt(s, time_limit=3600.0, max_nodes=top + window[top] + 1, seed=1, **kw)
+        g = np.asarray(p.growth)
+        rates = {n: rate_at(g, n, window[n]) for n in sizes}
+        base = rates[min(sizes)]
+        print(f"    {label}: " + ", ".join(f"{n:,}: {r:,.0f} it/s" for n, r in rates.items()) +
+              f"; ratio {max(sizes):,} / {min(sizes):,}: {rates[top] / base:.2f}"
+              f"  (nearest-neighbour share {p.timings['nearest_s'] / p.timings['total_s']:.0%}, "
+              f"{time.perf_counter() - t0:.0f} s)")
 
 
 def cost_at(trace, t):
+    trace = np.asarray(trace)
+    if trace.size == 0:
+        return float("nan")
     ok = trace[:, 0] <= t
     return float(trace[ok, 2][-1]) if ok.any() else float("nan")
 
 
+def peer_case(name: str, seed: int, budgets: list[float]) -> dict:
+    """One (scenario, seed) of table (d); runs in its own process (OMPL's global seed)."""
+    s = riskplan.load_scenario(name)
+    problem, opts = build_problem(s), aorrt_options()
+    p = plan_aorrt(s, time_limit=max(budgets), seed=seed)
+    out = {"aorrt": {"first": p.timings["first_solution_s"],
+                     "costs": [cost_at(p.trace, b) if p.has_solution else float("nan") for b in budgets]}}
+    sst_costs, first = [], None
+    for b in budgets:  # SST hands over its path only when solve() returns: one run per budget
+        r = _core.run_ompl_planner(problem, opts, "sst", b, seed)
+        sc = _core.score_path(problem, opts, r.controls, r.substeps) if r.solved else None
+        sst_costs.append(sc.cost if sc is not None and sc.valid and sc.reaches_goal else float("nan"))
+        if r.solved and first is None:
+            first = b
+    out["sst"] = {"first": first, "costs": sst_costs}
+    r = _core.run_ompl_planner(problem, opts, "rrt", max(budgets), seed)
+    c = _core.score_path(problem, opts, r.controls, r.substeps).cost if r.solved else float("nan")
+    out["rrt"] = {"first": r.time_s if r.solved else None,
+                  "costs": [c if r.solved and r.time_s <= b else float("nan") for b in budgets]}
+    return out
+
+
 def planners(scenarios, seeds, budgets):
-    print(f"\n(b) planners, {len(seeds)} seeds, budgets {budgets} s; cost = closed-loop CVaR edge cost "
-          f"(effort + time + w_risk CVaR), medians over solved runs")
+    print(f"\n(d) planners, {len(seeds)} seeds (one process each), budgets {budgets} s; cost = closed-loop CVaR edge "
+          f"cost (effort + time + w_risk CVaR), medians over solved runs")
     head = f"{'scenario':10s} {'planner':7s} {'success':>8s} {'t_first (s)':>11s} " + " ".join(
         f"{'cost@' + format(b, 'g') + 's':>10s}" for b in budgets)
     print(head)
     print("-" * len(head))
+    summary = {}
     for name in scenarios:
-        s = riskplan.load_scenario(name)
-        problem, opts = build_problem(s), aorrt_options()
         rows = {"aorrt": [], "sst": [], "rrt": []}
         for seed in seeds:
-            p = plan_aorrt(s, time_limit=max(budgets), seed=seed)
-            rows["aorrt"].append((p.timings["first_solution_s"], [cost_at(p.trace, b) if p.has_solution else np.nan
-                                                                  for b in budgets]))
-            sst_costs, first = [], None
-            for b in budgets:
-                r = _core.run_ompl_planner(problem, opts, "sst", b, seed)
-                if r.solved:
-                    sc = _core.score_path(problem, opts, r.controls, r.substeps)
-                    sst_costs.append(sc.cost if sc.valid and sc.reaches_goal else np.nan)
-                    first = b if first is None else first
-                else:
-                    sst_costs.append(np.nan)
-            rows["sst"].append((first, sst_costs))  # SST only reports at the end: first budget that solved
-            r = _core.run_ompl_planner(problem, opts, "rrt", max(budgets), seed)
-            c = _core.score_path(problem, opts, r.controls, r.substeps).cost if r.solved else np.nan
-            rows["rrt"].append((r.time_s if r.solved else None, [c if r.solved and r.time_s <= b else np.nan
-                                                                 for b in budgets]))
+            proc = subprocess.run([sys.executable, __file__, "--peer-case", name, str(seed), "--budgets",
+                                   *map(str, budgets)], capture_output=True, text=True, check=True)
+            case = json.loads(proc.stdout.strip().splitlines()[-1])
+            for planner in rows:
+                rows[planner].append((case[planner]["first"], case[planner]["costs"]))
         for planner, runs in rows.items():
             firsts = [f for f, _ in runs if f is not None]
             succ = np.mean([any(np.isfinite(c)) for _, c in runs])
             costs = np.array([c for _, c in runs], dtype=float)
-            med = [np.nanmedian(costs[:, j]) if np.isfinite(costs[:, j]).any() else np.nan for j in range(len(budgets))]
+            med = [float(np.nanmedian(costs[:, j])) if np.isfinite(costs[:, j]).any() else float("nan")
+                   for j in range(len(budgets))]
+            summary[(name, planner)] = med
             tf = f"{statistics.median(firsts):11.3f}" if firsts else f"{'-':>11s}"
             tag = "<=" if planner == "sst" else "  "
             print(f"{name:10s} {planner:7s} {succ:8.0%} {tag}{tf[2:] if tag.strip() else tf} " +
                   " ".join(f"{m:10.3f}" for m in med))
     print("SST hands over its path only when solve() returns, so its t_first is the smallest budget that solved.")
+    for name in scenarios:
+        a, s = summary[(name, "aorrt")][0], summary[(name, "sst")][-1]
+        verdict = "better" if a < s else "NOT better"
+        print(f"    {name}: AO-RRT at {budgets[0]:g} s {a:.3f} vs SST at {budgets[-1]:g} s {s:.3f}: {verdict}")
 
 
 def main():
@@ -115,10 +214,17 @@ def main():
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--seeds", type=int, default=None)
     ap.add_argument("--repeats", type=int, default=7)
+    ap.add_argument("--peer-case", nargs=2, metavar=("SCENARIO", "SEED"), help=argparse.SUPPRESS)
+    ap.add_argument("--budgets", nargs="+", type=float, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.peer_case:
+        print(json.dumps(peer_case(args.peer_case[0], int(args.peer_case[1]), args.budgets)))
+        return
     n_seeds = args.seeds or (3 if args.quick else 10)
-    budgets = [0.25, 1.0] if args.quick else [0.25, 1.0, 4.0]
+    budgets = args.budgets or ([0.25, 1.0] if args.quick else [0.25, 1.0, 4.0])
     edge_throughput(args.repeats)
+    demo_stage(3 if args.quick else 5)
+    nn_scaling([1000, 10000] if args.quick else [1000, 10000, 100000])
     planners(sorted(riskplan.bundled_scenarios()), list(range(1, n_seeds + 1)), budgets)
 
 

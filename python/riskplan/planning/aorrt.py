@@ -42,7 +42,9 @@ class AoRrtPlan:
     states (K+1, 5), controls (K, 2), durations (K,) s, substeps (K,),
     dense (N, 6) [t, x, y, theta, v_x, omega] of every nominal substep,
     edge_cvar (K,) m s, edge_cost (K,), cost (total), trace (T, 3)
-    [time s, iteration, best cost], stats and timings dicts, metrics dict
+    [time s, iteration, best cost], growth (G, 3) [nodes, iterations, search
+    time s] each time the tree reaches a multiple of 1000 nodes, stats and
+    timings dicts, metrics dict
     (see riskplan.planning.metrics), options used.
     """
 
@@ -57,6 +59,7 @@ class AoRrtPlan:
     edge_cvar: np.ndarray
     edge_cost: np.ndarray
     trace: np.ndarray
+    growth: np.ndarray
     stats: dict
     timings: dict
     metrics: dict
@@ -84,7 +87,7 @@ def plan_aorrt(scenario: Scenario, model: RoverModelFile | None = None, conforma
         status=r.status, has_solution=r.has_solution, cost=float(r.cost), states=_frozen(r.states),
         controls=_frozen(r.controls), durations=_frozen(r.durations), substeps=_frozen(r.substeps, int),
         dense=_frozen(r.dense), edge_cvar=_frozen(r.edge_cvar), edge_cost=_frozen(r.edge_cost),
-        trace=_frozen(r.trace), stats=dict(r.stats), timings=dict(r.timings), metrics=metrics,
+        trace=_frozen(r.trace), growth=_frozen(r.growth), stats=dict(r.stats), timings=dict(r.timings), metrics=metrics,
         options=opts.to_dict(),
     )
     return (plan, planner, problem) if return_planner else plan
