@@ -8,9 +8,9 @@
 (b) The demo's AO-RRT stage (paper, w_risk 50, alpha 0.01, 12 000
     iterations, seed 1), median wall time.
 (c) Nearest-neighbour scaling: iterations per second at 10^3, 10^4 and 10^5
-    nodes, from the tree's growth record, on a walled-off goal (no solution,
-    so no pruning and no bound rejection: every iteration is the same work)
-    and with the default risk weight.
+    nodes, from the tree's growth record, on a walled-off goal with goal_bias
+    0 (no solution, so no pruning and no bound rejection: every iteration is
+    the same work), risk-neutral and with the default risk weight.
 (d) AO-RRT against OMPL's SST and RRT on every bundled scenario, each plan
     scored by the same closed-loop CVaR edge cost (riskplan._core.score_path):
     success rate, time to first solution, cost at fixed budgets. OMPL's
@@ -43,10 +43,13 @@ from riskplan import _core  # noqa: E402
 from riskplan.planning import aorrt_options, build_problem, plan_aorrt  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
+# A goal walled off in a 0.4 m strip at the right edge: no solution, so no pruning and no bound rejection, and
+# with goal_bias 0 the samples fall where the tree can grow (93% of the workspace): every iteration is the same
+# work whatever the tree's size, and the rate measures the nearest-neighbour search.
 WALLED = {
     "name": "walled", "workspace": [6.0, 4.0], "robot": {"radius": 0.2},
-    "start": [0.5, 2.0, 0.0, 0.0, 0.0], "goal": [5.5, 2.0, 0.0, 0.0, 0.0], "goal_tolerance": {"position": 0.2},
-    "obstacles": [{"polygon": [[4.5, 0.0], [4.7, 0.0], [4.7, 4.0], [4.5, 4.0]], "sigma": 0.05},
+    "start": [0.5, 2.0, 0.0, 0.0, 0.0], "goal": [5.7, 2.0, 0.0, 0.0, 0.0], "goal_tolerance": {"position": 0.1},
+    "obstacles": [{"polygon": [[5.3, 0.0], [5.4, 0.0], [5.4, 4.0], [5.3, 4.0]], "sigma": 0.05},
                   {"circle": {"center": [2.5, 2.0], "radius": 0.4}, "sigma": 0.1}],
 }
 
@@ -132,10 +135,10 @@ def nn_scaling(sizes):
     s = riskplan.scenario_from_dict(WALLED)
     top = max(sizes)
     window = {n: (10000 if n >= 100000 else 1000) for n in sizes}
-    for label, kw in (("walled-off goal, risk-neutral", {"risk_weight": 0.0}),
-                      ("walled-off goal, w_risk 5 (ensemble every edge)", {})):
+    for label, kw in (("walled-off goal, goal_bias 0, risk-neutral", {"risk_weight": 0.0}),
+                      ("walled-off goal, goal_bias 0, w_risk 5 (ensemble every edge)", {})):
         t0 = time.perf_counter()
-        p = plan_aorrt(s, time_limit=3600.0, max_nodes=top + window[top] + 1, seed=1, **kw)
+        p = plan_aorrt(s, time_limit=3600.0, max_nodes=top + window[top] + 1, seed=1, goal_bias=0.0, **kw)
         g = np.asarray(p.growth)
         rates = {n: rate_at(g, n, window[n]) for n in sizes}
         base = rates[min(sizes)]

@@ -48,6 +48,14 @@ TEST(StateCostNearest, GridEqualsLinearScanAsTheTreeGrows) {
   }
 }
 
+TEST(StateCostNearest, SpeedsOutsideTheBinnedRangeAreStillFound) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  StateCostNearest index({0.0, 0.0}, {8.0, 6.0}, StateDistanceWeights{}, 0.0, 0.1);  // most speeds lie outside
+  for (int n = 1; n <= 5000; ++n) index.add(randomState(rng, 8.0, 6.0), 10.0 * u(rng));
+  expectSameAsLinear(index, rng, 8.0, 6.0, 1000);
+}
+
 TEST(StateCostNearest, ClusteredDuplicatesAndBorders) {
   std::mt19937_64 rng(3);
   StateCostNearest index({0.0, 0.0}, {6.0, 4.0}, StateDistanceWeights{});

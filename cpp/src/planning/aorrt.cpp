@@ -30,7 +30,7 @@ std::string toString(PlanStatus s) {
 AoRrtPlanner::AoRrtPlanner(const PlanningProblem& problem, AoRrtOptions options)
     : problem_(problem),
       options_(options),
-      index_(Eigen::Vector2d::Zero(), problem.workspace, StateDistanceWeights{}) {
+      index_(Eigen::Vector2d::Zero(), problem.workspace, StateDistanceWeights{}) {  // rebuilt by setOptions
   setOptions(options);
 }
 
@@ -48,9 +48,11 @@ void AoRrtPlanner::setOptions(const AoRrtOptions& options) {
 void AoRrtPlanner::clear() {
   started_ = false;
   nodes_.clear();
+  const auto& params = problem_.model.params();
   index_ = StateCostNearest(Eigen::Vector2d::Zero(), problem_.workspace,
                             StateDistanceWeights{options_.heading_weight, options_.velocity_weight,
-                                                 options_.yaw_rate_weight});
+                                                 options_.yaw_rate_weight},
+                            params.v_cmd_min, params.v_cmd_max);
   stats_ = TreeStats{};
   timings_ = Timings{};
   trace_.clear();

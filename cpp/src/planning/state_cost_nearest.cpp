@@ -13,6 +13,7 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kSlack = 1e-9;  // m: lower bounds are lowered by this against rounding
 constexpr int kHeadingBins = 8;
+constexpr int kSpeedBins = 4;
 
 }  // namespace
 
@@ -25,8 +26,10 @@ double stateDistance(const dynamics::State& a, const dynamics::State& b, const S
 }
 
 StateCostNearest::StateCostNearest(const Eigen::Vector2d& lo, const Eigen::Vector2d& hi,
-                                   const StateDistanceWeights& weights)
-    : lo_(lo), hi_(hi), w_(weights) {
+                                   const StateDistanceWeights& weights, double v_lo, double v_hi)
+    : lo_(lo), hi_(hi), w_(weights), v_lo_(v_lo), v_hi_(v_hi) {
+  if (!(v_hi > v_lo) || !std::isfinite(v_lo) || !std::isfinite(v_hi))
+    throw std::invalid_argument("StateCostNearest: expected a finite speed range with v_hi > v_lo");
   if (!(hi.array() > lo.array()).all() || !lo.allFinite() || !hi.allFinite())
     throw std::invalid_argument("StateCostNearest: expected a finite box with hi > lo");
   if (!(w_.heading >= 0.0 && w_.velocity >= 0.0 && w_.yaw_rate >= 0.0))
@@ -69,6 +72,13 @@ int StateCostNearest::headingBin(double theta) const {
   return std::clamp(b, 0, nth_ - 1);
 }
 
+int StateCostNearest::speedBin(double v) const {
+  if (nv_ == 1) return 0;
+  const double f = (v - v_lo_) / (v_hi_ - v_lo_) * nv_;
+  if (!(f >= 0.0)) return 0;  // below the range, or NaN
+  return std::min(static_cast<int>(f), nv_ - 1);
+}
+
 int StateCostNearest::cellX(double x) const {
   return std::clamp(static_cast<int>(std::floor((x - lo_[0]) / side_)), 0, nx_ - 1);
 }
@@ -78,19 +88,20 @@ int StateCostNearest::cellY(double y) const {
 }
 
 void StateCostNearest::insert(int i) {
-  cells_[(static_cast<std::size_t>(cellY(x_[i][1])) * nx_ + cellX(x_[i][0])) * nth_ + headingBin(x_[i][2])]
-      .push_back(i);
+  const std::size_t xy = static_cast<std::size_t>(cellY(x_[i][1])) * nx_ + cellX(x_[i][0]);
+  cells_[(xy * nth_ + headingBin(x_[i][2])) * nv_ + speedBin(x_[i][3])].push_back(i);
 }
 
 void StateCostNearest::rebuild() {
   const int n = size();
   nth_ = w_.heading > 0.0 ? kHeadingBins : 1;
+  nv_ = w_.velocity > 0.0 ? kSpeedBins : 1;
   const double area = (hi_[0] - lo_[0]) * (hi_[1] - lo_[1]);
-  const double xy_cells = std::max(1.0, 2.0 * n / (kNodesPerCell * nth_));  // sized for the doubled tree
+  const double xy_cells = std::max(1.0, 2.0 * n / (kNodesPerCell * nth_ * nv_));  // sized for the doubled tree
   side_ = std::sqrt(area / xy_cells);
   nx_ = std::max(1, static_cast<int>(std::ceil((hi_[0] - lo_[0]) / side_)));
   ny_ = std::max(1, static_cast<int>(std::ceil((hi_[1] - lo_[1]) / side_)));
-  cells_.assign(static_cast<std::size_t>(nx_) * ny_ * nth_, {});
+  cells_.assign(static_cast<std::size_t>(nx_) * ny_ * nth_ * nv_, {});
   for (int i = 0; i < n; ++i) insert(i);
   built_for_ = n;
 }
@@ -129,6 +140,16 @@ int StateCostNearest::nearest(const dynamics::State& xs, bool bounded, double cs
       bin_bound[b] = std::max(0.0, w_.heading * gap - kSlack);
     }
   }
+  // speed lower bound per bin: weighted gap from v to the bin (the outer bins extend to infinity)
+  double speed_bound[kSpeedBins] = {0.0};
+  if (nv_ > 1) {
+    const double width = (v_hi_ - v_lo_) / nv_, v = xs[3];
+    for (int b = 0; b < nv_; ++b) {
+      const double lo = b == 0 ? -std::numeric_limits<double>::infinity() : v_lo_ + b * width;
+      const double hi = b == nv_ - 1 ? std::numeric_limits<double>::infinity() : v_lo_ + (b + 1) * width;
+      speed_bound[b] = std::max(0.0, w_.velocity * std::max({0.0, lo - v, v - hi}) - kSlack);
+    }
+  }
   int best = -1;
   double best_d = std::numeric_limits<double>::infinity();
   auto visit = [&](int ix, int iy) {
@@ -136,17 +157,20 @@ int StateCostNearest::nearest(const dynamics::State& xs, bool bounded, double cs
     const double gx = std::max({0.0, x0 - px, px - (x0 + side_)});
     const double gy = std::max({0.0, y0 - py, py - (y0 + side_)});
     const double gxy2 = gx * gx + gy * gy;
-    const double xy_bound = std::sqrt(gxy2) - kSlack;
-    if (xy_bound > best_d) return;
+    if (std::sqrt(gxy2) - kSlack > best_d) return;
     const std::size_t base = (static_cast<std::size_t>(iy) * nx_ + ix) * nth_;
-    for (int b = 0; b < nth_; ++b) {
-      if (std::sqrt(gxy2 + bin_bound[b] * bin_bound[b]) - kSlack > best_d) continue;
-      for (const int i : cells_[base + b]) {
-        if (pruned_[i]) continue;
-        const double d = distance(i, xs, bounded, cs, cost_weight);
-        if (d < best_d || (d == best_d && i < best)) {
-          best_d = d;
-          best = i;
+    for (int bt = 0; bt < nth_; ++bt) {
+      const double g2 = gxy2 + bin_bound[bt] * bin_bound[bt];
+      if (std::sqrt(g2) - kSlack > best_d) continue;
+      for (int bv = 0; bv < nv_; ++bv) {
+        if (std::sqrt(g2 + speed_bound[bv] * speed_bound[bv]) - kSlack > best_d) continue;
+        for (const int i : cells_[(base + bt) * nv_ + bv]) {
+          if (pruned_[i]) continue;
+          const double d = distance(i, xs, bounded, cs, cost_weight);
+          if (d < best_d || (d == best_d && i < best)) {
+            best_d = d;
+            best = i;
+          }
         }
       }
     }

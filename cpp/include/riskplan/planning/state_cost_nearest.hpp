@@ -4,10 +4,10 @@
 //   d(node, sample) = d_X(x, x_s) + cost_weight * max(0, c - c_s)   (only once a bound c_s exists)
 //   d_X^2 = dx^2 + dy^2 + (w_th wrap(dtheta))^2 + (w_v dv)^2 + (w_om domega)^2
 //
-// Nodes are bucketed in a uniform grid over position (x, y) and heading
-// bins. Every term of d is >= 0, so the distance from the sample to a cell's
-// (x, y) box, combined with the angular gap to its heading bin, bounds d from
-// below for every node in the cell. The search visits (x, y) cells in rings
+// Nodes are bucketed in a uniform grid over position (x, y), heading bins and
+// forward-speed bins. Every term of d is >= 0, so the distance from the
+// sample to a cell's (x, y) box, combined with the weighted gaps to its
+// heading and speed bins, bounds d from below for every node in the cell. The search visits (x, y) cells in rings
 // of growing Chebyshev radius around the sample's cell, skips cells and bins
 // whose bound exceeds the best distance so far, and stops when a whole ring
 // is beyond it. The answer is exactly the linear scan's: the smallest d, ties
@@ -36,8 +36,11 @@ double stateDistance(const dynamics::State& a, const dynamics::State& b, const S
 
 class StateCostNearest {
  public:
-  /// Positions are expected in the box [lo, hi] (metres); nodes outside are still found (clamped cells).
-  StateCostNearest(const Eigen::Vector2d& lo, const Eigen::Vector2d& hi, const StateDistanceWeights& weights);
+  /// Positions are expected in the box [lo, hi] (metres) and forward speeds in
+  /// [v_lo, v_hi] (m/s), the range the speed bins split; nodes outside either
+  /// are still found (the outer cells and bins extend to infinity).
+  StateCostNearest(const Eigen::Vector2d& lo, const Eigen::Vector2d& hi, const StateDistanceWeights& weights,
+                   double v_lo = -1.0, double v_hi = 1.0);
 
   /// Adds a node; its index is the number of nodes added before it.
   void add(const dynamics::State& x, double cost);
@@ -58,6 +61,7 @@ class StateCostNearest {
   static constexpr int kLinearBelow = 256;
   static constexpr int kNodesPerCell = 4;
   int headingBin(double theta) const;
+  int speedBin(double v) const;
   int cellX(double x) const;
   int cellY(double y) const;
   void rebuild();
@@ -69,8 +73,9 @@ class StateCostNearest {
   std::vector<dynamics::State> x_;
   std::vector<double> cost_;
   std::vector<char> pruned_;
-  // the grid: cells_[((iy * nx_) + ix) * nth_ + b] holds node indices in insertion order
-  int nx_ = 0, ny_ = 0, nth_ = 1;
+  double v_lo_, v_hi_;
+  // the grid: cells_[(((iy * nx_) + ix) * nth_ + b_theta) * nv_ + b_v] holds node indices in insertion order
+  int nx_ = 0, ny_ = 0, nth_ = 1, nv_ = 1;
   double side_ = 0.0;
   int built_for_ = 0;
   std::vector<std::vector<int>> cells_;
