@@ -12,6 +12,13 @@ option(RISKPLAN_BUILD_TESTS "Build the C++ tests (ctest)" OFF)
 # network kernel with AVX2 + FMA where the CPU has them (load-time dispatch,
 # cpp/src/dynamics/residual_network.cpp).
 option(RISKPLAN_NATIVE "Tune the C++ core for the build host's CPU (not portable)" OFF)
+# The CPU RISKPLAN_NATIVE tunes for: "native" (the build host) or a named CPU,
+# e.g. cortex-a78ae for a Jetson Orin when cross-compiling (cmake/aarch64-linux-gnu.cmake).
+set(RISKPLAN_CPU "native" CACHE STRING "CPU for RISKPLAN_NATIVE: native or a -mcpu/-march name")
+# The OMPL bridge (AO-RRT as an OMPL planner, the SST/RRT peers) and the Python
+# module need OMPL; the on-board planner and the core do not (the aarch64
+# cross build turns it off).
+option(RISKPLAN_WITH_OMPL "Build the OMPL bridge (riskplan_ompl)" ON)
 option(RISKPLAN_NO_DISPATCH "x86-64: no load-time dispatch of the network kernel (baseline SSE2 only)" OFF)
 
 set(CMAKE_CXX_STANDARD 17)
@@ -26,7 +33,9 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(fcl REQUIRED)
 find_package(nlohmann_json 3.2 REQUIRED)
 # OMPL 1.5 (Debian 12) has no imported target: use its variables. The package name is lowercase.
-find_package(ompl REQUIRED)
+if(RISKPLAN_WITH_OMPL OR RISKPLAN_BUILD_PYTHON)
+  find_package(ompl REQUIRED)
+endif()
 
 add_subdirectory(cpp)
 

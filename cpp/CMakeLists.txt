@@ -28,23 +28,25 @@ target_compile_options(riskplan_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wal
 
 if(RISKPLAN_NATIVE)
   if(CMAKE_SYSTEM_PROCESSOR MATCHES "aarch64|arm64|ARM64")
-    target_compile_options(riskplan_core PUBLIC -mcpu=native)
+    target_compile_options(riskplan_core PUBLIC -mcpu=${RISKPLAN_CPU})
   else()
-    target_compile_options(riskplan_core PUBLIC -march=native)
+    target_compile_options(riskplan_core PUBLIC -march=${RISKPLAN_CPU})
   endif()
 endif()
 if(RISKPLAN_NO_DISPATCH)
   target_compile_definitions(riskplan_core PRIVATE RISKPLAN_NO_DISPATCH)
 endif()
 
-# The OMPL bridge: AO-RRT as an ompl::base::Planner, and OMPL's SST and RRT on
-# the same problem (comparison peers). A separate library so the on-board
-# planner need not link OMPL.
-add_library(riskplan_ompl STATIC src/ompl_bridge/ompl_problem.cpp)
-add_library(riskplan::ompl ALIAS riskplan_ompl)
-target_include_directories(riskplan_ompl SYSTEM PUBLIC ${OMPL_INCLUDE_DIRS})
-target_link_libraries(riskplan_ompl PUBLIC riskplan_core ${OMPL_LIBRARIES})
-target_compile_options(riskplan_ompl PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)
+if(RISKPLAN_WITH_OMPL OR RISKPLAN_BUILD_PYTHON)
+  # The OMPL bridge: AO-RRT as an ompl::base::Planner, and OMPL's SST and RRT on
+  # the same problem (comparison peers). A separate library so the on-board
+  # planner need not link OMPL.
+  add_library(riskplan_ompl STATIC src/ompl_bridge/ompl_problem.cpp)
+  add_library(riskplan::ompl ALIAS riskplan_ompl)
+  target_include_directories(riskplan_ompl SYSTEM PUBLIC ${OMPL_INCLUDE_DIRS})
+  target_link_libraries(riskplan_ompl PUBLIC riskplan_core ${OMPL_LIBRARIES})
+  target_compile_options(riskplan_ompl PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra>)
+endif()
 
 # The on-board planner: plans from JSON files, no Python.
 add_executable(riskplan_plan tools/riskplan_plan.cpp)

@@ -3,10 +3,12 @@
 // trajectory JSON (format riskplan.trajectory/1). No Python at run time.
 //
 //   riskplan_plan --scenario scenario.json --model model.json --conformal conformal.json
-//                 [--options options.json] [--time-limit S] [--seed N] [--risk-weight W]
-//                 --out trajectory.json
+//                 [--options options.json] [--time-limit S] [--max-iterations N] [--seed N]
+//                 [--risk-weight W] --out trajectory.json
 //
-// Exit status: 0 solved, 3 no solution within the budget, 2 bad input.
+// Exit status: 0 solved, 3 no solution within the budget, 2 bad input; --help prints the usage.
+#include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
@@ -18,10 +20,25 @@
 using namespace riskplan;
 
 namespace {
-int usage(const char* msg) {
-  std::cerr << "error: " << msg << "\n"
-            << "usage: riskplan_plan --scenario S.json --model M.json --conformal C.json --out T.json\n"
-            << "       [--options O.json] [--time-limit S] [--seed N] [--risk-weight W]\n";
+constexpr const char* kUsage =
+    "usage: riskplan_plan --scenario S.json --model M.json --conformal C.json --out T.json\n"
+    "       [--options O.json] [--time-limit S] [--max-iterations N] [--seed N] [--risk-weight W]\n"
+    "\n"
+    "Plans the scenario with risk-aware AO-RRT (C++, no Python) and writes the\n"
+    "trajectory (riskplan.trajectory/1 JSON).\n"
+    "  --scenario S.json     scenario (riskplan check NAME --write-json S.json writes one)\n"
+    "  --model M.json        residual model file (riskplan.residual/1)\n"
+    "  --conformal C.json    conformal disturbance set M\n"
+    "  --out T.json          trajectory output\n"
+    "  --options O.json      AO-RRT options (any AoRrtOptions fields; the flags below override them)\n"
+    "  --time-limit S        wall-clock budget, seconds (default 1)\n"
+    "  --max-iterations N    iteration budget (0 = none): the same plan on any machine of the same build\n"
+    "  --seed N              seed of the planner's generator (non-negative integer)\n"
+    "  --risk-weight W       w_risk, weight of the edge CVaR (0 = risk-neutral)\n"
+    "exit status: 0 solved, 3 no solution within the budget, 2 bad input\n";
+
+int usage(const std::string& msg) {
+  std::cerr << "error: " << msg << "\n" << kUsage;
   return 2;
 }
 
@@ -33,17 +50,31 @@ double parseNumber(const std::string& flag, const std::string& text) {
   } catch (const std::exception&) {
     used = 0;
   }
-  if (used != text.size()) throw std::invalid_argument(flag + ": expected a number, got '" + text + "'");
+  if (used != text.size() || !std::isfinite(v))
+    throw std::invalid_argument(flag + ": expected a finite number, got '" + text + "'");
+  return v;
+}
+
+/// A non-negative integer of at most `max` (decimal digits only: no sign, no exponent).
+std::uint64_t parseCount(const std::string& flag, const std::string& text, std::uint64_t max) {
+  if (text.empty() || text.size() > 20 || text.find_first_not_of("0123456789") != std::string::npos)
+    throw std::invalid_argument(flag + ": expected a non-negative integer, got '" + text + "'");
+  const unsigned long long v = std::stoull(text);
+  if (v > max) throw std::invalid_argument(flag + ": at most " + std::to_string(max) + ", got " + text);
   return v;
 }
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string scenario, model, conformal, options_path, out;
-  std::string time_limit, seed, risk_weight;
+  std::string time_limit, seed, risk_weight, max_iterations;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if (i + 1 >= argc) return usage(("missing value after " + a).c_str());
+    if (a == "--help" || a == "-h") {
+      std::cout << kUsage;
+      return 0;
+    }
+    if (i + 1 >= argc) return usage("missing value after " + a);
     const std::string v = argv[++i];
     if (a == "--scenario") scenario = v;
     else if (a == "--model") model = v;
@@ -53,7 +84,8 @@ int main(int argc, char** argv) {
     else if (a == "--time-limit") time_limit = v;
     else if (a == "--seed") seed = v;
     else if (a == "--risk-weight") risk_weight = v;
-    else return usage(("unknown option " + a).c_str());
+    else if (a == "--max-iterations") max_iterations = v;
+    else return usage("unknown option " + a);
   }
   if (scenario.empty() || model.empty() || conformal.empty() || out.empty())
     return usage("--scenario, --model, --conformal and --out are required");
@@ -62,7 +94,9 @@ int main(int argc, char** argv) {
     planning::AoRrtOptions options =
         options_path.empty() ? planning::AoRrtOptions() : planning::aorrtOptionsFromJson(io::readJsonFile(options_path));
     if (!time_limit.empty()) options.time_limit = parseNumber("--time-limit", time_limit);
-    if (!seed.empty()) options.seed = static_cast<std::uint64_t>(parseNumber("--seed", seed));
+    if (!seed.empty()) options.seed = parseCount("--seed", seed, UINT64_MAX);
+    if (!max_iterations.empty())
+      options.max_iterations = static_cast<std::int64_t>(parseCount("--max-iterations", max_iterations, INT64_MAX));
     if (!risk_weight.empty()) options.risk_weight = parseNumber("--risk-weight", risk_weight);
     options.validate();
     planning::PlanningProblem problem(dynamics::RoverModel(dynamics::loadModelFile(model)),
