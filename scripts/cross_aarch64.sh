@@ -22,17 +22,8 @@ SYSROOT="$ROOT/build/aarch64-sysroot"
 ARM_PACKAGES=(libfcl-dev libfcl0.7 libccd-dev libccd2 liboctomap-dev liboctomap1.9 libgtest-dev googletest
               libeigen3-dev nlohmann-json3-dev)
 
-missing=()
-for pkg in g++-aarch64-linux-gnu qemu-user-static; do
-  dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || missing+=("$pkg")
-done
-if [ ${#missing[@]} -gt 0 ]; then
-  echo "[cross] installing ${missing[*]}"
-  SUDO=""
-  [ "$(id -u)" -eq 0 ] || SUDO="sudo"
-  $SUDO apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
-fi
+source scripts/debian_packages.sh
+ensure_debian_packages cross g++-aarch64-linux-gnu qemu-user-static
 
 stamp=$(printf '%s\n' "${ARM_PACKAGES[@]}" | sha256sum | cut -c1-16)
 if [ "$(cat "$SYSROOT/.stamp" 2>/dev/null)" != "$stamp" ]; then
