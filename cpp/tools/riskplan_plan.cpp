@@ -90,7 +90,7 @@ int main(int argc, char** argv) {
   if (scenario.empty() || model.empty() || conformal.empty() || out.empty())
     return usage("--scenario, --model, --conformal and --out are required");
   try {
-    const io::ScenarioData s = io::readScenarioJson(scenario);
+    // options first (the flags override the file), so a bad flag is reported before any file is read
     planning::AoRrtOptions options =
         options_path.empty() ? planning::AoRrtOptions() : planning::aorrtOptionsFromJson(io::readJsonFile(options_path));
     if (!time_limit.empty()) options.time_limit = parseNumber("--time-limit", time_limit);
@@ -99,6 +99,7 @@ int main(int argc, char** argv) {
       options.max_iterations = static_cast<std::int64_t>(parseCount("--max-iterations", max_iterations, INT64_MAX));
     if (!risk_weight.empty()) options.risk_weight = parseNumber("--risk-weight", risk_weight);
     options.validate();
+    const io::ScenarioData s = io::readScenarioJson(scenario);
     planning::PlanningProblem problem(dynamics::RoverModel(dynamics::loadModelFile(model)),
                                       risk::ObstacleField(s.obstacles, s.robot_radius), s.workspace, s.start, s.goal,
                                       s.goal_tolerance_position, s.goal_tolerance_heading,

@@ -157,3 +157,34 @@ def test_ctrl_c_stops_planning_promptly(tmp_path):
     _, err = proc.communicate(timeout=20)
     assert time.perf_counter() - t0 < 10.0  # "promptly": the planner polls for signals every few iterations
     assert "KeyboardInterrupt" in err
+
+
+def test_onboard_tool_help_and_bad_numbers(tmp_path):
+    ok = subprocess.run([str(ONBOARD), "--help"], capture_output=True, text=True)
+    assert ok.returncode == 0 and "--max-iterations" in ok.stdout and "exit status" in ok.stdout
+    base = [str(ONBOARD), "--scenario", "s.json", "--model", "m.json", "--conformal", "c.json", "--out",
+            str(tmp_path / "t.json")]
+    for flag, value, message in (("--seed", "-1", "non-negative integer"), ("--max-iterations", "1e3", "integer"),
+                                  ("--time-limit", "inf", "finite number")):
+        proc = subprocess.run(base + [flag, value], capture_output=True, text=True)
+        assert proc.returncode == 2, (flag, proc.stderr)
+        assert proc.stderr.startswith(f"error: {flag}: ") and message in proc.stderr
+
+
+def test_grow_resumes_the_search_from_python():
+    s = riskplan.load_scenario("paper")
+    opts = aorrt_options(max_iterations=300, time_limit=300.0, seed=5)
+    planner = _core.AoRrtPlanner(build_problem(s), opts)
+    first = planner.plan()
+    second = planner.grow()
+    assert (first.stats["iterations"], second.stats["iterations"]) == (300, 600)
+    assert second.stats["nodes"] >= first.stats["nodes"]
+    whole = _core.AoRrtPlanner(build_problem(s), aorrt_options(max_iterations=600, time_limit=300.0, seed=5))
+    whole.plan()
+    np.testing.assert_array_equal(whole.tree_nodes(), planner.tree_nodes())
+
+
+def test_edge_evaluator_rejects_a_reference_without_substeps():
+    ev = _core.EdgeEvaluator(build_problem(riskplan.load_scenario("paper")))
+    with pytest.raises(ValueError, match="at least 2 rows"):
+        ev.track(np.zeros((1, 5)), np.array([0.3, 0.0]))
