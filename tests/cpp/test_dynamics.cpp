@@ -113,3 +113,36 @@ TEST(RoverParams, JsonRoundTripAndChecks) {
   p.v_cmd_min = 1.0;
   EXPECT_THROW(p.validate(), std::invalid_argument);
 }
+
+TEST(ModelFile, FixedKernelEqualsTheDynamicPass) {
+  // the bundled 2-16-16-4 model runs on the fixed-size kernel; it must compute what the generic Eigen pass does
+  const ModelFile file = loadModelFile(kModelPath);
+  ASSERT_EQ(file.residual.kernelName(), "fixed 16x16");
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<double> v(-0.5, 0.8), w(-1.5, 1.5);
+  double worst = 0.0;
+  double lanes_in[2 * 9], lanes_out[4 * 9];
+  for (int i = 0; i < 20000; ++i) {
+    const Eigen::Vector2d x(v(rng), w(rng));
+    worst = std::max(worst, (file.residual.phi(x) - file.residual.phiDynamic(x)).cwiseAbs().maxCoeff());
+    lanes_in[2 * (i % 9)] = x[0];
+    lanes_in[2 * (i % 9) + 1] = x[1];
+    if (i % 9 == 8) {
+      file.residual.phiLanes(lanes_in, 2, 9, lanes_out);
+      for (int m = 0; m < 9; ++m) {
+        const Eigen::Matrix2d ref = file.residual.phiDynamic({lanes_in[2 * m], lanes_in[2 * m + 1]});
+        EXPECT_NEAR(lanes_out[4 * m + 1], ref(0, 1), 1e-13);
+        EXPECT_NEAR(lanes_out[4 * m + 2], ref(1, 0), 1e-13);
+      }
+    }
+  }
+  EXPECT_LE(worst, 1e-13);
+  // an architecture without a fixed kernel takes the dynamic pass
+  nlohmann::json doc = modelDoc();
+  doc["architecture"]["hidden"] = {16};
+  doc["layers"] = {doc["layers"][0], doc["layers"][2]};
+  doc["layers"][1]["W"] = std::vector<std::vector<double>>(4, std::vector<double>(16, 0.01));
+  doc["lipschitz_bound"] = 1e6;
+  const ModelFile small = parseModelDocument(doc);
+  EXPECT_EQ(small.residual.kernelName(), "dynamic");
+}

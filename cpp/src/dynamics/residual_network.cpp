@@ -46,22 +46,25 @@ __attribute__((target("arch=x86-64-v3"))) void phiLanesAvx2(const Fixed16x16& ne
 }
 
 using LanesFn = void (*)(const Fixed16x16&, const double*, long, long, double*);
-LanesFn pickLanes() {
-  __builtin_cpu_init();
-  return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") ? phiLanesAvx2 : phiLanesHere;
+LanesFn phiLanesForThisCpu() {  // chosen once, on first use (thread-safe, no static-initialisation order)
+  static const LanesFn chosen = [] {
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma") ? phiLanesAvx2 : phiLanesHere;
+  }();
+  return chosen;
 }
-const LanesFn kPhiLanes = pickLanes();
 #else
-constexpr auto kPhiLanes = phiLanesHere;
+using LanesFn = void (*)(const Fixed16x16&, const double*, long, long, double*);
+constexpr LanesFn phiLanesForThisCpu() { return phiLanesHere; }
 #endif
 
 void fixedPhiLanes(const Fixed16x16& net, const double* v, long stride, long M, double* out) {
-  kPhiLanes(net, v, stride, M, out);
+  phiLanesForThisCpu()(net, v, stride, M, out);
 }
 
 void fixedPhi(const Fixed16x16& net, double v_x, double omega, double* out) {
   const double v[2] = {v_x, omega};
-  kPhiLanes(net, v, 2, 1, out);
+  phiLanesForThisCpu()(net, v, 2, 1, out);
 }
 
 Eigen::VectorXd vectorOf(const nlohmann::json& j, const std::string& what) {
