@@ -252,3 +252,47 @@ def test_cli_experiment_and_sweep_bad_input(tmp_path):
     (tmp_path / "a_file").write_text("")
     p = cli("sweep", "paper", "--out", tmp_path / "a_file" / "x")
     assert p.returncode == 2 and "--out" in p.stderr and "Traceback" not in p.stderr
+
+
+def _fresh_python(code: str, env_extra: dict) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k not in ("JAX_COMPILATION_CACHE_DIR", "RISKPLAN_JAX_CACHE")}
+    env.update(env_extra)
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+
+
+def test_compilation_cache_is_on_by_default_owner_only_and_has_one_switch(tmp_path):
+    code = ("import jax, riskplan.jax_config as c; import os, stat\n"
+            "d = jax.config.jax_compilation_cache_dir\n"
+            "print(d); print(oct(stat.S_IMODE(os.stat(d).st_mode)) if d else '-')\n")
+    on = _fresh_python(code, {"XDG_CACHE_HOME": str(tmp_path)})
+    assert on.returncode == 0, on.stderr
+    folder, mode = on.stdout.split()
+    assert folder == str(tmp_path / "riskplan" / "jax") and mode == "0o700"
+    off = _fresh_python(code, {"XDG_CACHE_HOME": str(tmp_path / "other"), "RISKPLAN_JAX_CACHE": "0"})
+    assert off.returncode == 0, off.stderr
+    assert off.stdout.split()[1] == "-" and not (tmp_path / "other").exists()
+    loose = tmp_path / "loose"  # ours but open to all: made owner-only
+    loose.mkdir()
+    loose.chmod(0o777)
+    fixed = _fresh_python(code, {"JAX_COMPILATION_CACHE_DIR": str(loose)})
+    assert fixed.returncode == 0 and fixed.stdout.split() == [str(loose), "0o700"], fixed.stderr
+    if os.geteuid() == 0:  # a folder of another user, writable by all: refused
+        foreign = tmp_path / "foreign"
+        foreign.mkdir()
+        foreign.chmod(0o777)
+        os.chown(foreign, 65534, 65534)
+        refused = _fresh_python(code, {"JAX_COMPILATION_CACHE_DIR": str(foreign)})
+        assert refused.returncode == 0 and refused.stdout.split()[1] == "-" and "cache off" in refused.stderr
+
+
+def test_plan_without_refiner_does_not_import_jax(tmp_path):
+    code = ("import runpy, sys\n"
+            f"sys.argv = ['riskplan', 'plan', 'corridor', '--refiner', 'none', '--max-iterations', '300', "
+            f"'--out', {str(tmp_path)!r}]\n"
+            "try:\n    runpy.run_module('riskplan.cli.main', run_name='__main__')\nexcept SystemExit as e:\n"
+            "    assert not e.code, e.code\n"
+            "print('jax' in sys.modules)\n")
+    proc = _fresh_python(code, {})
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == "False"
+    assert (tmp_path / "trajectory.json").exists()

@@ -9,9 +9,9 @@ processes (the default), on a Ray cluster, or serially.
 ``fn`` must be a module-level function and tasks picklable. Worker
 processes are *spawned* (JAX is not fork-safe) with one XLA thread each, so
 ``workers`` processes share the cores without oversubscription, and a
-shared JAX compilation cache (``$JAX_COMPILATION_CACHE_DIR`` if set, else
-``$XDG_CACHE_HOME/riskplan/jax``, by default ``~/.cache/riskplan/jax``), so
-one worker's SCP compilation serves the others and later runs; and they
+shared JAX compilation cache (``riskplan.jax_cache``: by default
+``~/.cache/riskplan/jax``, off with ``RISKPLAN_JAX_CACHE=0``), so one
+worker's SCP compilation serves the others and later runs; and they
 ignore SIGINT: the parent alone handles Ctrl-C, stops them and returns what
 finished. ``on_result(index, result)`` runs in the parent as each task ends,
 so a caller can save partial results as they come.
@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from riskplan.errors import RiskplanError
+from riskplan.jax_cache import cache_enabled, compilation_cache_dir
 
 EXECUTORS = ("process", "ray", "serial")
 _SINGLE_THREAD_XLA = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
@@ -75,19 +76,13 @@ def _call(payload):
         return index, None, f"{type(e).__name__}: {e}"
 
 
-def compilation_cache_dir() -> str:
-    """The JAX compilation cache the workers share (see the module docstring)."""
-    if os.environ.get("JAX_COMPILATION_CACHE_DIR"):
-        return os.environ["JAX_COMPILATION_CACHE_DIR"]
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return os.path.join(base, "riskplan", "jax")
-
-
 def worker_env_vars() -> dict:
     """Environment variables of every worker: one XLA thread, the shared compilation cache."""
     old = os.environ.get("XLA_FLAGS")
-    return {"XLA_FLAGS": f"{old} {_SINGLE_THREAD_XLA}" if old else _SINGLE_THREAD_XLA,
-            "JAX_COMPILATION_CACHE_DIR": compilation_cache_dir()}
+    env = {"XLA_FLAGS": f"{old} {_SINGLE_THREAD_XLA}" if old else _SINGLE_THREAD_XLA}
+    if cache_enabled():
+        env["JAX_COMPILATION_CACHE_DIR"] = compilation_cache_dir()
+    return env
 
 
 @contextmanager
