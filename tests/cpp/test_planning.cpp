@@ -85,7 +85,7 @@ TEST(AoRrt, SeedReplayIsIdentical) {
   auto problem = makeProblem({{Circle({3.0, 2.6}, 0.3), 0.3}, {Circle({3.0, 1.4}, 0.3), 0.3}});
   planning::AoRrtOptions o;
   o.max_iterations = 800;
-  o.time_limit = 60.0;
+  o.time_limit = 600.0;  // a ceiling only: the iteration budget decides (QEMU runs this ~30x slower)
   o.seed = 5;
   planning::AoRrtPlanner a(problem, o), b(problem, o);
   const auto ra = a.plan(), rb = b.plan();
@@ -100,7 +100,7 @@ TEST(AoRrt, SolvesAndKeepsImproving) {
   auto problem = makeProblem({{Circle({3.0, 2.6}, 0.3), 0.3}, {Circle({3.0, 1.4}, 0.3), 0.3}});
   planning::AoRrtOptions o;
   o.max_iterations = 4000;
-  o.time_limit = 60.0;
+  o.time_limit = 600.0;  // a ceiling only
   o.seed = 2;
   planning::AoRrtPlanner planner(problem, o);
   const auto r = planner.plan();
