@@ -1,5 +1,5 @@
 // Micro-benchmark of the hot paths of one AO-RRT edge, in C++ alone:
-// residual forward pass (single and batched over M), one RK4 step, the
+// residual forward pass (single and over the M lanes), one RK4 step, the
 // nominal reference and the closed-loop ensemble tracking. Medians of 7.
 #include <algorithm>
 #include <chrono>
@@ -40,11 +40,10 @@ int main(int argc, char** argv) {
   planning::Trajectory ref;
   const planning::Control u(0.4, 0.2);
   volatile double sink = 0;
-  dynamics::ResidualNetwork::Workspace ws;
   Eigen::Matrix<double, 4, Eigen::Dynamic> out(4, 9);
   Eigen::Matrix<double, 2, Eigen::Dynamic> V = Eigen::Matrix<double, 2, Eigen::Dynamic>::Random(2, 9);
   std::printf("phi (one v)            %8.0f ns\n", medianNs([&] { sink = sink + file.residual.phi(V.col(0))(0, 0); }, 20000));
-  std::printf("phiBatch (M = 9)       %8.0f ns\n", medianNs([&] { file.residual.phiBatch(V, out, ws); sink = sink + out(0, 0); }, 20000));
+  std::printf("phiLanes (M = 9)       %8.0f ns\n", medianNs([&] { file.residual.phiLanes(V.data(), 2, 9, out.data()); sink = sink + out(0, 0); }, 20000));
   std::printf("RK4 step               %8.0f ns\n", medianNs([&] { sink = sink + model.step(start, u, dynamics::Disturbance::Zero())[0]; }, 20000));
   std::printf("reference (12 steps)   %8.0f ns\n", medianNs([&] { ev.reference(start, u, 12, ref); }, 2000));
   planning::EnsembleResult res;

@@ -203,33 +203,6 @@ Eigen::Matrix2d ResidualNetwork::phiDynamic(const Eigen::Vector2d& v) const {
   return output_scale_ * out;
 }
 
-void ResidualNetwork::phiBatch(const Eigen::Ref<const Eigen::Matrix<double, 2, Eigen::Dynamic>>& V,
-                               Eigen::Ref<Eigen::Matrix<double, 4, Eigen::Dynamic>> out, Workspace& ws) const {
-  const Eigen::Index M = V.cols();
-  if (out.cols() != M)
-    throw std::invalid_argument("phiBatch: expected " + std::to_string(M) + " output columns, got " +
-                                std::to_string(out.cols()));
-  if (layers_.empty()) {
-    out.setZero();
-    return;
-  }
-  if (fixed_) {
-    for (Eigen::Index m = 0; m < M; ++m) fixedPhi(*fixed_, V(0, m), V(1, m), out.col(m).data());
-    return;
-  }
-  if (ws.h.size() != layers_.size() + 1) ws.h.resize(layers_.size() + 1);
-  ws.h[0].resize(2, M);
-  ws.h[0] = (V.colwise() - mean_).array().colwise() * inv_std_.array();
-  for (std::size_t i = 0; i < layers_.size(); ++i) {
-    Eigen::MatrixXd& next = ws.h[i + 1];
-    next.resize(layers_[i].W.rows(), M);
-    next.noalias() = layers_[i].W * ws.h[i];
-    next.colwise() += layers_[i].b;
-    if (i + 1 < layers_.size()) tanhInPlace(next.data(), next.size());
-  }
-  out = output_scale_ * ws.h.back();
-}
-
 double ResidualNetwork::lipschitzBound() const {
   if (layers_.empty()) return 0.0;
   double L = std::abs(output_scale_) * inv_std_.maxCoeff();

@@ -51,16 +51,6 @@ class ResidualNetwork {
   /// d(v, u) = Phi(v) u.
   Eigen::Vector2d residual(const Eigen::Vector2d& v, const Eigen::Vector2d& u) const { return phi(v) * u; }
 
-  /// Scratch space for phiBatch (no allocation once sized).
-  struct Workspace {
-    std::vector<Eigen::MatrixXd> h;
-  };
-  /// Phi at the M columns of V (2 x M), written as the M columns of out
-  /// (4 x M, vec(Phi) row-major): the structure-of-arrays pass used by the
-  /// disturbance-ensemble rollouts. Same arithmetic as phi().
-  void phiBatch(const Eigen::Ref<const Eigen::Matrix<double, 2, Eigen::Dynamic>>& V,
-                Eigen::Ref<Eigen::Matrix<double, 4, Eigen::Dynamic>> out, Workspace& ws) const;
-
   /// The Lipschitz bound recomputed from the stored weights (product of exact
   /// spectral norms, times the input-normalisation gain and output scale).
   double lipschitzBound() const;
