@@ -46,7 +46,7 @@ def refined(small, initial):
 
 def test_jacobians_match_finite_differences(small, initial):
     model, W = load_model(), np.asarray(load_conformal().grid)
-    fns = edge_functions(model, small, ej.TrackingGains(), int(initial.substeps.max()), 50.0)
+    fns = edge_functions(model, small, ej.TrackingGains(), 50.0)
     n = np.asarray(initial.substeps)
     x, u = np.array(initial.states), np.array(initial.controls)
     lin = fns.linearize(x, u, n, W)
@@ -72,37 +72,12 @@ def test_jacobians_match_finite_differences(small, initial):
         np.testing.assert_allclose((fp.R[k] - fm.R[k]) / (2 * h), lin.gu[k][:, j], atol=1e-5)
 
 
-def test_padding_to_a_bucket_changes_nothing_and_reuses_the_compilation(small, initial):
-    """K is padded to a multiple of K_BUCKET with dummy edges: the real edges' outputs equal the unpadded
-    compiled function's, and a shorter trajectory in the same bucket needs no new compilation."""
-    import jax.numpy as jnp
-
-    from riskplan.refine.linearize import K_BUCKET
-
-    model, W = load_model(), np.asarray(load_conformal().grid)
-    fns = edge_functions(model, small, ej.TrackingGains(), int(initial.substeps.max()), 50.0)
-    x, u, n = np.array(initial.states), np.array(initial.controls), np.asarray(initial.substeps)
-    K = (len(u) // K_BUCKET) * K_BUCKET or len(u)  # an unpadded length
-    x, u, n = x[:K + 1], u[:K], n[:K]
-    lin = fns.linearize(x, u, n, W)
-    raw = fns._linearize(jnp.asarray(x), jnp.asarray(u), jnp.asarray(n), jnp.asarray(W))
-    before = fns._linearize._cache_size()
-    short = fns.linearize(x[:K - 2], u[:K - 3], n[:K - 3], W)  # K - 3 edges: padded to K
-    assert fns._linearize._cache_size() == before
-    for name, full, s_ in zip(("f", "A", "B", "R", "gs", "gu"), raw[:6], (short.f, short.A, short.B, short.R,
-                                                                         short.gs, short.gu)):
-        np.testing.assert_array_equal(s_, np.asarray(full)[:K - 3], err_msg=name)
-    np.testing.assert_array_equal(short.h, np.asarray(raw[6])[:K - 2])
-    np.testing.assert_array_equal(lin.A, np.asarray(raw[1]))
-    assert short.A.shape == (K - 3, 5, 5) and short.h.shape == (K - 2,)
-
-
 def test_risk_aggregate_is_logsumexp_of_tracked_riskmap(small, initial):
     """R_{k,m} = (1/beta) log sum_i exp(beta RiskMap(x_i)) over the tracked substeps (eq. 6), checked in C++."""
     from riskplan import _core
     from riskplan.planning import build_problem
     beta, W = 50.0, np.asarray(load_conformal().grid)
-    fns = edge_functions(load_model(), small, ej.TrackingGains(), int(initial.substeps.max()), beta)
+    fns = edge_functions(load_model(), small, ej.TrackingGains(), beta)
     ev = _core.EdgeEvaluator(build_problem(small))
     R = fns.evaluate(np.array(initial.states), np.array(initial.controls), np.asarray(initial.substeps), W).R
     for k in range(min(4, len(initial.controls))):

@@ -1,18 +1,23 @@
-"""JAX pieces of the SCP: the true one-edge rollout f_edge and its Jacobians
-A_k, B_k; the aggregated tracked risk R_{k,m} (paper eq. 6) and its exact
-gradients g^s, g^u; the true SDF h and its spatial gradient. All vmapped
-over edges k (and disturbances m), lax.scan over substeps, float64, compiled
-once per problem size (K, n_max, M) and cached.
+"""JAX pieces of the SCP, in one compiled call per iteration: the true
+one-edge rollouts f_edge and their Jacobians A_k, B_k; the aggregated tracked
+risks R_{k,m} (paper eq. 6) and their exact gradients g^s, g^u; the true SDF
+h and its spatial gradient at the knots. Float64.
 
-Edges keep AO-RRT's substep counts n_k; rollouts run n_max substeps with the
-ones past n_k masked, so one compiled function serves every edge. The edge
-count is padded up to a multiple of ``K_BUCKET``, and n_max to a multiple
-of ``N_BUCKET``, with one-substep dummy
-edges whose outputs are dropped, so trajectories of nearby lengths (the
-seeds of an experiment) share one compilation; the padding costs at most
-K_BUCKET - 1 extra edges of work.
+How the work is laid out (each choice measured, see benchmarks/README.md):
 
-Shapes: xbar (K+1, 5), ubar (K, 2), n (K,) int, W (M, 2).
+- Edges are lane-packed (:mod:`riskplan.refine.packing`): a lane runs several
+  edges back to back, restarting at each edge's start knot, so no substep is
+  computed past an edge's own n_k.
+- f_edge and A, B come from one forward-mode pass over the packed reference
+  rollouts, seeded with the 7 unit directions of (x_k, u_k) on every edge at
+  once (the restarts keep the edges apart). The same pass gives the tangents
+  of every reference state, which the risk gradients need.
+- Each R_{k,m} is a scalar of 7 inputs: its gradient is one reverse-mode pass
+  (vjp) of the tracked rollout under w_m, with the reference states as inputs,
+  chained with the reference tangents. One vjp per disturbance serves every
+  edge, because edge k's risk depends on edge k's inputs only.
+
+Shapes: x (K+1, 5), u (K, 2), n (K,) int, W (M, 2).
 """
 
 from __future__ import annotations
@@ -24,34 +29,11 @@ import numpy as np
 from riskplan.jax_config import jax
 import jax.numpy as jnp
 from jax import lax
-from jax.scipy.special import logsumexp
 
 from riskplan.dynamics import model_jax as mj
 from riskplan.planning import edge_jax as ej
+from riskplan.refine.packing import Packing, pack
 from riskplan.risk import fields_jax as fj
-
-
-K_BUCKET = 8
-N_BUCKET = 4
-
-
-def substep_bucket(n_max: int) -> int:
-    """The substep horizon compiled for a longest edge of n_max substeps: the next multiple of N_BUCKET, so
-    plans whose longest edges differ by a few substeps share a compilation (extra substeps are masked)."""
-    return -(-int(n_max) // N_BUCKET) * N_BUCKET
-
-
-def _padded(xbar, ubar, n):
-    """Pad K edges to the next multiple of K_BUCKET: repeated last knot, zero control, one substep."""
-    K = len(ubar)
-    extra = -K % K_BUCKET
-    if extra == 0:
-        return jnp.asarray(xbar), jnp.asarray(ubar), jnp.asarray(n), K
-    xbar, ubar, n = np.asarray(xbar), np.asarray(ubar), np.asarray(n)
-    xbar = np.concatenate([xbar, np.repeat(xbar[-1:], extra, axis=0)])
-    ubar = np.concatenate([ubar, np.zeros((extra, 2))])
-    n = np.concatenate([n, np.ones(extra, dtype=n.dtype)])
-    return jnp.asarray(xbar), jnp.asarray(ubar), jnp.asarray(n), K
 
 
 @dataclass(frozen=True)
@@ -73,93 +55,147 @@ class Evaluation:
     h: np.ndarray  # (K+1,)
 
 
+def _segment_logsumexp(values, segments, count: int, beta: float):
+    """(1/beta) log sum_i exp(beta v_i) per segment, shape (count,); empty segments give 0.
+    The shift by the segment maximum is a constant for differentiation (exact gradients)."""
+    top = lax.stop_gradient(jax.ops.segment_max(values, segments, num_segments=count))
+    occupied = jnp.isfinite(top)
+    top = jnp.where(occupied, top, 0.0)
+    total = jax.ops.segment_sum(jnp.exp(beta * (values - top[segments])), segments, num_segments=count)
+    return jnp.where(occupied, top + jnp.log(jnp.where(occupied, total, 1.0)) / beta, 0.0)
+
+
 class EdgeFunctions:
-    """Compiled f_edge / risk / SDF functions for one model, obstacle set and n_max."""
+    """Compiled linearisation and evaluation for one model, obstacle set, gains and beta.
 
-    def __init__(self, rover: mj.JaxRover, obstacles: fj.JaxObstacles, gains: ej.TrackingGains, n_max: int,
-                 beta: float):
-        self.n_max = int(n_max)
+    JAX compiles once per bucketed problem size (see :mod:`riskplan.refine.packing`)
+    and keeps the executables (and the persistent cache, :mod:`riskplan.jax_cache`).
+    """
+
+    def __init__(self, rover: mj.JaxRover, obstacles: fj.JaxObstacles, gains: ej.TrackingGains, beta: float):
+        self.beta = float(beta)
         zero = jnp.zeros(2)
-        steps = jnp.arange(self.n_max)
 
-        def f_edge(x, u, n):
-            def body(c, i):
-                nx = mj.step(rover, c, u, zero)
-                return jnp.where(i < n, nx, c), None
-            return lax.scan(body, x, steps)[0]
-
-        def reference(x, u, n):
-            def body(c, i):
-                nx = mj.step(rover, c, u, zero)
-                nx = jnp.where(i < n, nx, c)
-                return nx, nx
-            _, xs = lax.scan(body, x, steps)
-            return jnp.concatenate([x[None], xs], axis=0)  # (n_max + 1, 5)
-
-        def risk_one(x, u, n, w, ref):
+        def reference(start, control, first):
+            """Packed nominal rollouts. start (L, 5), control (L, 2), first (L,) for one lane ->
+            states before (L, 5) and after (L, 5) each substep."""
             def body(c, inp):
-                i, r = inp
-                cmd = jnp.clip(ej.kanayama(gains, c, r, u), rover.u_min, rover.u_max)
-                nx = mj.step(rover, c, cmd, w)
-                nx = jnp.where(i < n, nx, c)
-                return nx, nx
-            _, xs = lax.scan(body, x, (steps, ref[:-1]))
-            rm = jax.vmap(lambda p: fj.risk_map(obstacles, p))(xs[:, :2])
-            mask = (steps < n).astype(rm.dtype)
-            return logsumexp(beta * rm, b=mask) / beta
+                x0, u, f = inp
+                x = jnp.where(f, x0, c)
+                nx = mj.step(rover, x, u, zero)
+                return nx, (x, nx)
+            _, (before, after) = lax.scan(body, start[0], (start, control, first))
+            return before, after
 
-        def risk_all(x, u, n, W):
-            ref = reference(x, u, n)
-            return jax.vmap(lambda w: risk_one(x, u, n, w, ref))(W)  # (M,)
+        def tracked(start, control, first, ref, w):
+            """Packed closed-loop rollouts under one w: positions after each substep (L, 2)."""
+            def body(c, inp):
+                x0, u, f, r = inp
+                x = jnp.where(f, x0, c)
+                cmd = jnp.clip(ej.kanayama(gains, x, r, u), rover.u_min, rover.u_max)
+                nx = mj.step(rover, x, cmd, w)
+                return nx, nx[:2]
+            _, pos = lax.scan(body, start[0], (start, control, first, ref))
+            return pos
 
-        def with_value(fn):
-            return lambda *a: (fn(*a), fn(*a))
-
-        jac_f = jax.jacfwd(lambda x, u, n: (f_edge(x, u, n), f_edge(x, u, n)), argnums=(0, 1), has_aux=True)
-        jac_r = jax.jacfwd(lambda x, u, n, W: (risk_all(x, u, n, W), risk_all(x, u, n, W)), argnums=(0, 1),
-                           has_aux=True)
+        lanes_reference = jax.vmap(reference)
+        lanes_tracked = jax.vmap(tracked, in_axes=(0, 0, 0, 0, None))
+        risk_map = jax.vmap(lambda p: fj.risk_map(obstacles, p))
         sdf = lambda p: fj.min_clearance(obstacles, p)
-        sdf_vg = jax.value_and_grad(sdf)
+        sdf_value_grad = jax.vmap(jax.value_and_grad(sdf))
 
-        @jax.jit
-        def linearize(xbar, ubar, n, W):
-            (A, B), f = jax.vmap(jac_f)(xbar[:-1], ubar, n)
-            (gs, gu), R = jax.vmap(jac_r, in_axes=(0, 0, 0, None))(xbar[:-1], ubar, n, W)
-            h, dh = jax.vmap(sdf_vg)(xbar[:, :2])
-            return f, A, B, R, gs, gu, h, dh
+        def gather(x, u, edge):
+            """Per-slot start knots (lanes, length, 5) and controls (lanes, length, 2). Edge k starts at
+            knot k; the empty slots' index (the edge count) takes the last knot and a zero control."""
+            controls = jnp.concatenate([u, jnp.zeros((1, 2))], axis=0)
+            return x[edge], controls[edge]
 
-        @jax.jit
-        def evaluate(x, u, n, W):
-            f = jax.vmap(f_edge)(x[:-1], u, n)
-            R = jax.vmap(risk_all, in_axes=(0, 0, 0, None))(x[:-1], u, n, W)
-            h = jax.vmap(sdf)(x[:, :2])
-            return f, R, h
+        def risks(pos, edge, count):
+            """R_{k} (count,) of one disturbance from its positions after each substep (lanes, length, 2)."""
+            rm = risk_map(pos.reshape(-1, 2))
+            return _segment_logsumexp(rm, edge.reshape(-1), count + 1, self.beta)[:count]
 
-        self._linearize, self._evaluate = linearize, evaluate
-        self.f_edge = jax.jit(f_edge)
-        self.risk_all = jax.jit(risk_all)
+        def evaluate(x, u, edge, first, last, W):
+            count = u.shape[0]
+            start, control = gather(x, u, edge)
+            ref, after = lanes_reference(start, control, first)
+            f = after.reshape(-1, 5)[last]
+            R = jax.vmap(lambda w: risks(lanes_tracked(start, control, first, ref, w), edge, count))(W)
+            return f, R.T, jax.vmap(sdf)(x[:, :2])
+
+        def linearize(x, u, edge, first, last, W):
+            count = u.shape[0]
+            start, control = gather(x, u, edge)
+            # forward mode over the reference: 7 directions, seeded on every edge at once
+            seeds = jnp.eye(7)
+
+            def ref_tangent(seed):
+                dstart = jnp.broadcast_to(seed[:5], start.shape)
+                dcontrol = jnp.broadcast_to(seed[5:], control.shape)
+                return jax.jvp(lambda s, c: lanes_reference(s, c, first), (start, control), (dstart, dcontrol))
+
+            (ref, after), (dref, dafter) = jax.vmap(ref_tangent, out_axes=(None, 0))(seeds)
+            flat_after = after.reshape(-1, 5)
+            f = flat_after[last]
+            AB = jnp.moveaxis(dafter.reshape(7, -1, 5)[:, last], 0, -1)  # (count, 5, 7)
+            dref = jnp.moveaxis(dref, 0, -1)  # (lanes, length, 5, 7)
+            segments = edge.reshape(-1)
+
+            def risk_and_gradient(w):
+                R, pullback = jax.vjp(lambda s, c, r: risks(lanes_tracked(s, c, first, r, w), edge, count),
+                                      start, control, ref)
+                gstart, gcontrol, gref = pullback(jnp.ones(count))
+                per_slot = jnp.concatenate([gstart, gcontrol], axis=-1) + jnp.einsum("lti,ltij->ltj", gref, dref)
+                g = jax.ops.segment_sum(per_slot.reshape(-1, 7), segments, num_segments=count + 1)[:count]
+                return R, g
+
+            R, g = jax.vmap(risk_and_gradient)(W)  # (M, count), (M, count, 7)
+            h, dh = sdf_value_grad(x[:, :2])
+            g = jnp.moveaxis(g, 0, 1)
+            return f, AB[:, :, :5], AB[:, :, 5:], R.T, g[:, :, :5], g[:, :, 5:], h, dh
+
+        self._evaluate = jax.jit(evaluate)
+        self._linearize = jax.jit(linearize)
+
+    @staticmethod
+    def _inputs(x, u, n):
+        """Pad to the packing's edge count with one-substep dummy edges (repeated last knot, zero control)."""
+        x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
+        K = len(u)
+        if x.shape != (K + 1, 5) or u.shape != (K, 2) or np.shape(n) != (K,):
+            raise ValueError(f"EdgeFunctions: expected x (K+1, 5), u (K, 2), n (K,), got {x.shape}, {u.shape}, "
+                             f"{np.shape(n)}")
+        packing: Packing = pack(n)
+        extra = packing.edges - K
+        if extra:
+            x = np.concatenate([x, np.repeat(x[-1:], extra, axis=0)])
+            u = np.concatenate([u, np.zeros((extra, 2))])
+        return packing, (jnp.asarray(x), jnp.asarray(u), jnp.asarray(packing.edge), jnp.asarray(packing.first),
+                         jnp.asarray(packing.last))
 
     def linearize(self, xbar, ubar, n, W) -> Linearization:
-        xp, up, np_, K = _padded(xbar, ubar, n)
-        f, A, B, R, gs, gu, h, dh = self._linearize(xp, up, np_, jnp.asarray(W))
-        edges = (f, A, B, R, gs, gu)
-        return Linearization(*(np.asarray(o)[:K] for o in edges), np.asarray(h)[:K + 1], np.asarray(dh)[:K + 1])
+        packing, args = self._inputs(xbar, ubar, n)
+        K = packing.K
+        out = [np.asarray(o) for o in self._linearize(*args, jnp.asarray(W))]
+        f, A, B, R, gs, gu, h, dh = out
+        return Linearization(f[:K], A[:K], B[:K], R[:K], gs[:K], gu[:K], h[:K + 1], dh[:K + 1])
 
     def evaluate(self, x, u, n, W) -> Evaluation:
-        xp, up, np_, K = _padded(x, u, n)
-        f, R, h = self._evaluate(xp, up, np_, jnp.asarray(W))
-        return Evaluation(np.asarray(f)[:K], np.asarray(R)[:K], np.asarray(h)[:K + 1])
+        packing, args = self._inputs(x, u, n)
+        K = packing.K
+        f, R, h = (np.asarray(o) for o in self._evaluate(*args, jnp.asarray(W)))
+        return Evaluation(f[:K], R[:K], h[:K + 1])
 
 
 _CACHE: dict = {}
 
 
-def edge_functions(model, scenario, gains: ej.TrackingGains, n_max: int, beta: float) -> EdgeFunctions:
-    """Cached per (model, scenario, gains, n_max, beta): compile once per problem size."""
-    key = (id(model), id(scenario), gains, int(n_max), float(beta))
+def edge_functions(model, scenario, gains: ej.TrackingGains, beta: float) -> EdgeFunctions:
+    """Cached per (model, scenario, gains, beta): the compiled functions serve every trajectory of a scenario."""
+    key = (id(model), id(scenario), gains, float(beta))
     hit = _CACHE.get(key)
     if hit is not None and hit[0] is model and hit[1] is scenario:  # the entry keeps both alive
         return hit[2]
-    fns = EdgeFunctions(mj.JaxRover.from_model(model), fj.JaxObstacles.from_scenario(scenario), gains, n_max, beta)
+    fns = EdgeFunctions(mj.JaxRover.from_model(model), fj.JaxObstacles.from_scenario(scenario), gains, beta)
     _CACHE[key] = (model, scenario, fns)
     return fns

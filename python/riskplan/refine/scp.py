@@ -35,7 +35,7 @@ import numpy as np
 from riskplan.dynamics import ConformalSet, RoverModelFile, load_conformal, load_model
 from riskplan.planning import edge_jax as ej
 from riskplan.planning.metrics import trajectory_metrics
-from riskplan.refine.linearize import edge_functions, substep_bucket
+from riskplan.refine.linearize import edge_functions
 from riskplan.refine.options import ScpOptions
 from riskplan.refine.subproblem import ConvexSubproblem
 from riskplan import _core
@@ -106,7 +106,7 @@ class ScpProblem:
         self.u_min = np.array([p.v_cmd_min, p.omega_cmd_min])
         self.u_max = np.array([p.v_cmd_max, p.omega_cmd_max])
         gains = ej.TrackingGains(options.k_x, options.k_y, options.k_theta)
-        self.fns = edge_functions(model, scenario, gains, substep_bucket(int(self.n.max())), options.beta)
+        self.fns = edge_functions(model, scenario, gains, options.beta)
         self.sub = ConvexSubproblem(self.K, self.M, self.durations, scenario.workspace, scenario.robot_radius,
                                     self.u_min, self.u_max, options)
 
@@ -119,7 +119,8 @@ class ScpProblem:
         return np.array([_core.empirical_cvar(r, self.options.alpha) for r in R])
 
     def cost(self, x, u, goal, ev=None):
-        """(J, parts) of the penalised nonlinear cost at (x, u)."""
+        """(J, parts) of the penalised nonlinear cost at (x, u); ``ev`` (an Evaluation or a Linearization
+        at (x, u)) saves the rollouts when the caller has them."""
         o = self.options
         ev = ev if ev is not None else self.fns.evaluate(x, u, self.n, self.W)
         effort = float(np.sum((o.effort_weight_v * u[:, 0] ** 2 + o.effort_weight_omega * u[:, 1] ** 2) * self.durations))
@@ -161,22 +162,23 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
     options = prob.options
     x_start = np.array(scenario.start, dtype=float)
     goal = prob.goal_for(xbar[-1])
-    J_bar, parts_bar = prob.cost(xbar, ubar, goal)
-    J0 = J_bar
     eta = options.eta0
     log = []
     status = "max_iterations"
-    totals = {"jacobian_s": 0.0, "assembly_s": 0.0, "solve_s": 0.0, "setup_s": 0.0, "evaluate_s": 0.0}
+    totals = {"jacobian_s": 0.0, "assembly_s": 0.0, "solve_s": 0.0, "setup_s": 0.0}
     bar = None
     if options.progress:
         from tqdm import tqdm
         bar = tqdm(total=options.max_iterations, desc="SCP", unit="it", leave=False, disable=None)  # off without a TTY
-    lin = None
+    # One compiled JAX call per iteration: the linearisation at each candidate also gives its cost, and it
+    # is the next linearisation when the candidate is accepted.
+    t0 = time.perf_counter()
+    lin = prob.fns.linearize(xbar, ubar, prob.n, prob.W)
+    totals["jacobian_s"] += time.perf_counter() - t0
+    J_bar, parts_bar = prob.cost(xbar, ubar, goal, lin)
+    J0 = J_bar
     stalled = 0
     for it in range(1, options.max_iterations + 1):
-        t0 = time.perf_counter()
-        if lin is None:
-            lin = prob.fns.linearize(xbar, ubar, prob.n, prob.W)
         t1 = time.perf_counter()
         if subproblem is None:
             A, b = prob.sub.assemble(lin, xbar, ubar, x_start, goal, eta)
@@ -185,27 +187,27 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
         else:  # an external modelling layer: its own time (setup_time_s) counts as assembly
             sol = subproblem(prob, lin, xbar, ubar, goal, eta)
             t2 = t1 + sol.setup_time_s
-        totals["jacobian_s"] += t1 - t0
         totals["assembly_s"] += t2 - t1
         totals["solve_s"] += sol.solve_time_s
         totals["setup_s"] += sol.setup_time_s if subproblem is None else 0.0
         if not sol.solved:
             status = f"solver_{sol.status}"
             log.append(ScpIteration(it, J_bar, float("nan"), float("nan"), float("nan"), False, parts_bar["risk"],
-                                    parts_bar["max_defect"], eta, sol.solve_time_s, sol.setup_time_s, t1 - t0, t2 - t1,
+                                    parts_bar["max_defect"], eta, sol.solve_time_s, sol.setup_time_s, 0.0, t2 - t1,
                                     sol.status))
             break
         t3 = time.perf_counter()
-        J_new, parts_new = prob.cost(sol.x, sol.u, goal)
-        totals["evaluate_s"] += time.perf_counter() - t3
+        lin_new = prob.fns.linearize(sol.x, sol.u, prob.n, prob.W)
+        t4 = time.perf_counter()
+        totals["jacobian_s"] += t4 - t3
+        J_new, parts_new = prob.cost(sol.x, sol.u, goal, lin_new)
         predicted = J_bar - sol.objective
         actual = J_bar - J_new
         rho = actual / predicted if predicted > 1e-12 else (1.0 if actual >= 0 else -np.inf)
         accepted = rho >= options.rho0 and actual >= -1e-12
         eta_used = eta
         if accepted:
-            xbar, ubar, J_bar, parts_bar = sol.x, sol.u, J_new, parts_new
-            lin = None
+            xbar, ubar, J_bar, parts_bar, lin = sol.x, sol.u, J_new, parts_new, lin_new
             if rho < options.rho1:
                 eta = max(eta / options.shrink, options.eta_min * 0.5)
             elif rho >= options.rho2:
@@ -213,7 +215,7 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
         else:
             eta = eta / options.shrink
         entry = ScpIteration(it, J_bar, predicted, actual, rho, accepted, parts_new["risk"], parts_new["max_defect"],
-                             eta_used, sol.solve_time_s, sol.setup_time_s, t1 - t0, t2 - t1, sol.status)
+                             eta_used, sol.solve_time_s, sol.setup_time_s, t4 - t3, t2 - t1, sol.status)
         log.append(entry)
         if callback is not None:
             callback(entry)
@@ -233,11 +235,13 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
     if bar is not None:
         bar.close()
 
-    return finish(prob, scenario, model, xbar, ubar, status, J_bar, J0, tuple(log), totals, t_start)
+    return finish(prob, scenario, model, xbar, ubar, status, J_bar, J0, tuple(log), totals, t_start, lin)
 
 
-def finish(prob: "ScpProblem", scenario, model, xbar, ubar, status, cost, initial_cost, log, totals, t_start):
-    """Re-simulate the final controls through the true edge rollouts (C++ model) and report."""
+def finish(prob: "ScpProblem", scenario, model, xbar, ubar, status, cost, initial_cost, log, totals, t_start,
+           lin=None):
+    """Re-simulate the final controls through the true edge rollouts (C++ model) and report. ``lin``: the
+    linearisation (or evaluation) at (xbar, ubar) when the caller has it."""
     options = prob.options
     rover = model.rover_model()
     x_start = np.array(scenario.start, dtype=float)
@@ -253,13 +257,13 @@ def finish(prob: "ScpProblem", scenario, model, xbar, ubar, status, cost, initia
     knots = np.array(knots)
     dense = np.array(dense)
     # per-edge defect of the optimised iterate, and how far the re-simulated chain drifts from it
-    f_opt = prob.fns.evaluate(xbar, ubar, prob.n, prob.W).f
+    f_opt = (lin if lin is not None else prob.fns.linearize(xbar, ubar, prob.n, prob.W)).f
     max_defect = float(np.max(np.abs(xbar[1:] - f_opt)))
     resim_deviation = float(np.max(np.abs(knots - xbar)))
     elapsed = time.perf_counter() - t_start
     metrics = trajectory_metrics(scenario, knots, ubar, prob.durations, dense, elapsed, options.effort_weight_v,
                                  options.effort_weight_omega)
-    ev = prob.fns.evaluate(knots, ubar, prob.n, prob.W)
+    ev = prob.fns.linearize(knots, ubar, prob.n, prob.W)  # the compiled call the loop uses: no second compilation
     metrics["riskmap_cvar_sum"] = float(np.sum(prob.cvar(ev.R)))  # sum_k CVaR_alpha(R_k), the SCP risk (eq. 6)
     # the AO-RRT edge CVaR (RiskSDF violation of the tracked ensemble), so stages compare on one scale
     from riskplan.planning import aorrt_options, build_problem

@@ -22,29 +22,49 @@ from riskplan.scenario.model import CircleObstacle, Scenario
 
 @dataclass(frozen=True)
 class JaxObstacles:
-    """Obstacle geometry as constant arrays: one entry per obstacle, file order.
+    """Obstacle geometry as constant arrays, grouped so one batched expression
+    evaluates every obstacle of a kind (few, wide operations: what XLA's CPU
+    backend and reverse-mode differentiation want).
 
-    ``shapes[i]`` is ``("circle", center (2,), radius)`` or
-    ``("polygon", vertices (n, 2) CCW, outward unit normals (n, 2))``.
+    ``circles`` is ``None`` or ``(centers (nc, 2), radii (nc,))``;
+    ``polygons`` one ``(vertices (np, n, 2) CCW, outward unit normals (np, n, 2))``
+    per vertex count n; ``order`` (n_obstacles,) gathers the concatenated
+    per-group results [circles, polygons by group] back into file order.
     """
 
-    shapes: tuple
-    sigmas: np.ndarray  # (n_obstacles,) m
+    circles: tuple | None
+    polygons: tuple
+    order: np.ndarray
+    sigmas: np.ndarray  # (n_obstacles,) m, file order
     robot_radius: float  # m
+
+    @property
+    def count(self) -> int:
+        return len(self.sigmas)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> "JaxObstacles":
-        shapes = []
-        for o in scenario.obstacles:
-            if isinstance(o, CircleObstacle):
-                shapes.append(("circle", np.asarray(o.center), float(o.radius)))
-            else:
-                v = np.asarray(o.vertices)
-                e = np.roll(v, -1, axis=0) - v
-                n = np.stack([e[:, 1], -e[:, 0]], axis=1)
-                n = n / np.linalg.norm(n, axis=1, keepdims=True)
-                shapes.append(("polygon", v, n))
-        return cls(tuple(shapes), scenario.sigmas, float(scenario.robot_radius))
+        circle_ids = [i for i, o in enumerate(scenario.obstacles) if isinstance(o, CircleObstacle)]
+        circles = None
+        if circle_ids:
+            circles = (np.array([scenario.obstacles[i].center for i in circle_ids], dtype=float),
+                       np.array([scenario.obstacles[i].radius for i in circle_ids], dtype=float))
+        by_count: dict[int, list[int]] = {}
+        for i, o in enumerate(scenario.obstacles):
+            if not isinstance(o, CircleObstacle):
+                by_count.setdefault(len(o.vertices), []).append(i)
+        polygons, group_ids = [], list(circle_ids)
+        for count in sorted(by_count):
+            ids = by_count[count]
+            v = np.array([np.asarray(scenario.obstacles[i].vertices, dtype=float) for i in ids])  # (np, n, 2)
+            e = np.roll(v, -1, axis=1) - v
+            nrm = np.stack([e[..., 1], -e[..., 0]], axis=-1)
+            nrm = nrm / np.linalg.norm(nrm, axis=-1, keepdims=True)
+            polygons.append((v, nrm))
+            group_ids += ids
+        order = np.argsort(np.asarray(group_ids, dtype=np.int64)) if group_ids else np.zeros(0, dtype=np.int64)
+        return cls(circles, tuple(polygons), order, np.asarray(scenario.sigmas, dtype=float),
+                   float(scenario.robot_radius))
 
 
 def circle_sdf(center, radius, p):
@@ -64,21 +84,22 @@ def polygon_sdf(vertices, normals, p):
 
 
 def clearances(obs: JaxObstacles, p):
-    """d_i(p) = sdf_i(p) - r for each obstacle, shape (n_obstacles,) (m)."""
-    ds = []
-    for shape in obs.shapes:
-        if shape[0] == "circle":
-            ds.append(circle_sdf(shape[1], shape[2], p))
-        else:
-            ds.append(polygon_sdf(shape[1], shape[2], p))
-    if not ds:
+    """d_i(p) = sdf_i(p) - r for each obstacle, shape (n_obstacles,) (m), file order."""
+    if obs.count == 0:
         return jnp.zeros((0,), dtype=p.dtype)
-    return jnp.stack(ds) - obs.robot_radius
+    parts = []
+    if obs.circles is not None:
+        centers, radii = obs.circles
+        parts.append(jnp.sqrt(jnp.sum((p - centers) ** 2, axis=1)) - radii)
+    for vertices, normals in obs.polygons:
+        parts.append(jax.vmap(polygon_sdf, in_axes=(0, 0, None))(vertices, normals, p))
+    d = parts[0] if len(parts) == 1 else jnp.concatenate(parts)
+    return d[obs.order] - obs.robot_radius
 
 
 def min_clearance(obs: JaxObstacles, p):
     d = clearances(obs, p)
-    return jnp.min(d) if d.shape[0] else jnp.inf
+    return jnp.min(d) if obs.count else jnp.inf
 
 
 def risk_map(obs: JaxObstacles, p):
