@@ -22,6 +22,8 @@ Shapes: x (K+1, 5), u (K, 2), n (K,) int, W (M, 2).
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -187,15 +189,46 @@ class EdgeFunctions:
         return Evaluation(f[:K], R[:K], h[:K + 1])
 
 
-_CACHE: dict = {}
+_CACHE: "OrderedDict[str, EdgeFunctions]" = OrderedDict()
+_CACHE_SIZE = 8
+
+
+def _fingerprint(*parts) -> str:
+    """A digest of nested tuples/dataclasses of numbers and arrays: equal content, equal key."""
+    digest = hashlib.sha256()
+
+    def feed(value):
+        if isinstance(value, (tuple, list)):
+            digest.update(b"(%d" % len(value))
+            for v in value:
+                feed(v)
+            digest.update(b")")
+        elif value is None or isinstance(value, (str, bool, int, float)):
+            digest.update(repr(value).encode())
+        elif hasattr(value, "__dataclass_fields__"):
+            digest.update(type(value).__name__.encode())
+            feed(tuple(getattr(value, f) for f in value.__dataclass_fields__))
+        else:
+            a = np.asarray(value)
+            digest.update(str((a.dtype.str, a.shape)).encode())
+            digest.update(np.ascontiguousarray(a).tobytes())
+
+    feed(parts)
+    return digest.hexdigest()
 
 
 def edge_functions(model, scenario, gains: ej.TrackingGains, beta: float) -> EdgeFunctions:
-    """Cached per (model, scenario, gains, beta): the compiled functions serve every trajectory of a scenario."""
-    key = (id(model), id(scenario), gains, float(beta))
-    hit = _CACHE.get(key)
-    if hit is not None and hit[0] is model and hit[1] is scenario:  # the entry keeps both alive
-        return hit[2]
-    fns = EdgeFunctions(mj.JaxRover.from_model(model), fj.JaxObstacles.from_scenario(scenario), gains, beta)
-    _CACHE[key] = (model, scenario, fns)
+    """The compiled functions for this model, obstacle set, gains and beta, shared by every call with the
+    same content (a model read twice from one file is the same model): JAX traces and compiles once per
+    process for each problem size. The last few are kept."""
+    rover = mj.JaxRover.from_model(model)
+    obstacles = fj.JaxObstacles.from_scenario(scenario)
+    key = _fingerprint(rover, obstacles, gains, float(beta))
+    fns = _CACHE.get(key)
+    if fns is None:
+        fns = EdgeFunctions(rover, obstacles, gains, beta)
+        _CACHE[key] = fns
+        while len(_CACHE) > _CACHE_SIZE:
+            _CACHE.popitem(last=False)
+    _CACHE.move_to_end(key)
     return fns

@@ -44,6 +44,8 @@ class ScpOptions:
     k_y: float = 6.0
     k_theta: float = 4.9
     solver_method: str = "qdldl"     # Clarabel direct_solve_method
+    solver_tolerance: float = 1e-6   # Clarabel tol_gap_abs/rel and tol_feas (its default 1e-8 costs 2-3 more
+                                     # interior-point iterations; J moves by < 1e-6 relative, benchmarks/README.md)
     progress: bool = True
     seed: int = 0                    # unused by the deterministic SCP; kept for a uniform interface
 
@@ -59,6 +61,8 @@ class ScpOptions:
             raise ValueError("ScpOptions.trust_x needs 5 values and trust_u 2")
         if not (0 < self.eta_min <= self.eta0 <= self.eta_max):
             raise ValueError("ScpOptions: need 0 < eta_min <= eta0 <= eta_max")
+        if not 0 < self.solver_tolerance < 1:
+            raise ValueError(f"ScpOptions.solver_tolerance must be in (0, 1), got {self.solver_tolerance}")
         if not self.max_iterations >= 1:
             raise ValueError("ScpOptions.max_iterations must be >= 1")
 

@@ -103,12 +103,23 @@ class ScpProblem:
         p = model.rover
         self.dt = p.dt
         self.durations = self.n * p.dt
+        self.rover = model.rover_model()
+        self.x_start = np.array(scenario.start, dtype=float)
         self.u_min = np.array([p.v_cmd_min, p.omega_cmd_min])
         self.u_max = np.array([p.v_cmd_max, p.omega_cmd_max])
         gains = ej.TrackingGains(options.k_x, options.k_y, options.k_theta)
         self.fns = edge_functions(model, scenario, gains, options.beta)
         self.sub = ConvexSubproblem(self.K, self.M, self.durations, scenario.workspace, scenario.robot_radius,
                                     self.u_min, self.u_max, options)
+
+    def resimulate(self, u):
+        """The true trajectory of controls u (K, 2) from the scenario's start, w = 0, through the C++ model:
+        (knots (K+1, 5), dense (N, 6) rows [t, x])."""
+        steps = np.repeat(np.asarray(u, dtype=float), self.n, axis=0)
+        states = np.asarray(self.rover.rollout_controls(self.x_start, steps, np.zeros((1, 2))))
+        knots = states[np.concatenate([[0], np.cumsum(self.n)])]
+        dense = np.column_stack([self.dt * np.arange(len(states)), states])
+        return knots, dense
 
     def goal_for(self, x_end):
         g = np.array(self.scenario.goal, dtype=float)
@@ -197,17 +208,18 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
                                     sol.status))
             break
         t3 = time.perf_counter()
-        lin_new = prob.fns.linearize(sol.x, sol.u, prob.n, prob.W)
+        x_c = sol.x
+        lin_new = prob.fns.linearize(x_c, sol.u, prob.n, prob.W)
         t4 = time.perf_counter()
         totals["jacobian_s"] += t4 - t3
-        J_new, parts_new = prob.cost(sol.x, sol.u, goal, lin_new)
+        J_new, parts_new = prob.cost(x_c, sol.u, goal, lin_new)
         predicted = J_bar - sol.objective
         actual = J_bar - J_new
         rho = actual / predicted if predicted > 1e-12 else (1.0 if actual >= 0 else -np.inf)
         accepted = rho >= options.rho0 and actual >= -1e-12
         eta_used = eta
         if accepted:
-            xbar, ubar, J_bar, parts_bar, lin = sol.x, sol.u, J_new, parts_new, lin_new
+            xbar, ubar, J_bar, parts_bar, lin = x_c, sol.u, J_new, parts_new, lin_new
             if rho < options.rho1:
                 eta = max(eta / options.shrink, options.eta_min * 0.5)
             elif rho >= options.rho2:
@@ -243,19 +255,7 @@ def finish(prob: "ScpProblem", scenario, model, xbar, ubar, status, cost, initia
     """Re-simulate the final controls through the true edge rollouts (C++ model) and report. ``lin``: the
     linearisation (or evaluation) at (xbar, ubar) when the caller has it."""
     options = prob.options
-    rover = model.rover_model()
-    x_start = np.array(scenario.start, dtype=float)
-    knots = [x_start]
-    dense = [np.concatenate([[0.0], x_start])]
-    t = 0.0
-    for k in range(prob.K):
-        traj = np.asarray(rover.rollout(knots[-1], ubar[k], int(prob.n[k]), np.zeros(2)))
-        for row in traj[1:]:
-            t += prob.dt
-            dense.append(np.concatenate([[t], row]))
-        knots.append(traj[-1])
-    knots = np.array(knots)
-    dense = np.array(dense)
+    knots, dense = prob.resimulate(ubar)
     # per-edge defect of the optimised iterate, and how far the re-simulated chain drifts from it
     f_opt = (lin if lin is not None else prob.fns.linearize(xbar, ubar, prob.n, prob.W)).f
     max_defect = float(np.max(np.abs(xbar[1:] - f_opt)))

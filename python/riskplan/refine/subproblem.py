@@ -11,8 +11,14 @@ Inequalities (A z <= b):
     -eta <= 0;  -grad_k p_k - sigma_k <= -(d_safe - hbar_k + grad_k pbar_k);  -slacks <= 0
     u_min <= u_k <= u_max;  r <= x_k, y_k <= (W, H) - r;  |x - xbar| <= Dx, |u - ubar| <= Du.
 
+Each variable's bound box and trust box are one pair of rows holding their
+intersection (the same feasible set with 8K + 4 fewer rows).
+
 The sparsity pattern (row, column of every entry) is built once per problem
-size; each iteration only fills the values, so P, A keep one CSC structure.
+size; each iteration only fills the values, so P, A keep one CSC structure,
+and one Clarabel solver is updated in place (no new symbolic factorisation).
+Clarabel's tolerance (``ScpOptions.solver_tolerance``) was chosen by measurement, see
+benchmarks/README.md.
 """
 
 from __future__ import annotations
@@ -153,10 +159,8 @@ class ConvexSubproblem:
                     row += 2
             return first
 
-        self.r_ubox = box(L.ui, K, 2)            # control bounds
-        self.r_pbox = box(L.xi, K + 1, 2)        # workspace bounds on both position coordinates
-        self.r_trust_x = box(L.xi, K + 1, 5)     # trust region
-        self.r_trust_u = box(L.ui, K, 2)
+        self.r_trust_x = box(L.xi, K + 1, 5)     # trust region, intersected with the workspace on x, y
+        self.r_trust_u = box(L.ui, K, 2)         # trust region, intersected with the control bounds
         self.m = row
         self.n_static = len(V)
 
@@ -182,6 +186,11 @@ class ConvexSubproblem:
         self.settings = clarabel.DefaultSettings()
         self.settings.verbose = False
         self.settings.direct_solve_method = o.solver_method
+        self.settings.presolve_enable = False  # keeps the row set fixed, so the solver can be updated in place
+        for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
+            setattr(self.settings, name, o.solver_tolerance)
+        self.settings.tol_ktratio = 10 * o.solver_tolerance
+        self._solver = None
         self.P_triu = sparse.triu(self.P).tocsc()
         self.P_full = (self.P_triu + sparse.triu(self.P_triu, k=1).T).tocsc()
 
@@ -202,23 +211,17 @@ class ConvexSubproblem:
         pbar = xbar[:, :2]
         b[self.r_sdf:self.r_sdf + K + 1] = -(o.d_safe - lin.h + np.sum(lin.dh * pbar, axis=1))
         # slacks: b = 0 already
-        ub = np.empty((K, 2, 2))
-        ub[:, :, 0] = self.u_max
-        ub[:, :, 1] = -self.u_min
-        b[self.r_ubox:self.r_ubox + 4 * K] = ub.ravel()
-        pb = np.empty((K + 1, 2, 2))
-        pb[:, :, 0] = self.pos_hi
-        pb[:, :, 1] = -self.pos_lo
-        b[self.r_pbox:self.r_pbox + 4 * (K + 1)] = pb.ravel()
         dx = eta_tr * np.asarray(o.trust_x)
         tx = np.empty((K + 1, 5, 2))
         tx[:, :, 0] = xbar + dx
-        tx[:, :, 1] = -xbar + dx
+        tx[:, :, 1] = -(xbar - dx)
+        tx[:, :2, 0] = np.minimum(tx[:, :2, 0], self.pos_hi)
+        tx[:, :2, 1] = np.minimum(tx[:, :2, 1], -self.pos_lo)
         b[self.r_trust_x:self.r_trust_x + 10 * (K + 1)] = tx.ravel()
         du = eta_tr * np.asarray(o.trust_u)
         tu = np.empty((K, 2, 2))
-        tu[:, :, 0] = ubar + du
-        tu[:, :, 1] = -ubar + du
+        tu[:, :, 0] = np.minimum(ubar + du, self.u_max)
+        tu[:, :, 1] = np.minimum(-(ubar - du), -self.u_min)
         b[self.r_trust_u:self.r_trust_u + 4 * K] = tu.ravel()
         return A, b
 
@@ -229,9 +232,12 @@ class ConvexSubproblem:
     def solve(self, A, b) -> SubproblemSolution:
         K, M, L = self.K, self.M, self.L
         t0 = time.perf_counter()
-        solver = clarabel.DefaultSolver(self.P_triu, self.q, A, b, self.cones, self.settings)
+        if self._solver is None:
+            self._solver = clarabel.DefaultSolver(self.P_triu, self.q, A, b, self.cones, self.settings)
+        else:  # same sparsity, new values: Clarabel refactors numerically only
+            self._solver.update(A=A.data, b=b)
         t1 = time.perf_counter()
-        sol = solver.solve()
+        sol = self._solver.solve()
         t2 = time.perf_counter()
         status = str(sol.status)
         z = np.asarray(sol.x)
