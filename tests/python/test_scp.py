@@ -178,14 +178,42 @@ def test_solver_failure_is_a_status_not_a_crash(small, initial, monkeypatch):
     np.testing.assert_allclose(r.controls, initial.controls)  # the last accepted iterate: the start
 
 
+def test_ipopt_hessian_matches_finite_differences_of_the_lagrangian_gradient(small, initial):
+    """The exact Hessian handed to Ipopt (JAX blocks for dynamics and risk, SDF, effort, arc length) against
+    central differences of sigma grad(objective) + J(z)^T lambda, for random multipliers."""
+    from riskplan.refine.ipopt_ref import _Nlp
+    from riskplan.refine.scp import setup
+    prob, _, x0, u0 = setup(small, initial.states, initial.controls, initial.substeps,
+                            options=ScpOptions(progress=False))
+    nlp = _Nlp(prob, prob.goal_for(x0[-1]), np.array(small.start, dtype=float))
+    L, rng = nlp.L, np.random.default_rng(7)
+    z = np.zeros(L.n)
+    z[L.x:L.u], z[L.u:L.tau] = x0.ravel(), u0.ravel()
+    lam, sigma = rng.normal(size=nlp.m), 0.7
+
+    def lagrangian_gradient(zz):
+        J = np.zeros((nlp.m, L.n))
+        J[nlp.rows, nlp.cols] = nlp.jacobian(zz)
+        return sigma * nlp.gradient(zz) + J.T @ lam
+
+    H = np.zeros((L.n, L.n))
+    H[nlp.hrows, nlp.hcols] = nlp.hessian(z, lam, sigma)
+    assert np.all(nlp.hrows >= nlp.hcols)  # Ipopt wants the lower triangle
+    H = H + np.tril(H, -1).T
+    for _ in range(3):
+        d = np.zeros(L.n)
+        d[L.x:L.tau] = rng.normal(size=L.tau - L.x) * 1e-5
+        fd = (lagrangian_gradient(z + d) - lagrangian_gradient(z - d)) / 2
+        np.testing.assert_allclose(H @ d, fd, atol=1e-9 + 1e-5 * np.abs(fd).max())
+
+
 def test_ipopt_solves_the_same_problem(small, initial, refined):
     from riskplan.refine.ipopt_ref import refine_ipopt
     r = refine_ipopt(small, initial.states, initial.controls, initial.substeps, options=ScpOptions(progress=False),
                      max_iter=200)
-    # Ipopt with its quasi-Newton Hessian is slow to certify this problem: within
-    # 200 iterations it may stop at the cap; its point must still be close to
-    # feasible and as good as SCP's.
-    assert r.status in ("converged", "feasible_max_iterations") or r.status.startswith("ipopt_Maximum"), r.status
-    assert r.max_defect <= 1e-4
+    # exact second derivatives: Ipopt converges to its own tolerance, dynamically feasible
+    assert r.status == "converged", r.status
+    assert r.timings["ipopt_iterations"] > 0
+    assert r.max_defect <= 1e-6
     # a local optimum of the same objective, near SCP's (the benchmark reports the gap)
     assert r.cost == pytest.approx(refined.cost, rel=0.05)

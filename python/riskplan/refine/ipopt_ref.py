@@ -7,7 +7,10 @@ controls. Constraints: x_0 = x_start; x_{k+1} = f_edge(x_k, u_k) (hard);
 x_K - sT+ + sT- = x_goal; eta_{k,m} + tau_k - R_{k,m}(x_k, u_k) >= 0;
 h(p_k) - d_safe + sigma_k >= 0; control and workspace bounds as bounds.
 First derivatives are JAX's exact Jacobians (the same functions SCP uses);
-the Hessian is Ipopt's limited-memory approximation.
+the Hessian of the Lagrangian is exact too: per edge a 7x7 block over
+(x_k, u_k) from JAX (forward-over-reverse, ``EdgeFunctions.hessian_blocks``)
+for the dynamics and risk rows, the SDF's 2x2 Hessian at each knot, and the
+constant effort and arc-length terms. Ipopt runs to its own convergence.
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ class _Nlp:
         K, M = prob.K, prob.M
         self.L = Layout(K, M)  # same layout; nu+ / nu- are fixed at zero by their bounds
         self._at, self._lin = None, None
+        self.iterations = 0
         o = prob.options
         L = self.L
         self.q = np.zeros(L.n)
@@ -72,6 +76,59 @@ class _Nlp:
         r += K + 1
         self.m = r
         self.rows, self.cols = np.array(rows), np.array(cols)
+        self._hessian_pattern()
+
+    def _hessian_pattern(self):
+        """Lower-triangle entries of the Lagrangian's Hessian: each edge's (x_k, u_k) block, the SDF blocks on
+        the positions, and the arc-length couplings p_k -- p_{k+1}. ``_slot[name]`` maps each contribution
+        to its entry."""
+        L, K = self.L, self.p.K
+        entries: dict = {}
+
+        def slot(r, c):
+            r, c = max(r, c), min(r, c)
+            return entries.setdefault((r, c), len(entries))
+
+        edge_vars = [[L.xi(k, i) for i in range(5)] + [L.ui(k, j) for j in range(2)] for k in range(K)]
+        self._edge_slots = np.array([[[slot(a, b) for b in v] for a in v] for v in edge_vars])  # (K, 7, 7)
+        pos = [[L.xi(k, 0), L.xi(k, 1)] for k in range(K + 1)]
+        self._sdf_slots = np.array([[[slot(a, b) for b in v] for a in v] for v in pos])  # (K+1, 2, 2)
+        self._arc_diag = np.array([[slot(v[i], v[i]) for i in range(2)] for v in pos])  # (K+1, 2)
+        self._arc_off = np.array([[slot(pos[k][i], pos[k + 1][i]) for i in range(2)] for k in range(K)])
+        self._effort_slots = np.array([[slot(L.ui(k, j), L.ui(k, j)) for j in range(2)] for k in range(K)])
+        keys = list(entries)
+        self.hrows = np.array([r for r, _ in keys])
+        self.hcols = np.array([c for _, c in keys])
+
+    def intermediate(self, alg_mod, iter_count, *args):
+        self.iterations = int(iter_count)
+        return True
+
+    def hessianstructure(self):
+        return self.hrows, self.hcols
+
+    def hessian(self, z, lagrange, obj_factor):
+        """sigma * Hess(objective) + sum_i lambda_i Hess(c_i), lower triangle in ``hessianstructure`` order."""
+        K, M, o = self.p.K, self.p.M, self.p.options
+        x, u = self.split(z)
+        lam = np.asarray(lagrange)
+        lam_f = -lam[self.r_dyn:self.r_goal].reshape(K, 5)           # c_dyn = x_{k+1} - f(x_k, u_k)
+        lam_R = -lam[self.r_cvar:self.r_sdf].reshape(K, M)           # c_cvar = eta + tau - R(x_k, u_k)
+        lam_h = lam[self.r_sdf:]                                     # c_sdf = h(p_k) - d_safe + sigma_k
+        values = np.zeros(len(self.hrows))
+        blocks = self.p.fns.hessian_blocks(x, u, self.p.n, self.p.W, lam_f, lam_R)
+        lower = np.tril(np.ones((7, 7), dtype=bool))
+        np.add.at(values, self._edge_slots[:, lower], blocks[:, lower])
+        lower2 = np.tril(np.ones((2, 2), dtype=bool))
+        H_sdf = lam_h[:, None, None] * self.p.fns.sdf_hessian(x)
+        np.add.at(values, self._sdf_slots[:, lower2], H_sdf[:, lower2])
+        arc = 2 * o.w_arc * obj_factor
+        counts = np.full(K + 1, 2.0)
+        counts[[0, -1]] = 1.0  # end knots are in one segment
+        np.add.at(values, self._arc_diag, arc * counts[:, None] * np.ones((K + 1, 2)))
+        np.add.at(values, self._arc_off, -arc * np.ones((K, 2)))
+        np.add.at(values, self._effort_slots, 2 * obj_factor * self.Rw)
+        return values
 
     def split(self, z):
         L, K = self.L, self.p.K
@@ -170,16 +227,11 @@ def refine_ipopt(scenario, states, controls, substeps, model: RoverModelFile | N
     solver = cyipopt.Problem(n=L.n, m=nlp.m, problem_obj=nlp, lb=lb, ub=ub, cl=cl, cu=cu)
     solver.add_option("print_level", 0)
     solver.add_option("sb", "yes")
-    solver.add_option("hessian_approximation", "limited-memory")
+    solver.add_option("hessian_approximation", "exact")
     solver.add_option("max_iter", int(max_iter))
     solver.add_option("tol", float(tol))
+    solver.add_option("constr_viol_tol", float(options.defect_tol))
     solver.add_option("mu_strategy", "adaptive")
-    # With a quasi-Newton Hessian the strict tolerance is rarely met on this
-    # problem; accept a point that is feasible to 1e-8 and stationary to 1e-4
-    # for 15 iterations (Ipopt status 1, "Solved To Acceptable Level").
-    solver.add_option("acceptable_tol", 1e-4)
-    solver.add_option("acceptable_iter", 15)
-    solver.add_option("acceptable_constr_viol_tol", 1e-8)
     z, info = solver.solve(z0)
     x, u = nlp.split(z)
     ok = info["status"] in (0, 1)  # solved, solved to acceptable level
@@ -194,5 +246,5 @@ def refine_ipopt(scenario, states, controls, substeps, model: RoverModelFile | N
         status = f"ipopt_{msg}"
     J, _ = prob.cost(x, u, goal)
     J0, _ = prob.cost(x0, u0, goal)
-    totals = {"ipopt_iterations": int(getattr(solver, "iterations", 0) or 0)}
+    totals = {"ipopt_iterations": nlp.iterations, "ipopt_status": msg}
     return finish(prob, scenario, model, x, u, status, J, J0, (), totals, t_start)

@@ -156,8 +156,33 @@ class EdgeFunctions:
             g = jnp.moveaxis(g, 0, 1)
             return f, AB[:, :, :5], AB[:, :, 5:], R.T, g[:, :, :5], g[:, :, 5:], h, dh
 
+        def hessian_blocks(x, u, edge, first, last, W, lam_f, lam_R):
+            """Per edge k, the 7x7 Hessian over (x_k, u_k) of lam_f[k] . f_edge + sum_m lam_R[k, m] R_{k,m}
+            (count, 7, 7): forward-over-reverse products along the 7 unit directions, seeded on every
+            edge at once (the edges' blocks do not interact)."""
+            count = u.shape[0]
+
+            def weighted(xx, uu):
+                start, control = gather(xx, uu, edge)
+                ref, after = lanes_reference(start, control, first)
+                f = after.reshape(-1, 5)[last]
+                R = jax.vmap(lambda w: risks(lanes_tracked(start, control, first, ref, w), edge, count))(W)
+                return jnp.sum(lam_f * f) + jnp.sum(lam_R.T * R)
+
+            gradient = jax.grad(weighted, argnums=(0, 1))
+
+            def column(seed):
+                dx = jnp.broadcast_to(seed[:5], x.shape)
+                du = jnp.broadcast_to(seed[5:], u.shape)
+                _, (hx, hu) = jax.jvp(gradient, (x, u), (dx, du))
+                return jnp.concatenate([hx[:count], hu], axis=1)  # (count, 7): column of each edge's block
+
+            return jnp.moveaxis(jax.vmap(column)(jnp.eye(7)), 0, -1)  # (count, 7, 7)
+
         self._evaluate = jax.jit(evaluate)
         self._linearize = jax.jit(linearize)
+        self._hessian_blocks = jax.jit(hessian_blocks)
+        self._sdf_hessian = jax.jit(jax.vmap(jax.hessian(sdf)))
 
     @staticmethod
     def _inputs(x, u, n):
@@ -181,6 +206,19 @@ class EdgeFunctions:
         out = [np.asarray(o) for o in self._linearize(*args, jnp.asarray(W))]
         f, A, B, R, gs, gu, h, dh = out
         return Linearization(f[:K], A[:K], B[:K], R[:K], gs[:K], gu[:K], h[:K + 1], dh[:K + 1])
+
+    def hessian_blocks(self, x, u, n, W, lam_f, lam_R) -> np.ndarray:
+        """(K, 7, 7): for each edge, the Hessian over (x_k, u_k) of lam_f[k] . f_edge(x_k, u_k)
+        + sum_m lam_R[k, m] R_{k,m}(x_k, u_k); lam_f (K, 5), lam_R (K, M). For Ipopt's exact Hessian."""
+        packing, args = self._inputs(x, u, n)
+        K, extra = packing.K, packing.edges - packing.K
+        lam_f = np.concatenate([np.asarray(lam_f, float), np.zeros((extra, 5))])
+        lam_R = np.concatenate([np.asarray(lam_R, float), np.zeros((extra, np.shape(W)[0]))])
+        return np.asarray(self._hessian_blocks(*args, jnp.asarray(W), jnp.asarray(lam_f), jnp.asarray(lam_R)))[:K]
+
+    def sdf_hessian(self, x) -> np.ndarray:
+        """(K+1, 2, 2) Hessian of the true SDF h at the knots' positions (m^-1)."""
+        return np.asarray(self._sdf_hessian(jnp.asarray(np.asarray(x, float)[:, :2])))
 
     def evaluate(self, x, u, n, W) -> Evaluation:
         packing, args = self._inputs(x, u, n)
