@@ -1,75 +1,169 @@
-"""SCP benchmark on the paper scenario (a risk-neutral AO-RRT start, M = 9):
-riskplan's loop (JAX Jacobians + direct Clarabel assembly) against the same
-loop with the subproblem built in CVXPY (rebuilt each iteration, and with
-Parameters), and against Ipopt on the nonlinear problem. Per-iteration and
-total time split into Jacobians, assembly (or modelling layer) and solve;
-final cost, risk, max defect. After JAX compilation. Medians of repeats.
+"""SCP benchmark: riskplan's refinement loop against peers on the same starts,
+side by side in one run.
 
-    .venv/bin/python benchmarks/bench_scp.py [--repeats 3] [--seed 1] [--no-ipopt]
+Cases: the paper scenario from a risk-neutral and from a risk-aware AO-RRT
+start, the corridor and the boulders (risk-aware starts), each for several
+seeds (AO-RRT budgeted by iterations, so the starts do not depend on the
+machine). For each case, after JAX compilation:
+
+- riskplan: JAX linearisation (one compiled call per iteration) + direct
+  Clarabel assembly; median of ``--repeats`` runs. Time split into
+  Jacobians + risk gradients, assembly, solve.
+- the same loop with Clarabel's default tolerance 1e-8 (the previous
+  default): how much the chosen tolerance moves the final J.
+- the same loop with the subproblem built in CVXPY with Parameters (DPP).
+- Ipopt on the nonlinear problem with the exact Hessian of the Lagrangian
+  (JAX), run to its own convergence; its status is printed.
+
+Also, in fresh processes: the JAX compilation of a first refinement with an
+empty persistent cache, and again with that cache filled.
+
+The per-iteration convergence curves (J and max defect of every iteration of
+riskplan's loop, every case) go to ``--curves`` (CSV).
+
+    .venv/bin/python benchmarks/bench_scp.py [--seeds 5] [--repeats 3] [--no-ipopt] \
+        [--curves benchmarks/results_scp_convergence.csv] | tee benchmarks/results_scp.txt
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import os
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
-
 sys.path.insert(0, str(Path(__file__).parent))
+
+import numpy as np  # noqa: E402
 
 import riskplan  # noqa: E402
 from riskplan.planning import plan_aorrt  # noqa: E402
 from riskplan.refine import ScpOptions, refine_scp  # noqa: E402
-from riskplan.refine.ipopt_ref import refine_ipopt  # noqa: E402
+
+CASES = (("paper", 0.0), ("paper", 5.0), ("corridor", 5.0), ("boulders", 5.0))
+AORRT_ITERATIONS = 6000
+
+_FRESH = """
+import time, numpy as np, riskplan
+from riskplan.planning import plan_aorrt
+from riskplan.refine import ScpOptions, refine_scp
+s = riskplan.load_scenario("paper")
+p = plan_aorrt(s, max_iterations=%d, risk_weight=0.0, seed=1)
+t = time.perf_counter()
+refine_scp(s, p.states, p.controls, p.substeps, options=ScpOptions(progress=False, max_iterations=1))
+print(time.perf_counter() - t)
+""" % AORRT_ITERATIONS
 
 
-def row(name, runs):
-    def med(f):
-        return statistics.median(f(r) for r in runs)
-    it = med(lambda r: max(1, len(r.log)))
-    print(f"{name:22s} {med(lambda r: r.timings['total_s']):8.2f} {it:5.0f} "
-          f"{med(lambda r: r.timings.get('jacobian_s', float('nan')) / max(1, len(r.log))) * 1e3:9.1f} "
-          f"{med(lambda r: r.timings.get('assembly_s', float('nan')) / max(1, len(r.log))) * 1e3:9.1f} "
-          f"{med(lambda r: (r.timings.get('solve_s', float('nan')) + r.timings.get('setup_s', 0.0)) / max(1, len(r.log))) * 1e3:9.1f} "
-          f"{med(lambda r: r.cost):10.4f} {med(lambda r: r.metrics['riskmap_cvar_sum']):8.3f} "
-          f"{med(lambda r: r.max_defect):9.1e}  {runs[0].status}")
+def fresh_process_compile() -> tuple[float, float]:
+    """(seconds with an empty persistent cache, seconds with it filled) for a first one-iteration
+    refinement in a new process: JAX tracing, compilation (or cache load) and the iteration."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "JAX_COMPILATION_CACHE_DIR": cache, "RISKPLAN_JAX_CACHE": "1"}
+        runs = [float(subprocess.run([sys.executable, "-c", _FRESH], env=env, check=True, capture_output=True,
+                                     text=True).stdout.split()[-1]) for _ in range(2)]
+    return runs[0], runs[1]
+
+
+def per_iteration(r, key):
+    return r.timings.get(key, float("nan")) / max(1, len(r.log))
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--repeats", type=int, default=3)
-    ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--no-ipopt", action="store_true")
-    ap.add_argument("--ipopt-max-iter", type=int, default=500)
+    ap.add_argument("--no-cvxpy", action="store_true")
+    ap.add_argument("--curves", type=Path, default=Path(__file__).parent / "results_scp_convergence.csv")
     args = ap.parse_args()
-    import cvxpy_subproblem as cvx
+    if not args.no_cvxpy:
+        import cvxpy_subproblem as cvx
 
-    s = riskplan.load_scenario("paper")
-    p = plan_aorrt(s, time_limit=2.0, risk_weight=0.0, seed=args.seed)
-    opts = ScpOptions(progress=False)
-    t0 = time.perf_counter()
-    refine_scp(s, p.states, p.controls, p.substeps, options=ScpOptions(progress=False, max_iterations=1))
-    print(f"paper scenario, K = {len(p.controls)} edges, M = 9; JAX compile + first iteration {time.perf_counter() - t0:.1f} s")
-    print(f"{'loop':22s} {'total s':>8s} {'iters':>5s} {'jac ms/it':>9s} {'asm ms/it':>9s} {'solve ms/it':>9s} "
-          f"{'final J':>10s} {'risk':>8s} {'defect':>9s}  status")
-    ours = [refine_scp(s, p.states, p.controls, p.substeps, options=opts) for _ in range(args.repeats)]
-    row("riskplan (Clarabel)", ours)
-    row("CVXPY, Parameters", [refine_scp(s, p.states, p.controls, p.substeps, options=opts,
-                                         subproblem=cvx.parametrised()) for _ in range(args.repeats)])
-    row("CVXPY, rebuilt", [refine_scp(s, p.states, p.controls, p.substeps, options=opts, subproblem=cvx.rebuilt())
-                           for _ in range(args.repeats)])
+    cold, warm = fresh_process_compile()
+    print(f"fresh process, first refinement (paper, 1 iteration): {cold:.1f} s with an empty JAX cache, "
+          f"{warm:.1f} s with the persistent cache filled")
+    print(f"starts: AO-RRT, {AORRT_ITERATIONS} iterations, seeds 1-{args.seeds}; riskplan times are medians of "
+          f"{args.repeats} runs; M = 9\n")
+    head = (f"{'case':16s} {'K':>3s} {'total s':>7s} {'iters':>5s} {'jac ms':>6s} {'asm+solve':>9s} {'J':>9s} "
+            f"{'defect':>7s} {'status':10s} | {'J tol1e-8':>9s} | {'CVXPY s':>7s} {'speed-up':>8s} | "
+            f"{'Ipopt s':>7s} {'its':>4s} {'J Ipopt':>9s} {'SCP vs Ipopt':>12s} {'Ipopt status':s}")
+    print(head)
+    rows, curves = [], []
+    for name, risk_weight in CASES:
+        scenario = riskplan.load_scenario(name)
+        for seed in range(1, args.seeds + 1):
+            start = plan_aorrt(scenario, max_iterations=AORRT_ITERATIONS, risk_weight=risk_weight, seed=seed)
+            if not start.has_solution:
+                print(f"{name}/w{risk_weight:g}/s{seed}: AO-RRT found no solution, skipped")
+                continue
+            x, u, n = start.states, start.controls, start.substeps
+            opts = ScpOptions(progress=False)
+            refine_scp(scenario, x, u, n, options=ScpOptions(progress=False, max_iterations=1))  # compile this size
+            ours = [refine_scp(scenario, x, u, n, options=opts) for _ in range(args.repeats)]
+            r = ours[0]
+            case = f"{name}/w{risk_weight:g}/s{seed}"
+            for e in r.log:
+                curves.append({"case": case, "iteration": e.iteration, "J": e.cost, "max_defect": e.max_defect,
+                               "trust": e.trust, "accepted": int(e.accepted), "rho": e.rho})
+            row = {
+                "case": case, "K": len(u),
+                "total": statistics.median(o.timings["total_s"] for o in ours), "iters": len(r.log),
+                "jac": statistics.median(per_iteration(o, "jacobian_s") for o in ours) * 1e3,
+                "asm_solve": statistics.median(per_iteration(o, "assembly_s") + per_iteration(o, "solve_s")
+                                               + per_iteration(o, "setup_s") for o in ours) * 1e3,
+                "J": r.cost, "defect": r.max_defect, "status": r.status,
+            }
+            row["J_tight"] = refine_scp(scenario, x, u, n, options=ScpOptions(progress=False,
+                                                                              solver_tolerance=1e-8)).cost
+            if not args.no_cvxpy:
+                c = refine_scp(scenario, x, u, n, options=opts, subproblem=cvx.parametrised())
+                row["cvxpy"] = c.timings["total_s"]
+                row["speedup"] = c.timings["total_s"] / row["total"]
+            if not args.no_ipopt:
+                from riskplan.refine.ipopt_ref import refine_ipopt
+                ip = refine_ipopt(scenario, x, u, n, options=opts)
+                row.update(ipopt=ip.timings["total_s"], ipopt_its=ip.timings["ipopt_iterations"], J_ipopt=ip.cost,
+                           ipopt_status=ip.timings["ipopt_status"],
+                           gap=100 * (row["J"] - ip.cost) / abs(ip.cost))
+            rows.append(row)
+            nan = float("nan")
+            print(f"{case:16s} {row['K']:3d} {row['total']:7.2f} {row['iters']:5d} {row['jac']:6.1f} "
+                  f"{row['asm_solve']:9.1f} {row['J']:9.4f} {row['defect']:7.1e} {row['status']:10.10s} | "
+                  f"{row['J_tight']:9.4f} | {row.get('cvxpy', nan):7.2f} {row.get('speedup', nan):7.2f}x | "
+                  f"{row.get('ipopt', nan):7.2f} {row.get('ipopt_its', 0):4d} {row.get('J_ipopt', nan):9.4f} "
+                  f"{row.get('gap', nan):+11.2f}% {row.get('ipopt_status', '')}", flush=True)
+
+    def med(key):
+        vals = [r[key] for r in rows if key in r and np.isfinite(r[key])]
+        return statistics.median(vals) if vals else float("nan")
+
+    tight_gap = [100 * (r["J"] - r["J_tight"]) / abs(r["J_tight"]) for r in rows]
+    print(f"\nmedians over {len(rows)} cases: SCP total {med('total'):.2f} s, {med('iters'):.0f} iterations, "
+          f"Jacobians + risk gradients {med('jac'):.1f} ms/it, assembly + solve {med('asm_solve'):.1f} ms/it")
+    print(f"final J against Clarabel tolerance 1e-8: median {statistics.median(tight_gap):+.3f}%, "
+          f"worst {max(tight_gap):+.3f}%")
+    if not args.no_cvxpy:
+        print(f"speed-up over the CVXPY-Parameters loop: median {med('speedup'):.2f}x")
     if not args.no_ipopt:
-        t0 = time.perf_counter()
-        ip = refine_ipopt(s, p.states, p.controls, p.substeps, options=opts, max_iter=args.ipopt_max_iter)
-        print(f"{'Ipopt (L-BFGS)':22s} {ip.timings['total_s']:8.2f} {'-':>5s} {'':9s} {'':9s} {'':9s} "
-              f"{ip.cost:10.4f} {ip.metrics['riskmap_cvar_sum']:8.3f} {ip.max_defect:9.1e}  {ip.status}")
-        gap = (statistics.median(r.cost for r in ours) - ip.cost) / abs(ip.cost)
-        print(f"riskplan SCP final cost vs Ipopt: {100 * gap:+.2f}%")
-    t = statistics.median(r.timings["total_s"] for r in ours)
-    print(f"AO-RRT start: R_traj {p.metrics['joint_collision_risk']:.3f} -> SCP "
-          f"{statistics.median(r.metrics['joint_collision_risk'] for r in ours):.3f}; SCP total {t:.2f} s")
+        print(f"Ipopt (exact Hessian): median {med('ipopt'):.2f} s; SCP final J vs Ipopt: median {med('gap'):+.2f}%, "
+              f"worst {max(r['gap'] for r in rows):+.2f}%; SCP faster in "
+              f"{sum(r['total'] < r['ipopt'] for r in rows)}/{len(rows)} cases")
+    by_status = {}
+    for r in rows:
+        by_status[r["status"]] = by_status.get(r["status"], 0) + 1
+    print(f"SCP status: {by_status}")
+    args.curves.parent.mkdir(parents=True, exist_ok=True)
+    with open(args.curves, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(curves[0]))
+        w.writeheader()
+        w.writerows(curves)
+    print(f"convergence curves: {args.curves}")
 
 
 if __name__ == "__main__":

@@ -189,6 +189,15 @@ class _Nlp:
         return np.concatenate(vals)
 
 
+# Ipopt's ApplicationReturnStatus codes (IpReturnCodes_inc.h), the short names used in reports
+_IPOPT_STATUS = {0: "Solve_Succeeded", 1: "Solved_To_Acceptable_Level", 2: "Infeasible_Problem_Detected",
+                 3: "Search_Direction_Becomes_Too_Small", 4: "Diverging_Iterates", 5: "User_Requested_Stop",
+                 6: "Feasible_Point_Found", -1: "Maximum_Iterations_Exceeded", -2: "Restoration_Failed",
+                 -3: "Error_In_Step_Computation", -4: "Maximum_CpuTime_Exceeded", -10: "Not_Enough_Degrees_Of_Freedom",
+                 -11: "Invalid_Problem_Definition", -13: "Invalid_Number_Detected", -100: "Unrecoverable_Exception",
+                 -199: "Internal_Error"}
+
+
 def refine_ipopt(scenario, states, controls, substeps, model: RoverModelFile | None = None,
                  conformal: ConformalSet | None = None, options: ScpOptions | None = None,
                  max_iter: int = 500, tol: float = 1e-7) -> ScpResult:
@@ -246,5 +255,5 @@ def refine_ipopt(scenario, states, controls, substeps, model: RoverModelFile | N
         status = f"ipopt_{msg}"
     J, _ = prob.cost(x, u, goal)
     J0, _ = prob.cost(x0, u0, goal)
-    totals = {"ipopt_iterations": nlp.iterations, "ipopt_status": msg}
+    totals = {"ipopt_iterations": nlp.iterations, "ipopt_status": _IPOPT_STATUS.get(info["status"], msg)}
     return finish(prob, scenario, model, x, u, status, J, J0, (), totals, t_start)
