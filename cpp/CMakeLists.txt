@@ -63,6 +63,7 @@ if(RISKPLAN_BUILD_PYTHON)
     bindings/collision_py.cpp
     bindings/dynamics_py.cpp
     bindings/planning_py.cpp
+    bindings/io_py.cpp
   )
   target_link_libraries(_core PRIVATE riskplan_core riskplan_ompl)
   install(TARGETS _core LIBRARY DESTINATION riskplan)

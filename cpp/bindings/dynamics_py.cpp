@@ -36,7 +36,16 @@ void bind_dynamics(py::module_& m) {
       .def_readonly("stored_lipschitz_bound", &ModelFile::stored_lipschitz_bound);
   m.def("load_model_file", &loadModelFile, py::arg("path"), "Read and validate a model file (C++ reader).");
   m.def(
-      "parse_model_json", [](const std::string& text) { return parseModelDocument(nlohmann::json::parse(text)); },
+      "parse_model_json",
+      [](const std::string& text) {
+        nlohmann::json doc;
+        try {
+          doc = nlohmann::json::parse(text);
+        } catch (const nlohmann::json::exception& e) {
+          throw std::invalid_argument(std::string("model: not valid JSON: ") + e.what());
+        }
+        return parseModelDocument(doc);
+      },
       py::arg("text"), "Validate a model document given as a JSON string (C++ reader).");
 
   using Traj = Eigen::Matrix<double, Eigen::Dynamic, 5, Eigen::RowMajor>;

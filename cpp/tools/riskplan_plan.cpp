@@ -10,7 +10,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
-#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -106,15 +105,22 @@ int main(int argc, char** argv) {
                                       io::readConformalGrid(conformal));
     planning::AoRrtPlanner planner(problem, options);
     const planning::PlanResult r = planner.plan();
-    std::ofstream f(out);
-    if (!f) throw std::invalid_argument(out + ": cannot write");
-    f << io::trajectoryJson(s.name, *problem.field, r, options).dump(1) << "\n";
+    io::writeFileAtomic(out, io::trajectoryJson(s.name, *problem.field, r, options).dump(1) + "\n");
     std::cout << s.name << ": " << planning::toString(r.status);
     if (r.has_solution) std::cout << ", cost " << r.cost << ", " << r.controls.rows() << " edges";
     std::cout << ", " << r.stats.iterations << " iterations in " << r.timings.total_s << " s -> " << out << "\n";
     return r.has_solution ? 0 : 3;
-  } catch (const std::invalid_argument& e) {
+  } catch (const std::invalid_argument& e) {  // every reader and validator reports bad input this way
     std::cerr << "error: " << e.what() << "\n";
     return 2;
+  } catch (const nlohmann::json::exception& e) {  // a JSON shape no validator foresaw: still the input's fault
+    std::cerr << "error: malformed JSON input: " << e.what() << "\n";
+    return 2;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "error: out of memory (a smaller max_nodes or iteration budget bounds the tree)\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "internal error: " << e.what() << "\n";
+    return 1;
   }
 }

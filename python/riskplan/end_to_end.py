@@ -6,10 +6,13 @@
     result.final.metrics # R_traj, control cost, min clearance, ... of the last good stage
     result.stages        # {"aorrt": AoRrtPlan, "scp": ScpResult}
 
-Non-convergence of the refiner is its own status inside ``stages["scp"]``;
-an exception in the refiner, or a refined trajectory that leaves the free
-space, keeps the AO-RRT trajectory (``status == "fallback_aorrt"``) with the
-reason in ``refiner_error``. The CLI's ``riskplan plan`` is this function.
+A refined trajectory is kept only when it is a solution (:func:`accept_refined`):
+the refiner's status is one it documents as a solution, its re-simulated
+trajectory stays in the free space and ends in the goal region, and it
+follows its optimised knots within ``ScpOptions.accept_deviation``.
+Otherwise, or when the refiner raises, the AO-RRT trajectory is kept
+(``status == "fallback_aorrt"``) with the reason in ``refiner_error``. The
+CLI's ``riskplan plan`` is this function.
 """
 
 from __future__ import annotations
@@ -98,9 +101,26 @@ def refine_plan(scenario: Scenario, plan: AoRrtPlan, refiner: str, model: RoverM
         result = fn(scenario, plan.states, plan.controls, plan.substeps, model, conformal, options)
     except (ArithmeticError, ValueError, RuntimeError, ImportError) as e:
         return None, f"{type(e).__name__}: {e}"
+    problem = accept_refined(scenario, refiner, result, options)
+    return (None, problem) if problem else (result, "")
+
+
+def accept_refined(scenario: Scenario, refiner: str, result, options: "ScpOptions") -> str:
+    """Why a refined result is not a solution ("" when it is)."""
+    from riskplan.refine import SOLUTION_STATUSES
+
+    if result.status not in SOLUTION_STATUSES[refiner]:
+        return (f"{refiner} ended with status {result.status!r}, not a solution "
+                f"({', '.join(SOLUTION_STATUSES[refiner])})")
     if not scenario.is_valid(result.dense[:, 1:3]).all():
-        return None, "the refined trajectory leaves the workspace or touches an obstacle"
-    return result, ""
+        return "the refined trajectory leaves the workspace or touches an obstacle"
+    if not scenario.in_goal(result.states[-1]):
+        return "the refined trajectory does not end in the goal region"
+    deviation = float(result.metrics.get("resim_deviation", 0.0))
+    if not deviation <= options.accept_deviation:
+        return (f"the re-simulated trajectory drifts {deviation:.3g} from the optimised knots "
+                f"(accept_deviation {options.accept_deviation:g})")
+    return ""
 
 
 def plan(scenario: Scenario, refiner: str = "scp", model: RoverModelFile | None = None,

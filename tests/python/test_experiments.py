@@ -59,7 +59,9 @@ def test_plan_refiner_exception_falls_back_to_aorrt(monkeypatch):
 
 def test_plan_scp_refines_and_reports_both_stages():
     s = riskplan.load_scenario("corridor")
-    r = riskplan.plan(s, refiner="scp", aorrt=dict(FAST_AORRT, seed=3), scp={"max_iterations": 3})
+    # 10 iterations: enough for the re-simulated plan to follow the optimised knots within accept_deviation
+    # (after 3 it drifts 4 cm and riskplan.plan falls back to AO-RRT, tests/python/test_bad_inputs.py)
+    r = riskplan.plan(s, refiner="scp", aorrt=dict(FAST_AORRT, seed=3), scp={"max_iterations": 10})
     assert r.status == "refined_scp" and set(r.stages) == {"aorrt", "scp"}
     assert r.stages["scp"].status in ("converged", "max_iterations", "stalled")
     assert len(r.final.states) == len(r.stages["aorrt"].states)
@@ -140,7 +142,7 @@ def test_targets_follow_the_rows():
 
 def test_small_experiment_writes_results_table_plans_and_figures(tmp_path):
     config = ExperimentConfig(seeds=(1, 2), aorrt={"max_iterations": 2000, "time_limit": 120.0},
-                              scp={"max_iterations": 2}, mc_runs=100)
+                              scp={"max_iterations": 15}, mc_runs=100)
     lines = []
     res = run_experiment(config, tmp_path, executor="serial", progress=False, log=lines.append)
     doc = json.loads((tmp_path / "results.json").read_text())
@@ -166,6 +168,19 @@ def test_small_experiment_writes_results_table_plans_and_figures(tmp_path):
             assert t["scenario"] == "paper" and set(t["stages"]) >= {"aorrt"}
     for name in ("trajectories", "ensemble", "montecarlo"):
         assert res.files[name].stat().st_size > 10_000
+    # every finished case was checkpointed: a resumed run plans nothing and writes the same results
+    assert len(list((tmp_path / "checkpoints").glob("*.json"))) == 4
+    resumed = []
+    run_experiment(config, tmp_path, executor="serial", progress=False, log=resumed.append, resume=True)
+    assert resumed == ["resuming: 4 of 4 cases from " + str(tmp_path / "checkpoints")]
+    assert json.loads((tmp_path / "results.json").read_text())["rows"] == doc["rows"]
+    # a checkpoint of a different case (another SCP budget) is not taken
+    other = ExperimentConfig(seeds=(1,), aorrt=config.aorrt, scp={"max_iterations": 14}, mc_runs=0)
+    lines = []
+    run_experiment(other, tmp_path / "other", executor="serial", progress=False, log=lines.append)
+    assert not (tmp_path / "other" / "checkpoints" / "risk-aware_seed2.json").exists()
+    from riskplan.experiments.experiment import _read_checkpoint
+    assert _read_checkpoint(tmp_path, other.cases(riskplan.load_scenario("paper"))[0]) is None
 
 
 def test_experiment_config_rejects_nonsense():

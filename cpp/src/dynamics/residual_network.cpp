@@ -115,8 +115,10 @@ ResidualNetwork ResidualNetwork::fromJson(const nlohmann::json& doc) {
 
   ResidualNetwork net;
   const auto& norm = doc["input_normalization"];
-  const Eigen::VectorXd mean = vectorOf(norm.at("mean"), "model: input_normalization.mean");
-  const Eigen::VectorXd std = vectorOf(norm.at("std"), "model: input_normalization.std");
+  for (const char* key : {"mean", "std"})
+    if (!norm.is_object() || !norm.contains(key)) fail(std::string("model: missing 'input_normalization.") + key + "'");
+  const Eigen::VectorXd mean = vectorOf(norm["mean"], "model: input_normalization.mean");
+  const Eigen::VectorXd std = vectorOf(norm["std"], "model: input_normalization.std");
   if (mean.size() != 2 || std.size() != 2)
     fail("model: input_normalization: expected 2 values, got " + std::to_string(mean.size()) + " and " +
          std::to_string(std.size()));
@@ -125,13 +127,16 @@ ResidualNetwork ResidualNetwork::fromJson(const nlohmann::json& doc) {
   net.inv_std_ = std.cwiseInverse();
   if (!doc["output_scale"].is_number()) fail("model: output_scale must be a number");
   net.output_scale_ = doc["output_scale"].get<double>();
+  if (!std::isfinite(net.output_scale_)) fail("model: output_scale must be finite");
 
   const auto& layers = doc["layers"];
   if (!layers.is_array() || layers.empty()) fail("model: 'layers' must be a non-empty array");
   Eigen::Index expected_in = 2;
   for (std::size_t i = 0; i < layers.size(); ++i) {
     const std::string what = "model: layers[" + std::to_string(i) + "]";
-    Layer layer{matrixOf(layers[i].at("W"), what + ".W"), vectorOf(layers[i].at("b"), what + ".b")};
+    for (const char* key : {"W", "b"})
+      if (!layers[i].is_object() || !layers[i].contains(key)) fail(what + ": missing '" + key + "'");
+    Layer layer{matrixOf(layers[i]["W"], what + ".W"), vectorOf(layers[i]["b"], what + ".b")};
     if (layer.W.cols() != expected_in)
       fail(what + ".W: expected " + std::to_string(expected_in) + " columns, got " + std::to_string(layer.W.cols()));
     if (layer.W.rows() > kMaxWidth)
@@ -146,7 +151,7 @@ ResidualNetwork ResidualNetwork::fromJson(const nlohmann::json& doc) {
   if (!hidden.is_array() || hidden.size() + 1 != layers.size())
     fail("model: architecture.hidden does not match the number of layers");
   for (std::size_t i = 0; i < hidden.size(); ++i)
-    if (hidden[i].get<Eigen::Index>() != net.layers_[i].W.rows())
+    if (!hidden[i].is_number_integer() || hidden[i].get<Eigen::Index>() != net.layers_[i].W.rows())
       fail("model: architecture.hidden[" + std::to_string(i) + "] does not match layers[" + std::to_string(i) + "]");
   const auto& L = net.layers_;
   if (L.size() == 3 && L[0].W.rows() == Fixed16x16::kHidden1 && L[1].W.rows() == Fixed16x16::kHidden2)
@@ -210,7 +215,9 @@ double ResidualNetwork::lipschitzBound() const {
   return L;
 }
 
-ModelFile parseModelDocument(const nlohmann::json& doc) {
+namespace {
+
+ModelFile parseModelDocumentChecked(const nlohmann::json& doc) {
   ModelFile model;
   model.residual = ResidualNetwork::fromJson(doc);
   if (!doc.contains("rover")) fail("model: missing 'rover' (the rover parameters it was trained with)");
@@ -218,11 +225,22 @@ ModelFile parseModelDocument(const nlohmann::json& doc) {
   if (!doc.contains("lipschitz_bound") || !doc["lipschitz_bound"].is_number())
     fail("model: missing 'lipschitz_bound'");
   model.stored_lipschitz_bound = doc["lipschitz_bound"].get<double>();
+  if (!std::isfinite(model.stored_lipschitz_bound)) fail("model: lipschitz_bound must be finite");
   const double recomputed = model.residual.lipschitzBound();
   if (recomputed > model.stored_lipschitz_bound * (1.0 + 1e-9) + 1e-12)
     fail("model: stored lipschitz_bound " + std::to_string(model.stored_lipschitz_bound) +
          " is below the bound of its weights, " + std::to_string(recomputed));
   return model;
+}
+
+}  // namespace
+
+ModelFile parseModelDocument(const nlohmann::json& doc) {
+  try {
+    return parseModelDocumentChecked(doc);
+  } catch (const nlohmann::json::exception& e) {  // a type the checks above did not foresee: still a file problem
+    fail(std::string("model: malformed document: ") + e.what());
+  }
 }
 
 ModelFile loadModelFile(const std::string& path) {
@@ -231,7 +249,7 @@ ModelFile loadModelFile(const std::string& path) {
   nlohmann::json doc;
   try {
     doc = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // syntax, or a number out of range (1e999)
     fail(path + ": not valid JSON: " + e.what());
   }
   try {

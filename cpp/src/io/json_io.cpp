@@ -1,10 +1,17 @@
 #include "riskplan/io/json_io.hpp"
 
+#include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <stdexcept>
+#if defined(__unix__) || defined(__APPLE__)
+#include <unistd.h>
+#endif
 
 namespace riskplan::io {
 namespace {
@@ -47,8 +54,25 @@ nlohmann::json readJsonFile(const std::string& path) {
   if (!in) throw std::invalid_argument(path + ": cannot open");
   try {
     return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // syntax, or a number out of range (1e999)
     throw std::invalid_argument(path + ": not valid JSON: " + e.what());
+  }
+}
+
+void writeFileAtomic(const std::string& path, const std::string& content) {
+  const std::string tmp = path + ".partial";
+  std::FILE* f = std::fopen(tmp.c_str(), "wb");
+  if (!f) throw std::invalid_argument(path + ": cannot write: " + std::strerror(errno));
+  bool ok = std::fwrite(content.data(), 1, content.size(), f) == content.size() && std::fflush(f) == 0;
+#if defined(__unix__) || defined(__APPLE__)
+  ok = ok && ::fsync(::fileno(f)) == 0;
+#endif
+  const int err = errno;
+  ok = (std::fclose(f) == 0) && ok;
+  if (!ok || std::rename(tmp.c_str(), path.c_str()) != 0) {
+    const int why = ok ? errno : err;
+    std::remove(tmp.c_str());
+    throw std::invalid_argument(path + ": cannot write: " + std::strerror(why));
   }
 }
 
@@ -97,15 +121,66 @@ ScenarioData parseScenario(const nlohmann::json& d, const std::string& src) {
 
 ScenarioData readScenarioJson(const std::string& path) { return parseScenario(readJsonFile(path), path); }
 
-planning::Disturbances readConformalGrid(const std::string& path) {
-  const auto doc = readJsonFile(path);
-  if (!doc.is_object() || !doc.contains("grid") || !doc["grid"].is_array() || doc["grid"].empty())
-    fail(path, "grid", "expected a non-empty list of [l, e] pairs");
-  planning::Disturbances W(2, doc["grid"].size());
-  for (std::size_t i = 0; i < doc["grid"].size(); ++i)
-    W.col(i) = vec(doc["grid"][i], path, "grid[" + std::to_string(i) + "]", 2);
-  return W;
+namespace {
+
+long integer(const nlohmann::json& j, const std::string& src, const std::string& key, long lo, long hi) {
+  if (!j.is_number_integer()) fail(src, key, "expected an integer");
+  if (j.is_number_unsigned() ? j.get<unsigned long long>() > static_cast<unsigned long long>(hi)
+                             : (j.get<long long>() < lo || j.get<long long>() > hi))
+    fail(src, key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  return static_cast<long>(j.get<long long>());
 }
+
+Eigen::Vector2d interval(const nlohmann::json& j, const std::string& src, const std::string& key) {
+  const Eigen::VectorXd v = vec(j, src, key, 2);
+  if (!(v[0] <= v[1])) fail(src, key, "expected [min, max] with min <= max");
+  return v;
+}
+
+}  // namespace
+
+ConformalData parseConformal(const nlohmann::json& d, const std::string& src) {
+  onlyKeys(d, src, "", {"format", "confidence", "linear", "angular", "grid", "n_calibration"},
+           {"center", "resolution", "coverage"});
+  if (!d["format"].is_string() || d["format"].get<std::string>() != "riskplan.conformal/1")
+    fail(src, "format", "expected \"riskplan.conformal/1\"");
+  ConformalData c;
+  c.confidence = number(d["confidence"], src, "confidence");
+  if (!(c.confidence > 0.0 && c.confidence < 1.0)) fail(src, "confidence", "must be in (0, 1)");
+  c.linear = interval(d["linear"], src, "linear");
+  c.angular = interval(d["angular"], src, "angular");
+  if (d.contains("center")) c.center = vec(d["center"], src, "center", 2);
+  c.n_calibration = integer(d["n_calibration"], src, "n_calibration", 1, 1L << 40);
+  const auto& g = d["grid"];
+  if (!g.is_array() || g.empty()) fail(src, "grid", "expected a non-empty list of [l, e] pairs");
+  if (d.contains("resolution")) {
+    const auto& r = d["resolution"];
+    if (!r.is_array() || r.size() != 2) fail(src, "resolution", "expected [n_linear, n_angular]");
+    c.n_linear = static_cast<int>(integer(r[0], src, "resolution[0]", 1, kMaxConformalResolution));
+    c.n_angular = static_cast<int>(integer(r[1], src, "resolution[1]", 1, kMaxConformalResolution));
+  } else {
+    if (g.size() > static_cast<std::size_t>(kMaxConformalResolution)) fail(src, "grid", "too many points");
+    c.n_linear = static_cast<int>(g.size()), c.n_angular = 1;
+  }
+  const std::size_t M = static_cast<std::size_t>(c.n_linear) * static_cast<std::size_t>(c.n_angular);
+  if (g.size() != M)
+    fail(src, "grid", "expected " + std::to_string(M) + " points (resolution " + std::to_string(c.n_linear) + " x " +
+                          std::to_string(c.n_angular) + "), got " + std::to_string(g.size()));
+  c.grid.resize(2, static_cast<Eigen::Index>(M));
+  const double tol_l = 1e-9 * std::max(1.0, c.linear.cwiseAbs().maxCoeff());
+  const double tol_e = 1e-9 * std::max(1.0, c.angular.cwiseAbs().maxCoeff());
+  for (std::size_t i = 0; i < M; ++i) {
+    const std::string key = "grid[" + std::to_string(i) + "]";
+    const Eigen::VectorXd w = vec(g[i], src, key, 2);
+    if (w[0] < c.linear[0] - tol_l || w[0] > c.linear[1] + tol_l || w[1] < c.angular[0] - tol_e ||
+        w[1] > c.angular[1] + tol_e)
+      fail(src, key, "outside the box linear x angular");
+    c.grid.col(static_cast<Eigen::Index>(i)) = w;
+  }
+  return c;
+}
+
+planning::Disturbances readConformalGrid(const std::string& path) { return parseConformal(readJsonFile(path), path).grid; }
 
 nlohmann::json trajectoryMetrics(const risk::ObstacleField& field, const planning::PlanResult& r,
                                  const planning::AoRrtOptions& o) {

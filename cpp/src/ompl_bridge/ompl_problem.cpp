@@ -161,7 +161,7 @@ void AoRrtOmplPlanner::setOptions(const planning::AoRrtOptions& options) {
   options_ = options;
   if (planner_) {
     planning::AoRrtOptions o = options_;
-    o.time_limit = 1e9;  // the termination condition decides
+    o.time_limit = planning::kMaxTimeLimit;  // the termination condition decides
     planner_->setOptions(o);
   }
 }
@@ -199,7 +199,7 @@ ob::PlannerStatus AoRrtOmplPlanner::startSearch() {
   }
   problem_ = std::move(problem);
   planning::AoRrtOptions o = options_;
-  o.time_limit = 1e9;  // the termination condition decides
+  o.time_limit = planning::kMaxTimeLimit;  // the termination condition decides
   planner_ = std::make_unique<planning::AoRrtPlanner>(*problem_, o);
   return ob::PlannerStatus::UNKNOWN;
 }

@@ -23,7 +23,8 @@ def _executor_args(p):
                    help="where cases run: local processes (default), a Ray cluster, or serially in this process")
     p.add_argument("--workers", type=int, default=None, help="parallel workers (default: the CPU count, at most 8)")
     p.add_argument("--address", default=None,
-                   help="Ray cluster to join ('auto' or 'ray://host:10001'); default: start a local one")
+                   help="Ray cluster to join ('auto' or 'ray://host:10001'); default: start a local one. Join only "
+                        "clusters you trust: Ray unpickles what the workers return, which can run code")
     p.add_argument("--mc-runs", type=int, default=_EXPERIMENT.mc_runs,
                    help=f"Monte Carlo runs per plan (0 = none; default {_EXPERIMENT.mc_runs})")
     p.add_argument("--max-iterations", type=int, default=AORRT_BUDGET["max_iterations"],
@@ -45,6 +46,9 @@ def _seeds(n: int):
 def register(sub) -> None:
     p = sub.add_parser("experiment", help="the paper's experiment: risk-neutral vs risk-aware, before/after SCP")
     p.add_argument("scenario", nargs="?", default="paper", help="scenario YAML or bundled name (default: paper)")
+    p.add_argument("--resume", action="store_true",
+                   help="take the cases already finished in OUT/checkpoints (same scenario, options and seed) "
+                        "from there and plan only the rest")
     p.add_argument("--seeds", type=int, default=len(_EXPERIMENT.seeds),
                    help=f"seeds 1..N (default {len(_EXPERIMENT.seeds)})")
     p.add_argument("--risk-weight", type=float, default=RISK_AWARE["risk_weight"],
@@ -91,7 +95,8 @@ def _experiment(args) -> int:
                                         PlannerSetup("risk-aware", {"risk_weight": args.risk_weight,
                                                                     "alpha": args.alpha})),
                               **_common(args))
-    result = run_experiment(config, out, args.executor, args.workers, args.address, progress=not args.no_progress)
+    result = run_experiment(config, out, args.executor, args.workers, args.address, progress=not args.no_progress,
+                            resume=args.resume)
     print(result.files["table"].read_text())
     print("wrote " + ", ".join(str(f) for f in result.files.values()))
     if result.interrupted:

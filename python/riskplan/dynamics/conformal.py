@@ -17,7 +17,6 @@ corners, edge midpoints and centre of the box, M = 9).
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, field
 from importlib import resources
@@ -26,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from riskplan.errors import RiskplanError
+from riskplan.files import dumps_json, read_json, write_json_atomic
 
 FORMAT = "riskplan.conformal/1"
 DEFAULT_RESOLUTION = (3, 3)
@@ -100,9 +100,8 @@ class ConformalSet:
         }
 
     def save(self, path) -> Path:
-        path = Path(path)
-        path.write_text(json.dumps(self.to_document(), indent=1))
-        return path
+        """Write the conformal-set file atomically (riskplan.files)."""
+        return write_json_atomic(path, self.to_document())
 
 
 def calibrate(errors_cal: np.ndarray, errors_test: np.ndarray | None, confidence: float = 0.95,
@@ -123,36 +122,22 @@ def calibrate(errors_cal: np.ndarray, errors_test: np.ndarray | None, confidence
 
 
 def parse_conformal(doc, source: str = "<memory>") -> ConformalSet:
-    def fail(problem):
-        raise RiskplanError(f"{source}: {problem}")
+    """Validate a conformal-set document with the C++ reader's rules (riskplan::io::parseConformal, one
+    validator for both languages): the format key, confidence in (0, 1), finite ordered bounds, a grid of
+    n_l * n_e points inside its box."""
+    from riskplan import _core
 
-    if not isinstance(doc, dict):
-        fail("conformal set: expected a JSON object")
-    if doc.get("format", FORMAT) != FORMAT:
-        fail(f"conformal set: unsupported format {doc.get('format')!r} (this version reads {FORMAT!r})")
-    for key in ("confidence", "linear", "angular", "grid", "n_calibration"):
-        if key not in doc:
-            fail(f"conformal set: missing '{key}'")
-    grid = np.asarray(doc["grid"], dtype=float)
-    if grid.ndim != 2 or grid.shape[1] != 2 or len(grid) == 0:
-        fail(f"conformal set: grid must be a non-empty list of [l, e] pairs, got shape {grid.shape}")
-    if not np.all(np.isfinite(grid)):
-        fail("conformal set: grid has non-finite values")
-    lin, ang = tuple(map(float, doc["linear"])), tuple(map(float, doc["angular"]))
-    if len(lin) != 2 or len(ang) != 2 or lin[0] > lin[1] or ang[0] > ang[1]:
-        fail("conformal set: linear and angular must be [min, max] pairs")
-    return ConformalSet(float(doc["confidence"]), lin, ang, grid, int(doc["n_calibration"]),
-                        tuple(map(float, doc.get("center", (0.0, 0.0)))),
-                        tuple(doc.get("resolution", (len(grid), 1))), dict(doc.get("coverage", {})), source)
+    try:
+        c = _core.parse_conformal_json(dumps_json(doc, indent=None), source)
+    except ValueError as e:
+        raise RiskplanError(str(e)) from None
+    coverage = doc.get("coverage", {})
+    return ConformalSet(float(c["confidence"]), tuple(c["linear"]), tuple(c["angular"]), np.asarray(c["grid"]),
+                        int(c["n_calibration"]), tuple(c["center"]), tuple(int(r) for r in c["resolution"]),
+                        dict(coverage) if isinstance(coverage, dict) else {}, source)
 
 
 def load_conformal(path=None) -> ConformalSet:
     """Read a conformal-set file (default: the bundled model's)."""
     path = Path(path) if path is not None else default_conformal_path()
-    try:
-        doc = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise RiskplanError(f"{path}: no such conformal-set file") from None
-    except json.JSONDecodeError as e:
-        raise RiskplanError(f"{path}: not valid JSON: {e}") from None
-    return parse_conformal(doc, str(path))
+    return parse_conformal(read_json(path, "conformal-set file"), str(path))

@@ -14,11 +14,14 @@ Format: a header line, then one row per sample, comma separated, columns
 
 from __future__ import annotations
 
+import io
+
 from pathlib import Path
 
 import numpy as np
 
 from riskplan.errors import RiskplanError
+from riskplan.files import read_text, write_text_atomic
 
 COLUMNS = ("t", "x", "y", "theta", "v_x", "omega", "v_cmd", "omega_cmd")
 
@@ -30,25 +33,27 @@ class LogError(RiskplanError):
 def write_log(path, columns: dict) -> Path:
     path = Path(path)
     data = np.stack([np.asarray(columns[c], dtype=float) for c in COLUMNS], axis=1)
-    np.savetxt(path, data, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.9g")
-    return path
+    buffer = io.StringIO()
+    np.savetxt(buffer, data, delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.9g")
+    return write_text_atomic(path, buffer.getvalue())
 
 
 def read_log(path, min_rows: int = 2) -> dict:
     """Read and check a log; one clear message per problem."""
     path = Path(path)
     try:
-        with path.open() as fh:
-            header = fh.readline().strip()
-    except OSError as e:
-        raise LogError(f"{path}: cannot read log: {e.strerror or e}") from None
+        text = read_text(path, "log")
+    except RiskplanError as e:
+        raise LogError(str(e)) from None
+    lines = text.splitlines()
+    header = lines[0].strip() if lines else ""
     names = [h.strip() for h in header.split(",")]
     missing = [c for c in COLUMNS if c not in names]
     if missing:
         raise LogError(f"{path}: missing column(s) {', '.join(missing)} (header has: {', '.join(names)}; "
                        f"expected {', '.join(COLUMNS)})")
     try:
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        data = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
     except ValueError as e:
         raise LogError(f"{path}: unreadable row: {e}") from None
     if data.shape[0] < min_rows:

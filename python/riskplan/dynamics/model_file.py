@@ -15,6 +15,7 @@ import numpy as np
 
 from riskplan import _core
 from riskplan.errors import RiskplanError
+from riskplan.files import read_json, write_json_atomic
 
 FORMAT = "riskplan.residual/1"
 
@@ -52,9 +53,8 @@ class RoverModelFile:
         }
 
     def save(self, path) -> Path:
-        path = Path(path)
-        path.write_text(json.dumps(self.to_document(), indent=1))
-        return path
+        """Write the model file atomically (riskplan.files)."""
+        return write_json_atomic(path, self.to_document())
 
     def core(self) -> "_core.ModelFile":
         """The same model through the C++ reader (validates it the C++ way too)."""
@@ -93,10 +93,4 @@ def parse_model(doc, source: str = "<memory>") -> RoverModelFile:
 def load_model(path=None) -> RoverModelFile:
     """Read a model file (default: the bundled model)."""
     path = Path(path) if path is not None else default_model_path()
-    try:
-        doc = json.loads(path.read_text())
-    except FileNotFoundError:
-        _fail(path, "no such model file")
-    except json.JSONDecodeError as e:
-        _fail(path, f"not valid JSON: {e}")
-    return parse_model(doc, str(path))
+    return parse_model(read_json(path, "model file"), str(path))

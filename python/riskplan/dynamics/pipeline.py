@@ -16,6 +16,7 @@ from riskplan.dynamics.model_file import RoverModelFile
 from riskplan.dynamics.simulator import SlipTerrain, simulate_logs
 from riskplan.dynamics.targets import residual_targets, split_blocks
 from riskplan.dynamics.training import TrainOptions, file_sha256, model_errors, train
+from riskplan.files import dumps_json, write_files_atomic
 
 # The one documented command that makes the bundled model:
 #   riskplan model build-default --out-dir python/riskplan/models
@@ -81,9 +82,11 @@ def build_default(out_dir, duration_s: float = DEFAULT_BUILD["duration_s"], seed
     model = result.model
     model = replace(model, metadata={**model.metadata, "build": {"command": "riskplan model build-default",
                                                                  "duration_s": duration_s, "seed": seed}})
-    model_path = model.save(out_dir / "default_model.json")
     cset = calibrate_from_csv(log_path, model, seed=DEFAULT_BUILD["calibration_seed"])
-    conformal_path = cset.save(out_dir / "default_conformal.json")
+    # the pair belongs together: both files are replaced, or (on an error) neither
+    model_path, conformal_path = write_files_atomic({
+        out_dir / "default_model.json": dumps_json(model.to_document()) + "\n",
+        out_dir / "default_conformal.json": dumps_json(cset.to_document()) + "\n"})
     if not keep_log:
         log_path.unlink()
     return {"model": model_path, "conformal": conformal_path, "summary": result.summary,

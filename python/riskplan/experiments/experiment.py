@@ -15,6 +15,9 @@ Writes into the output folder:
   trajectories), ``errors``, ``interrupted``.
 - ``results.md``: the table, the paper's numbers and the targets.
 - ``plans/<planner>_seed<S>.json``: every plan as ``riskplan.trajectory/1``.
+- ``checkpoints/<planner>_seed<S>.json``: each case's record, written as it
+  finishes, so an interrupted run resumes with ``resume=True`` (CLI
+  ``--resume``) and plans only the cases not yet done.
 - ``trajectories.png`` (both planners over the risk map, as the paper's
   figure pair), ``ensemble.png`` (the tracked disturbance ensemble of an
   edge), ``montecarlo.png`` (planned risk against collisions).
@@ -36,6 +39,7 @@ from riskplan.errors import RiskplanError
 from riskplan.experiments import summary
 from riskplan.experiments.case import BatchSettings, run_case
 from riskplan.experiments.executors import output_folder, run_tasks
+from riskplan.files import dumps_json, read_json, write_json_atomic, write_text_atomic
 
 FORMAT = "riskplan.experiment/1"
 STAGES = ("aorrt", "scp")
@@ -185,8 +189,8 @@ def write_outputs(scenario, config: ExperimentConfig, records: list, errors: dic
            "targets": targets, "config": config.to_dict(), "interrupted": interrupted,
            "errors": {str(k): v for k, v in errors.items()}, "cases": [_case_summary(r) for r in done]}
     files = {"results": out / "results.json", "table": out / "results.md"}
-    files["results"].write_text(json.dumps(doc, indent=1, default=float))
-    files["table"].write_text(markdown_report(scenario.name, config, rows, targets, interrupted))
+    write_json_atomic(files["results"], doc)
+    write_text_atomic(files["table"], markdown_report(scenario.name, config, rows, targets, interrupted))
     (out / "plans").mkdir(exist_ok=True)
     for r in done:
         _write_plan(out / "plans" / f"{r['label']}_seed{r['seed']}.json", scenario.name, r)
@@ -231,18 +235,59 @@ def case_line(r: dict) -> str:
     return f"{r['label']} seed {r['seed']}: " + "; ".join(parts or [r["status"]]) + f" ({r['time_s']:.0f} s)"
 
 
+def checkpoint_path(out: Path, case) -> Path:
+    """Where a finished case's record is kept (``OUT/checkpoints/LABEL_seedN.json``)."""
+    label = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in case.label)
+    return out / "checkpoints" / f"{label}_seed{case.seed}.json"
+
+
+def _write_checkpoint(out: Path, case, record: dict) -> None:
+    path = checkpoint_path(out, case)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(path, {"case": asdict(case), "record": record}, indent=None)
+
+
+def _read_checkpoint(out: Path, case):
+    """The record of ``case`` from an earlier run, or None (absent, unreadable, or of a different case)."""
+    path = checkpoint_path(out, case)
+    if not path.exists():
+        return None
+    try:
+        doc = read_json(path, "checkpoint")
+    except RiskplanError:
+        return None
+    same = isinstance(doc, dict) and doc.get("case") == json.loads(dumps_json(asdict(case), indent=None))
+    return doc.get("record") if same else None
+
+
 def run_experiment(config: ExperimentConfig, out, executor: str = "process", workers: int | None = None,
-                   address: str | None = None, progress: bool = True, log=None) -> ExperimentResult:
+                   address: str | None = None, progress: bool = True, log=None, resume: bool = False
+                   ) -> ExperimentResult:
     """Run every (seed, planner) case and write the outputs (see the module docstring).
-    ``log(line)`` receives one line per finished case (default: stderr)."""
+    ``log(line)`` receives one line per finished case (default: stderr). Each finished case is checkpointed
+    at once (``checkpoint_path``); with ``resume``, cases whose checkpoint matches exactly (same scenario,
+    options, seed, model files) are taken from it instead of being planned again."""
     from riskplan.scenario import load_scenario
 
     out = output_folder(out)
     scenario = load_scenario(config.scenario)
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     cases = config.cases(scenario)
-    run = run_tasks(run_case, cases, executor=executor, workers=workers, address=address, progress=progress,
-                    desc="experiment", on_result=lambda i, r: log(case_line(r)))
-    for i, e in run.errors.items():
-        log(f"{cases[i].label} seed {cases[i].seed} failed: {e}")
-    return write_outputs(scenario, config, run.results, run.errors, run.interrupted, out)
+    records = [_read_checkpoint(out, c) if resume else None for c in cases]
+    todo = [i for i, r in enumerate(records) if r is None]
+    if resume:
+        log(f"resuming: {len(cases) - len(todo)} of {len(cases)} cases from {out / 'checkpoints'}")
+
+    def finished(j, record):
+        _write_checkpoint(out, cases[todo[j]], record)
+        log(case_line(record))
+
+    run = run_tasks(run_case, [cases[i] for i in todo], executor=executor, workers=workers, address=address,
+                    progress=progress, desc="experiment", on_result=finished)
+    errors = {}
+    for j, record in enumerate(run.results):
+        records[todo[j]] = record
+    for j, e in run.errors.items():
+        errors[todo[j]] = e
+        log(f"{cases[todo[j]].label} seed {cases[todo[j]].seed} failed: {e}")
+    return write_outputs(scenario, config, records, errors, run.interrupted, out)

@@ -11,8 +11,6 @@ finished plan, so an interrupted sweep keeps what finished), ``sweep.md``
 
 from __future__ import annotations
 
-import json
-import os
 import sys
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -20,6 +18,7 @@ from pathlib import Path
 from riskplan.errors import RiskplanError
 from riskplan.experiments import summary
 from riskplan.experiments.case import BatchSettings, run_case
+from riskplan.files import write_json_atomic, write_text_atomic
 from riskplan.experiments.executors import output_folder, run_tasks
 from riskplan.experiments.experiment import AORRT_BUDGET, RISK_AWARE
 
@@ -112,9 +111,7 @@ def _markdown(scenario_name: str, config: SweepConfig, rows: list, interrupted: 
 
 
 def _write_json(path: Path, doc: dict):
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(doc, indent=1, default=float))
-    os.replace(tmp, path)
+    write_json_atomic(path, doc)
 
 
 def run_sweep(config: SweepConfig, out, executor: str = "process", workers: int | None = None,
@@ -150,7 +147,7 @@ def run_sweep(config: SweepConfig, out, executor: str = "process", workers: int 
         log(f"w_risk {cases[i].tag['risk_weight']:g} seed {cases[i].seed} failed: {e}")
     doc = document(run.interrupted, run.errors)
     _write_json(files["results"], doc)
-    files["table"].write_text(_markdown(scenario.name, config, doc["rows"], run.interrupted))
+    write_text_atomic(files["table"], _markdown(scenario.name, config, doc["rows"], run.interrupted))
     if doc["points"]:
         save_pareto_figure(doc["points"], files["figure"],
                            title=f"{scenario.name}: control cost against risk over w_risk (alpha {config.alpha:g})")

@@ -25,7 +25,30 @@ def aorrt_options(**overrides) -> "_core.AoRrtOptions":
     try:
         return _core.AoRrtOptions(**overrides)
     except (ValueError, TypeError, RuntimeError) as e:
-        raise RiskplanError(str(e)) from None
+        raise RiskplanError(_option_problem(overrides) or str(e)) from None
+
+
+def _option_problem(overrides: dict) -> str:
+    """A readable reason for a value pybind11 could not convert (a negative seed, a float iteration count,
+    a number past the field's integer type), or "" to keep the C++ message."""
+    defaults = _core.AoRrtOptions()
+    for key, value in overrides.items():
+        if not hasattr(defaults, key):
+            continue
+        default = getattr(defaults, key)
+        if isinstance(default, bool) or not isinstance(default, int):
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+            return f"AO-RRT option {key}: must be an integer, got {value!r}"
+        if value < 0:
+            return f"AO-RRT option {key}: must be >= 0, got {value}"
+        try:
+            _core.AoRrtOptions(**{key: value})
+        except (TypeError, RuntimeError):  # pybind11's cast failure
+            return f"AO-RRT option {key}: {value} is too large"
+        except ValueError:
+            continue
+    return ""
 
 
 def _frozen(a, dtype=float):

@@ -18,12 +18,12 @@ Required keys::
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
 from riskplan.errors import RiskplanError
+from riskplan.files import read_json, write_json_atomic
 
 FORMAT = "riskplan.trajectory/1"
 REQUIRED = ("format", "scenario", "states", "controls", "durations", "dense", "metrics", "stages")
@@ -50,17 +50,15 @@ def trajectory_document(scenario_name: str, final, stages: dict, status: str) ->
 
 
 def write_trajectory(path, doc: dict) -> Path:
-    path = Path(path)
-    path.write_text(json.dumps(doc, indent=1, allow_nan=False, default=float))
-    return path
+    """Write atomically; non-finite metrics (min_clearance with no obstacles) are written as null."""
+    return write_json_atomic(path, doc)
 
 
 def read_trajectory(path) -> dict:
     path = Path(path)
-    try:
-        doc = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise RiskplanError(f"{path}: cannot read trajectory: {e}") from None
+    doc = read_json(path, "trajectory file")
+    if not isinstance(doc, dict):
+        raise RiskplanError(f"{path}: not a trajectory file (expected a JSON object)")
     missing = [k for k in REQUIRED if k not in doc]
     if missing:
         raise RiskplanError(f"{path}: not a trajectory file, missing {', '.join(missing)}")

@@ -7,7 +7,12 @@ plan with ``refiner="none"``) do not pay for JAX.
 
 from riskplan.refine.options import ScpOptions
 
-__all__ = ["ScpOptions", "ScpResult", "refine_scp"]
+# The statuses each refiner documents as a solution (riskplan.plan keeps only those): SCP's accepted iterates
+# never increase J, so its last one is a solution whether it converged or ran out of iterations; a collapsed
+# trust region or a failed subproblem is not. Ipopt: converged, or feasible when it stopped at its cap.
+SOLUTION_STATUSES = {"scp": ("converged", "max_iterations"), "ipopt": ("converged", "feasible_max_iterations")}
+
+__all__ = ["SOLUTION_STATUSES", "ScpOptions", "ScpResult", "refine_scp"]
 
 
 def __getattr__(name):

@@ -46,6 +46,9 @@ class ScpOptions:
     solver_method: str = "qdldl"     # Clarabel direct_solve_method
     solver_tolerance: float = 1e-6   # Clarabel tol_gap_abs/rel and tol_feas (its default 1e-8 costs 2-3 more
                                      # interior-point iterations; J moves by < 1e-6 relative, benchmarks/README.md)
+    accept_deviation: float = 0.02  # riskplan.plan keeps a refined plan only if its re-simulated knots stay this
+                                    # close to the optimised ones (inf-norm over x, y (m), theta (rad), v (m/s),
+                                    # omega (rad/s)); a larger drift means the optimised plan was not dynamic
     progress: bool = True
     seed: int = 0                    # unused by the deterministic SCP; kept for a uniform interface
 
@@ -63,6 +66,8 @@ class ScpOptions:
             raise ValueError("ScpOptions: need 0 < eta_min <= eta0 <= eta_max")
         if not 0 < self.solver_tolerance < 1:
             raise ValueError(f"ScpOptions.solver_tolerance must be in (0, 1), got {self.solver_tolerance}")
+        if not self.accept_deviation >= 0:
+            raise ValueError(f"ScpOptions.accept_deviation must be >= 0, got {self.accept_deviation}")
         if not self.max_iterations >= 1:
             raise ValueError("ScpOptions.max_iterations must be >= 1")
 

@@ -28,7 +28,8 @@ import numpy as np
 import yaml
 
 from riskplan import _core
-from riskplan.errors import ScenarioError
+from riskplan.errors import RiskplanError, ScenarioError
+from riskplan.files import read_text
 from riskplan.scenario.model import CircleObstacle, PolygonObstacle, Scenario, _frozen
 
 _TOP_REQUIRED = ("name", "workspace", "robot", "start", "goal", "goal_tolerance", "obstacles")
@@ -58,9 +59,9 @@ def load_scenario(path_or_name) -> Scenario:
     path = resolve_scenario_path(path_or_name)
     source = str(path)
     try:
-        text = path.read_text()
-    except OSError as e:
-        raise ScenarioError(source, "", f"cannot read: {e.strerror or e}") from None
+        text = read_text(path, "scenario file")
+    except RiskplanError as e:
+        raise ScenarioError(source, "", str(e).removeprefix(f"{source}: ")) from None
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:
@@ -95,7 +96,10 @@ class _Reader:
     def number(self, value: Any, key: str, positive: bool = False) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             self.fail(key, f"expected a number, got {_kind(value)}")
-        x = float(value)
+        try:
+            x = float(value)
+        except OverflowError:
+            self.fail(key, f"out of range, got an integer of {len(str(abs(value)))} digits")
         if not math.isfinite(x):
             self.fail(key, f"must be finite, got {value}")
         if positive and x <= 0.0:

@@ -122,6 +122,16 @@ class Scenario:
         """FCL footprint check per point: True where the rover disc touches an obstacle, (N,) bool."""
         return np.asarray(self.checker.in_collision(_points(points)), dtype=bool)
 
+    def in_goal(self, state) -> bool:
+        """Whether a state [x, y, theta, ...] is in the goal region: within goal_tolerance_position of the goal's
+        position and, when the scenario sets one, within goal_tolerance_heading of its heading (wrapped)."""
+        s = np.asarray(state, dtype=float)
+        if np.hypot(*(s[:2] - self.goal[:2])) > self.goal_tolerance_position:
+            return False
+        if self.goal_tolerance_heading is None:
+            return True
+        return abs(np.angle(np.exp(1j * (s[2] - self.goal[2])))) <= self.goal_tolerance_heading
+
     def is_valid(self, points) -> np.ndarray:
         """Inside the workspace bounds and collision-free, (N,) bool."""
         return np.asarray(self.checker.is_valid(_points(points)), dtype=bool)

@@ -26,11 +26,29 @@ struct ScenarioData {
   std::vector<risk::Obstacle> obstacles;
 };
 
+/// A validated conformal-set document (format "riskplan.conformal/1"), the one validator both languages use
+/// (Python's riskplan.dynamics.conformal calls it through the bindings).
+struct ConformalData {
+  double confidence = 0.0;                     ///< 1 - delta, in (0, 1)
+  Eigen::Vector2d linear, angular;             ///< [min, max] bounds, m/s^2 and rad/s^2
+  Eigen::Vector2d center = Eigen::Vector2d::Zero();
+  int n_linear = 0, n_angular = 0;             ///< grid resolution per axis
+  long n_calibration = 0;
+  planning::Disturbances grid;                 ///< (2, n_linear * n_angular), every point inside the box
+};
+inline constexpr int kMaxConformalResolution = 64;  ///< per axis: M <= 4096 tracked rollouts per edge
+
+ConformalData parseConformal(const nlohmann::json& doc, const std::string& source);
+
 ScenarioData readScenarioJson(const std::string& path);
 ScenarioData parseScenario(const nlohmann::json& doc, const std::string& source);
 /// The grid M, (2, M), from a conformal-set file.
 planning::Disturbances readConformalGrid(const std::string& path);
 nlohmann::json readJsonFile(const std::string& path);
+/// Write `content` to `path` atomically: a temporary file in the same folder, flushed and synced to disk, then
+/// renamed over `path`. A reader sees the old file or the new one, never a part; on failure `path` is untouched
+/// and std::invalid_argument names the path and the system's reason.
+void writeFileAtomic(const std::string& path, const std::string& content);
 
 /// Metrics of the paper, same definitions as python/riskplan/planning/metrics.py.
 nlohmann::json trajectoryMetrics(const risk::ObstacleField& field, const planning::PlanResult& plan,

@@ -9,6 +9,13 @@
 namespace riskplan::planning {
 
 // X(type, name, default, unit, description)
+// Upper bounds validate() enforces: beyond them a value is a mistake (or would exhaust memory), not a plan.
+inline constexpr double kMaxTimeLimit = 1e6;                  ///< s
+inline constexpr std::int64_t kMaxIterations = 1'000'000'000'000;
+inline constexpr int kMaxSubsteps = 1000;                     ///< per edge (the ensemble keeps M x n states)
+inline constexpr int kMaxExtensionCandidates = 1000;
+inline constexpr int kMaxNodes = 50'000'000;
+
 #define RISKPLAN_AORRT_OPTIONS_FIELDS(X)                                                                         \
   X(double, time_limit, 1.0, "s", "wall-clock budget; planning stops at the first iteration past it")            \
   X(std::int64_t, max_iterations, 0, "-", "iteration budget; 0 = no limit (then time_limit decides)")            \

@@ -1,0 +1,48 @@
+// Bindings of riskplan::io: the file validators shared with Python, so one
+// rule checks each format in both languages.
+#include <pybind11/eigen.h>
+#include <pybind11/stl.h>
+
+#include <nlohmann/json.hpp>
+
+#include "bindings.hpp"
+#include "riskplan/io/json_io.hpp"
+
+namespace py = pybind11;
+
+namespace riskplan::bindings {
+
+namespace {
+
+nlohmann::json parseText(const std::string& text, const std::string& source) {
+  try {
+    return nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    throw std::invalid_argument(source + ": not valid JSON: " + e.what());
+  }
+}
+
+}  // namespace
+
+void bind_io(py::module_& m) {
+  m.def(
+      "parse_conformal_json",
+      [](const std::string& text, const std::string& source) {
+        const io::ConformalData c = io::parseConformal(parseText(text, source), source);
+        py::dict out;
+        out["confidence"] = c.confidence;
+        out["linear"] = py::make_tuple(c.linear[0], c.linear[1]);
+        out["angular"] = py::make_tuple(c.angular[0], c.angular[1]);
+        out["center"] = py::make_tuple(c.center[0], c.center[1]);
+        out["resolution"] = py::make_tuple(c.n_linear, c.n_angular);
+        out["n_calibration"] = c.n_calibration;
+        out["grid"] = Eigen::MatrixX2d(c.grid.transpose());
+        return out;
+      },
+      py::arg("text"), py::arg("source"),
+      "Validate a conformal-set document (JSON text) with the C++ reader's rules: format, confidence in (0, 1), "
+      "finite ordered bounds, a grid of n_l * n_e points inside its box. Returns its fields (grid (M, 2)); "
+      "raises ValueError naming the source and the key.");
+}
+
+}  // namespace riskplan::bindings
