@@ -9,6 +9,7 @@ import numpy as np
 
 from riskplan.cli.output import writable_file
 from riskplan.errors import RiskplanError
+from riskplan.files import write_text_atomic
 
 
 def register(sub) -> None:
@@ -64,7 +65,7 @@ def _run(args) -> int:
     doc = to_scenario_dict(result, args.name, start, goal)
     out = writable_file(args.out)
     scenario_from_dict(doc, source=str(out))  # the written file must load as is
-    out.write_text(yaml.safe_dump(doc, sort_keys=False))
+    write_text_atomic(out, yaml.safe_dump(doc, sort_keys=False))
     print(f"{len(result.obstacles)} obstacles from {result.n_used} points ({result.n_obstacle_points} above ground)")
     for i, o in enumerate(result.obstacles):
         f = o.footprint

@@ -27,9 +27,8 @@ def _check(args) -> int:
     scenario = load_scenario(args.scenario)
     print(scenario.summary())
     if args.write_json:
-        import json
-        out = writable_file(args.write_json, "--write-json")
-        out.write_text(json.dumps(scenario.to_dict(), indent=1))
+        from riskplan.files import write_json_atomic
+        out = write_json_atomic(writable_file(args.write_json, "--write-json"), scenario.to_dict())
         print(f"wrote {out}")
     print("ok")
     return 0
