@@ -1,4 +1,4 @@
-"""`riskplan plan`: AO-RRT (and later a refiner) on a scenario, with a summary
+"""`riskplan plan`: AO-RRT, then a refiner (SCP by default), on a scenario, with a summary
 table per stage, DIR/trajectory.json and DIR/plan.png."""
 
 from __future__ import annotations

@@ -3,7 +3,6 @@ simulate logs -> train -> calibrate, and the reproducible default build."""
 
 from __future__ import annotations
 
-import json
 from dataclasses import replace
 from pathlib import Path
 
@@ -120,5 +119,3 @@ def conformal_lines(c: ConformalSet) -> list[str]:
     return lines
 
 
-def dumps(obj) -> str:
-    return json.dumps(obj, indent=1)

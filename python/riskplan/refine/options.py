@@ -3,7 +3,7 @@ the trust-region rule, with documented defaults and units."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 
 
 @dataclass(frozen=True)
@@ -73,7 +73,3 @@ class ScpOptions:
 
     def to_dict(self) -> dict:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
-
-    @classmethod
-    def field_names(cls):
-        return [f.name for f in fields(cls)]

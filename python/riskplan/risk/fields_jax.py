@@ -1,6 +1,6 @@
 """The uncertain-obstacle fields in JAX: the same math as the C++ core
 (`cpp/src/geometry/shapes.cpp`, `cpp/src/risk/risk_fields.cpp`), written
-once more so SCP can differentiate it. `tests/python/test_risk_parity.py`
+once more so SCP can differentiate it. `tests/python/test_risk_fields.py`
 holds the two equal to 1e-9.
 
 All point functions take a position ``p`` of shape (2,) in metres; use
