@@ -188,3 +188,20 @@ def test_edge_evaluator_rejects_a_reference_without_substeps():
     ev = _core.EdgeEvaluator(build_problem(riskplan.load_scenario("paper")))
     with pytest.raises(ValueError, match="at least 2 rows"):
         ev.track(np.zeros((1, 5)), np.array([0.3, 0.0]))
+
+
+def test_cli_plan_validate_writes_the_monte_carlo_collision_rate(tmp_path):
+    proc = _cli("plan", "corridor", "--refiner", "none", "--max-iterations", "3000", "--seed", "2",
+                "--validate", "100", "--validate-seed", "3", "--out", tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    v = read_trajectory(tmp_path / "trajectory.json")["validation"]
+    assert v["runs"] == 100 and v["seed"] == 3 and v["collisions"] == round(100 * v["collision_rate"])
+    assert v["ci95"][0] <= v["collision_rate"] <= v["ci95"][1]
+    assert "collision rate" in proc.stdout
+    # the same seed gives the same rate: the validation is reproducible
+    from riskplan.evaluation import monte_carlo
+    doc = read_trajectory(tmp_path / "trajectory.json")
+    mc = monte_carlo(riskplan.load_scenario("corridor"), np.array(doc["dense"]), runs=100, seed=3)
+    assert mc.collision_rate == v["collision_rate"]
+    bad = _cli("plan", "corridor", "--validate", "-1", "--out", tmp_path)
+    assert bad.returncode == 2 and "--validate" in bad.stderr and "Traceback" not in bad.stderr

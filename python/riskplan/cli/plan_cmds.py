@@ -8,6 +8,19 @@ import sys
 from riskplan.cli.output import writable_dir
 
 from riskplan.end_to_end import REFINERS
+from riskplan.errors import RiskplanError
+
+MAX_VALIDATION_RUNS = 1_000_000
+
+
+def validate(scenario, stage, model, runs: int, seed: int, progress: bool = False) -> dict:
+    """Monte Carlo validation of a plan stage on the ground-truth simulator (riskplan.evaluation.monte_carlo):
+    {runs, collisions, collision_rate, ci95 (Wilson), rms_tracking_error_m, seed}."""
+    from riskplan.evaluation import monte_carlo
+
+    mc = monte_carlo(scenario, stage.dense, runs=runs, seed=seed, model=model, progress=progress)
+    return {"runs": mc.runs, "collisions": mc.collisions, "collision_rate": mc.collision_rate,
+            "ci95": list(mc.ci95), "rms_tracking_error_m": mc.rms_tracking_error_m, "seed": seed}
 
 
 def register(sub) -> None:
@@ -26,6 +39,11 @@ def register(sub) -> None:
     p.add_argument("--refiner", default="scp", choices=REFINERS, help="refinement after AO-RRT (default scp)")
     p.add_argument("--scp-risk-weight", type=float, default=None, help="w_risk of the SCP objective")
     p.add_argument("--scp-alpha", type=float, default=None, help="CVaR tail probability of the SCP objective")
+    p.add_argument("--validate", type=int, default=0, metavar="N",
+                   help="track the final plan N times on the ground-truth simulator (slip plant, obstacle boundaries "
+                        "drawn from their sigma) and report the collision rate with its 95%% interval; written to "
+                        "trajectory.json under 'validation' (default 0: none)")
+    p.add_argument("--validate-seed", type=int, default=0, help="seed of the validation runs (default 0)")
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(run=_plan)
@@ -50,6 +68,10 @@ def _plan(args) -> int:
     from riskplan.scenario import load_scenario
     from riskplan.viz.plan_plot import save_plan_figure
 
+    if not 0 <= args.validate <= MAX_VALIDATION_RUNS:
+        raise RiskplanError(f"--validate: expected 0 to {MAX_VALIDATION_RUNS} runs, got {args.validate}")
+    if args.validate_seed < 0:
+        raise RiskplanError(f"--validate-seed: must be >= 0, got {args.validate_seed}")
     out = writable_dir(args.out)
     scenario = load_scenario(args.scenario)
     model, conformal = load_model(args.model), load_conformal(args.conformal)
@@ -75,7 +97,15 @@ def _plan(args) -> int:
               file=sys.stderr)
     print(summary_table({k: (v.status, v.metrics) for k, v in result.stages.items()}))
     status = result.status + (f" ({args.refiner} failed)" if result.refiner_error else "")
-    traj = write_trajectory(out / "trajectory.json", result.trajectory_document())
+    doc = result.trajectory_document()
+    if args.validate:
+        doc["validation"] = validate(scenario, result.final, model, args.validate, args.validate_seed,
+                                     progress=not args.no_progress)
+        v = doc["validation"]
+        print(f"validation ({result.final_stage}, {v['runs']} runs on the ground-truth simulator, seed {v['seed']}): "
+              f"collision rate {v['collision_rate']:.3f} [{v['ci95'][0]:.3f}, {v['ci95'][1]:.3f}] (95%), "
+              f"RMS tracking error {v['rms_tracking_error_m']:.3f} m")
+    traj = write_trajectory(out / "trajectory.json", doc)
     fig = save_plan_figure(scenario, dict(result.stages), out / "plan.png")
     print(f"status: {status}\nwrote {traj} and {fig}")
     return 0
