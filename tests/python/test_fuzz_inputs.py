@@ -94,31 +94,33 @@ def test_scenario_reader(doc):
     assert s.workspace.shape == (2,) and np.all(np.isfinite(s.start))
 
 
+def _parsed_json_document(parse, doc):
+    """``parse(doc, "fuzz.json")``, or None when it refuses with an error naming the source. A document
+    with NaN / inf is skipped: it cannot be in a JSON file, the strict reader refuses it first."""
+    if not _json_safe(doc):
+        return None
+    try:
+        return parse(doc, "fuzz.json")
+    except RiskplanError as e:
+        assert "fuzz.json" in str(e)
+        return None
+
+
 @FUZZ
 @given(_mutated(MODEL))
 def test_model_reader(doc):
-    if not _json_safe(doc):  # NaN / inf cannot be in a JSON file: the strict reader refuses them first
-        return
-    try:
-        m = parse_model(doc, "fuzz.json")
-    except RiskplanError as e:
-        assert "fuzz.json" in str(e)
-        return
-    assert math.isfinite(m.output_scale) and all(np.all(np.isfinite(W)) for W, _ in m.weights)
+    m = _parsed_json_document(parse_model, doc)
+    if m is not None:
+        assert math.isfinite(m.output_scale) and all(np.all(np.isfinite(W)) for W, _ in m.weights)
 
 
 @FUZZ
 @given(_mutated(CONFORMAL))
 def test_conformal_reader(doc):
-    if not _json_safe(doc):
-        return
-    try:
-        c = parse_conformal(doc, "fuzz.json")
-    except RiskplanError as e:
-        assert "fuzz.json" in str(e)
-        return
-    assert 0 < c.confidence < 1 and c.grid.shape == (c.resolution[0] * c.resolution[1], 2)
-    assert np.all(c.grid[:, 0] >= c.linear[0] - 1e-9) and np.all(c.grid[:, 0] <= c.linear[1] + 1e-9)
+    c = _parsed_json_document(parse_conformal, doc)
+    if c is not None:
+        assert 0 < c.confidence < 1 and c.grid.shape == (c.resolution[0] * c.resolution[1], 2)
+        assert np.all(c.grid[:, 0] >= c.linear[0] - 1e-9) and np.all(c.grid[:, 0] <= c.linear[1] + 1e-9)
 
 
 @FUZZ
