@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from riskplan.scenario.model import CircleObstacle, PolygonObstacle  # noqa: E402
-from riskplan.viz.risk_plot import _outline  # noqa: E402
+from riskplan.scenario.outline import obstacle_outline  # noqa: E402
 
 
 def save_perception_figure(points, result, out, truth=None, origins=None, max_points: int = 200_000) -> Path:
@@ -28,12 +28,12 @@ def save_perception_figure(points, result, out, truth=None, origins=None, max_po
         ob = CircleObstacle(f.center, f.radius, o.sigma) if f.kind == "circle" else PolygonObstacle(f.vertices, o.sigma)
         for off, style in ((o.sigma, dict(color="tab:red", ls="--", lw=0.8)), (0.0, dict(color="tab:red", lw=1.6)),
                            (-o.sigma, dict(color="tab:red", ls=":", lw=0.8))):
-            line = _outline(ob, off)
+            line = obstacle_outline(ob, off)
             ax.plot(line[:, 0], line[:, 1], **style)
         ax.text(f.center[0], f.center[1], f"σ={o.sigma:.2f}", fontsize=7, color="k", ha="center")
     if truth is not None:
         for t in truth.obstacles:
-            line = _outline(t, 0.0)
+            line = obstacle_outline(t, 0.0)
             ax.plot(line[:, 0], line[:, 1], color="w", lw=1.0, alpha=0.9)
     if origins is not None:
         o = np.atleast_2d(origins)

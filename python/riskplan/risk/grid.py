@@ -1,0 +1,45 @@
+"""The RiskMap (paper eq. 3) sampled on regular grids of the workspace.
+
+Two samplings, for two uses:
+
+- :func:`risk_grid`: at the grid *lines* 0, h, 2h, ... up to the workspace's
+  extent, for drawing a heat map whose edges are the workspace's;
+- :func:`risk_cells`: at the *centres* of square cells of side h covering
+  the workspace from (0, 0), row 0 at the bottom (y up), for occupancy grids
+  (``nav_msgs/OccupancyGrid``, nav2's map_server).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from riskplan.errors import RiskplanError
+from riskplan.scenario.model import Scenario
+
+
+def _check(resolution: float) -> None:
+    if not (isinstance(resolution, (int, float)) and math.isfinite(resolution) and resolution > 0):
+        raise RiskplanError(f"resolution: expected a cell size > 0 (m), got {resolution!r}")
+
+
+def risk_grid(scenario: Scenario, resolution: float = 0.02):
+    """RiskMap at the grid lines: (xs (nx,), ys (ny,), risk (ny, nx)), metres, risk in [0, 1]."""
+    _check(resolution)
+    W, H = scenario.workspace
+    xs = np.arange(0.0, W + 1e-9, resolution)
+    ys = np.arange(0.0, H + 1e-9, resolution)
+    X, Y = np.meshgrid(xs, ys)
+    risk = scenario.risk_map(np.stack([X.ravel(), Y.ravel()], axis=1)).reshape(X.shape)
+    return xs, ys, risk
+
+
+def risk_cells(scenario: Scenario, resolution: float) -> np.ndarray:
+    """RiskMap at cell centres: (ny, nx) with nx = ceil(W / h), ny = ceil(H / h); cell (j, i) is centred at
+    ((i + 1/2) h, (j + 1/2) h) m, so row 0 is the bottom row (y = h/2)."""
+    _check(resolution)
+    W, H = scenario.workspace
+    nx, ny = max(1, math.ceil(W / resolution - 1e-9)), max(1, math.ceil(H / resolution - 1e-9))
+    X, Y = np.meshgrid((np.arange(nx) + 0.5) * resolution, (np.arange(ny) + 0.5) * resolution)
+    return scenario.risk_map(np.stack([X.ravel(), Y.ravel()], axis=1)).reshape(ny, nx)
