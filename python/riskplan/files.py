@@ -115,7 +115,7 @@ def _write_synced(path: Path, data: bytes) -> None:
 
 
 def write_files_atomic(contents: dict) -> list:
-    """Write {path: text} together: every file goes to a temporary beside it first, and only when all are
+    """Write {path: text or bytes} together: every file goes to a temporary beside it first, and only when all are
     written are they renamed into place. On an error no target is touched (RiskplanError names the file)."""
     staged = []
     try:
@@ -124,7 +124,7 @@ def write_files_atomic(contents: dict) -> list:
             try:
                 tmp = _temporary_beside(path)
                 staged.append((tmp, path))
-                _write_synced(tmp, text.encode("utf-8"))
+                _write_synced(tmp, text if isinstance(text, bytes) else text.encode("utf-8"))
             except OSError as e:
                 raise RiskplanError(f"{path}: cannot write: {e.strerror or e}") from None
         for tmp, path in staged:

@@ -1,5 +1,5 @@
-"""`riskplan perceive CLOUD --out scenario.yaml` and
-`riskplan perceive simulate SCENARIO --out cloud.ply`."""
+"""`riskplan perceive CLOUD --out scenario.yaml` (CLOUD: a PLY, PCD, NPY or XYZ file, or a ROS bag) and
+`riskplan perceive simulate SCENARIO --out cloud.ply|.pcd|.npy|.xyz|.mcap`."""
 
 from __future__ import annotations
 
@@ -14,19 +14,23 @@ from riskplan.files import write_text_atomic
 
 def register(sub) -> None:
     p = sub.add_parser("perceive", help="point cloud -> obstacles with sigma -> scenario; or 'perceive simulate'")
-    p.add_argument("cloud", help="point cloud (.ply, .npy, .xyz; N x 3 metres, z up), or 'simulate'")
+    p.add_argument("cloud", help="point cloud (.ply, .pcd, .npy, .xyz; N x 3 metres, z up), a ROS bag (.bag, .mcap, "
+                                 ".db3 or a rosbag2 folder) with sensor_msgs/PointCloud2 messages, or 'simulate'")
     p.add_argument("scenario", nargs="?", help="with 'simulate': the scenario to simulate a cloud of")
     p.add_argument("--out", required=True, help="scenario YAML to write (or the cloud, with 'simulate')")
     p.add_argument("--origin", type=float, nargs=3, action="append", metavar=("X", "Y", "Z"),
                    help="sensor origin (m); repeat for merged captures (default: the scenario's start, 0.6 m up; "
-                        "for perceive: 0 0 0.6)")
+                        "for perceive: 0 0 0.6; for a bag: from its /tf, and required when the bag has none)")
+    p.add_argument("--topic", help="bag: the PointCloud2 topic (default: the bag's only one)")
+    p.add_argument("--time", type=float, metavar="S",
+                   help="bag: use only the message nearest to S seconds after the bag's start (default: merge all)")
     p.add_argument("--start", type=float, nargs="+", help="start x y [theta] (default: the first origin)")
     p.add_argument("--goal", type=float, nargs="+", help="goal x y [theta] (required unless simulating)")
     p.add_argument("--name", default="perceived")
     p.add_argument("--figure", help="top view of the cloud and the recovered obstacles (png)")
     p.add_argument("--truth", help="scenario with the true obstacles, drawn in the figure")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--ascii", action="store_true", help="with 'simulate': write an ASCII PLY")
+    p.add_argument("--ascii", action="store_true", help="with 'simulate': write an ASCII PLY or PCD")
     p.add_argument("--resolution", type=float, default=0.25, help="with 'simulate': ray spacing (degrees); default 0.25")
     p.set_defaults(run=_run)
 
@@ -46,12 +50,11 @@ def _run(args) -> int:
         raise RiskplanError(f"unexpected argument {args.scenario!r} (only 'perceive simulate' takes a scenario)")
     import yaml
 
-    from riskplan.perception import perceive, read_cloud
+    from riskplan.perception import perceive
     from riskplan.perception.pipeline import to_scenario_dict
     from riskplan.scenario import load_scenario, scenario_from_dict
 
-    origins = np.array(args.origin if args.origin else [[0.0, 0.0, 0.6]])
-    pts, dropped = read_cloud(args.cloud)
+    origins, pts, dropped = _read_input(args)
     if dropped:
         print(f"note: dropped {dropped} non-finite points", file=sys.stderr)
     result = perceive(pts, origins, dropped_nonfinite=dropped)
@@ -79,6 +82,23 @@ def _run(args) -> int:
     return 0
 
 
+def _read_input(args):
+    """(sensor origins (k, 3), points (N, 3), non-finite points dropped) of a cloud file or a bag."""
+    from riskplan.perception import read_cloud
+    from riskplan.ros.bag_clouds import is_bag, read_bag_cloud
+
+    if is_bag(args.cloud):
+        bag = read_bag_cloud(args.cloud, args.topic, args.time, args.origin)
+        when = f"the message at {args.time:g} s" if args.time is not None else f"{bag.n_messages} message(s)"
+        print(f"note: {bag.topic}: {when}, {len(bag.points)} points in frame {bag.frame!r}, sensor origin(s) from "
+              f"{bag.origin_source}", file=sys.stderr)
+        return bag.origins, bag.points, bag.dropped_nonfinite
+    if args.topic is not None or args.time is not None:
+        raise RiskplanError(f"--topic and --time apply to ROS bags; {args.cloud} is a cloud file")
+    pts, dropped = read_cloud(args.cloud)
+    return np.array(args.origin if args.origin else [[0.0, 0.0, 0.6]]), pts, dropped
+
+
 def _simulate(args) -> int:
     from riskplan.perception import simulate_cloud, write_ply
     from riskplan.scenario import load_scenario
@@ -91,9 +111,21 @@ def _simulate(args) -> int:
         raise RiskplanError(f"--resolution must be > 0, got {args.resolution}")
     from riskplan.perception import StereoSensor
     sensor = StereoSensor(azimuth_step_deg=args.resolution, elevation_step_deg=args.resolution)
-    pts = simulate_cloud(s, sensor, seed=args.seed, origins=origins)
     out = writable_file(args.out)
-    if out.suffix.lower() == ".npy":
+    if out.suffix.lower() == ".mcap":  # a rosbag2 folder (MCAP): one PointCloud2 per origin, each with its /tf
+        from riskplan.ros import bag_folder
+        from riskplan.ros.bag_clouds import write_cloud_bag
+        folder = bag_folder(out)
+        clouds = [simulate_cloud(s, sensor, seed=args.seed + i, origins=o[None]) for i, o in enumerate(origins)]
+        write_cloud_bag(folder, clouds, origins)
+        print(f"wrote {folder} (rosbag2, MCAP): {sum(len(c) for c in clouds)} points in {len(clouds)} "
+              f"PointCloud2 message(s) on /points, frame 'sensor', with /tf from 'map'")
+        return 0
+    pts = simulate_cloud(s, sensor, seed=args.seed, origins=origins)
+    if out.suffix.lower() == ".pcd":
+        from riskplan.perception.cloud_io import write_pcd
+        write_pcd(out, pts, "ascii" if args.ascii else "binary")
+    elif out.suffix.lower() == ".npy":
         np.save(out, pts)
     elif out.suffix.lower() == ".ply":
         write_ply(out, pts, binary=not args.ascii)

@@ -1,5 +1,7 @@
-"""Point clouds in and out: PLY (ASCII and binary, through plyfile), ``.npy``
-and ``.xyz`` text, all N x 3 points in metres with z up.
+"""Point clouds in and out: PLY (ASCII and binary, through plyfile), PCD
+(ASCII, binary and binary_compressed, through pypcd4: the ``riskplan[ros]``
+extra), ``.npy`` and ``.xyz`` text, all N x 3 points in metres with z up.
+ROS bags are read by :mod:`riskplan.ros.bag_clouds`.
 
 Problems get one clear message (:class:`CloudError`): missing file, a PLY
 without x, y, z vertex properties, a truncated or corrupt PLY, the wrong
@@ -29,12 +31,15 @@ def read_cloud(path) -> tuple[np.ndarray, int]:
     try:
         if suffix == ".ply":
             pts = _read_ply(path)
+        elif suffix == ".pcd":
+            pts = _read_pcd(path)
         elif suffix == ".npy":
             pts = np.load(path, allow_pickle=False)
         elif suffix in (".xyz", ".txt", ".csv"):
             pts = np.loadtxt(path, delimiter="," if suffix == ".csv" else None, ndmin=2, comments="#")
         else:
-            raise CloudError(f"{path}: unknown cloud format '{suffix}' (expected .ply, .npy or .xyz)")
+            raise CloudError(f"{path}: unknown cloud format '{suffix}' (expected .ply, .pcd, .npy or .xyz; "
+                             "ROS bags: .bag, .mcap, .db3 or a rosbag2 folder)")
     except CloudError:
         raise
     except (ValueError, OSError, EOFError) as e:
@@ -68,6 +73,44 @@ def _read_ply(path: Path) -> np.ndarray:
     if missing:
         raise CloudError(f"{path}: PLY vertices lack {', '.join(missing)} (have: {', '.join(names)})")
     return np.stack([np.asarray(v[c], dtype=float) for c in ("x", "y", "z")], axis=1)
+
+
+def _pcd():
+    try:
+        import pypcd4
+    except ImportError:
+        raise CloudError("reading and writing .pcd needs pypcd4: pip install 'riskplan[ros]'") from None
+    return pypcd4
+
+
+def _read_pcd(path: Path) -> np.ndarray:
+    pypcd4 = _pcd()
+    try:
+        pc = pypcd4.PointCloud.from_path(path)
+    except CloudError:
+        raise
+    except Exception as e:  # noqa: BLE001 - pypcd4 raises many kinds on a bad header or body
+        if hasattr(e, "errors"):  # pydantic's ValidationError of the header: name the entries
+            bad = sorted({str(err["loc"][0]).upper() for err in e.errors() if err.get("loc")})
+            raise CloudError(f"{path}: not a valid PCD file: header entries missing or bad: {', '.join(bad)}") from None
+        first = str(e).splitlines()[0] if str(e) else ""
+        raise CloudError(f"{path}: not a valid PCD file: {type(e).__name__}: {first}") from None
+    missing = [c for c in ("x", "y", "z") if c not in pc.fields]
+    if missing:
+        raise CloudError(f"{path}: PCD points lack {', '.join(missing)} (have: {', '.join(pc.fields)})")
+    return np.asarray(pc.numpy(("x", "y", "z")), dtype=float)
+
+
+def write_pcd(path, points: np.ndarray, encoding: str = "binary") -> Path:
+    """Write (N, 3) points (m) as PCD v0.7, float32 x y z; encoding "ascii", "binary" or "binary_compressed"."""
+    pypcd4 = _pcd()
+    encodings = {"ascii": pypcd4.Encoding.ASCII, "binary": pypcd4.Encoding.BINARY,
+                 "binary_compressed": pypcd4.Encoding.BINARY_COMPRESSED}
+    if encoding not in encodings:
+        raise CloudError(f"PCD encoding: expected one of {', '.join(encodings)}, got {encoding!r}")
+    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float32))
+    pypcd4.PointCloud.from_xyz_points(pts).save(str(path), encoding=encodings[encoding])
+    return Path(path)
 
 
 def write_ply(path, points: np.ndarray, binary: bool = True) -> Path:
