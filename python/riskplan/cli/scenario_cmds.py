@@ -15,6 +15,18 @@ def register(sub) -> None:
     p.add_argument("scenario", help="scenario YAML file or bundled scenario name")
     p.add_argument("--out", default="risk.png", help="figure file (png, pdf, svg); default risk.png")
     p.add_argument("--resolution", type=float, default=0.02, help="grid step of the heat map (m); default 0.02")
+    p.add_argument("--map-server", metavar="MAP.yaml",
+                   help="also write the RiskMap as a nav2 map_server map: MAP.yaml and MAP.pgm (mode scale, "
+                        "occupancy = RiskMap; see docs/ros.md)")
+    p.add_argument("--map-resolution", type=float, default=0.05, help="cell size of the map_server map (m); default 0.05")
+    p.add_argument("--occupied-thresh", type=float, default=0.65,
+                   help="map_server occupied_thresh: cells with RiskMap above it load as occupied (default 0.65, "
+                        "nav2's; about 0.93 sigma from an obstacle's boundary)")
+    p.add_argument("--free-thresh", type=float, default=0.01,
+                   help="map_server free_thresh: cells with RiskMap below it load as free (default 0.01)")
+    p.add_argument("--map-interior", choices=("occupied", "risk"), default="occupied",
+                   help="cells where the rover disc overlaps an obstacle: 'occupied' (default) or the bare RiskMap, "
+                        "which falls to 0 deep inside")
     p.set_defaults(run=_show)
 
     p = sub.add_parser("scenarios", help="list the bundled scenarios")
@@ -44,6 +56,11 @@ def _show(args) -> int:
     scenario = load_scenario(args.scenario)
     out = save_risk_map(scenario, writable_file(args.out), args.resolution)
     print(f"wrote {out}")
+    if args.map_server:
+        from riskplan.ros.map_server import write_map_server
+        y, pgm = write_map_server(scenario, writable_file(args.map_server, "--map-server"), args.map_resolution,
+                                  args.occupied_thresh, args.free_thresh, args.map_interior)
+        print(f"wrote {y} and {pgm} (nav2 map_server, {args.map_resolution:g} m cells)")
     return 0
 
 
