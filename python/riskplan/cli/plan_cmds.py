@@ -45,6 +45,10 @@ def register(sub) -> None:
                         "trajectory.json under 'validation' (default 0: none)")
     p.add_argument("--validate-seed", type=int, default=0, help="seed of the validation runs (default 0)")
     p.add_argument("--out", default="out", help="output folder (default: out)")
+    p.add_argument("--bag", metavar="BAG",
+                   help="also write the plan as a rosbag2 (MCAP) for Foxglove / RViz / ros2 bag play: path, knot "
+                        "states and commands, obstacle markers with sigma bands, the RiskMap grid (BAG.mcap or BAG: "
+                        "a new folder; needs riskplan[ros]; see docs/ros.md)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.set_defaults(run=_plan)
 
@@ -73,6 +77,11 @@ def _plan(args) -> int:
     if args.validate_seed < 0:
         raise RiskplanError(f"--validate-seed: must be >= 0, got {args.validate_seed}")
     out = writable_dir(args.out)
+    bag = None
+    if args.bag:
+        from riskplan.ros import bag_folder, typestore
+        typestore()  # the extra is installed: fail before planning, not after
+        bag = bag_folder(args.bag)
     scenario = load_scenario(args.scenario)
     model, conformal = load_model(args.model), load_conformal(args.conformal)
     time_limit = args.time_limit
@@ -108,4 +117,9 @@ def _plan(args) -> int:
     traj = write_trajectory(out / "trajectory.json", doc)
     fig = save_plan_figure(scenario, dict(result.stages), out / "plan.png")
     print(f"status: {status}\nwrote {traj} and {fig}")
+    if bag is not None:
+        import time
+
+        from riskplan.ros.plan_bag import write_plan_bag
+        print(f"wrote {write_plan_bag(bag, scenario, doc, time.time_ns())} (rosbag2, MCAP)")
     return 0
