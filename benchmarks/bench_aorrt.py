@@ -18,19 +18,34 @@
     process), so every (scenario, seed) runs in a process of its own, and a
     seed in the table is a seed.
 
+    With --ompl-log OUT.log, table (d)'s runs are also written in OMPL's
+    benchmark log format (riskplan.evaluation.ompl_log), one experiment per
+    scenario in OUT_<scenario>.log, and as the SQLite database OMPL's
+    ompl_benchmark_statistics.py makes of them (OUT.db, Planner Arena loads
+    it). Each run's final path carries OMPL's properties (time, solved,
+    status, solution length, ...) and riskplan's: closed-loop cost and CVaR
+    under M, R_traj, and the Monte Carlo collision rate on the ground-truth
+    simulator (--mc-runs runs, seed = the planner seed); AO-RRT's anytime
+    progress ("best cost REAL") comes from its trace, SST's from its
+    per-budget runs.
+
     .venv/bin/python benchmarks/bench_aorrt.py            # full: 10 seeds, budgets 0.25 1 4 s
     .venv/bin/python benchmarks/bench_aorrt.py --quick    # 3 seeds, budgets 0.25 1 s, smaller trees
+    .venv/bin/python benchmarks/bench_aorrt.py --tables d --quick --ompl-log out/aorrt.log
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import platform
 import re
 import statistics
 import subprocess
 import sys
 import time
+from datetime import datetime
 from pathlib import Path
 
 import numpy as np
@@ -156,42 +171,128 @@ def cost_at(trace, t):
     return float(trace[ok, 2][-1]) if ok.any() else float("nan")
 
 
-def peer_case(name: str, seed: int, budgets: list[float]) -> dict:
-    """One (scenario, seed) of table (d); runs in its own process (OMPL's global seed)."""
+def path_properties(s, problem, opts, controls, substeps, mc_runs: int, seed: int) -> dict:
+    """OMPL's and riskplan's per-run properties of a final path (controls (K, 2), substeps (K,)), by the same
+    scoring for every planner: the closed-loop CVaR edge cost, R_traj, and the Monte Carlo collision rate."""
+    from riskplan.dynamics import load_model
+    from riskplan.evaluation import monte_carlo
+    from riskplan.risk import trajectory_risk
+
+    sc = _core.score_path(problem, opts, controls, substeps)
+    model = load_model()
+    steps = np.repeat(np.asarray(controls, dtype=float), np.asarray(substeps), axis=0)
+    x = np.asarray(model.rover_model().rollout_controls(np.asarray(s.start, float), steps, np.zeros((1, 2))))
+    dense = np.column_stack([model.rover.dt * np.arange(len(x)), x])
+    props = {"solution length": float(np.sum(np.hypot(*np.diff(dense[:, 1:3], axis=0).T))),
+             "solution segments": int(len(controls)), "correct solution": bool(sc.valid and sc.reaches_goal),
+             "closed loop cost": sc.cost, "closed loop cvar": sc.cvar_sum, "control effort": sc.effort,
+             "joint collision risk": trajectory_risk(s, np.asarray(sc.states)),
+             "min clearance": float(np.min(s.sdf(dense[:, 1:3]))) if s.obstacles else float("nan")}
+    if mc_runs:
+        props["mc collision rate"] = monte_carlo(s, dense, runs=mc_runs, seed=seed, model=model).collision_rate
+    return props
+
+
+def peer_case(name: str, seed: int, budgets: list[float], mc_runs: int = 0) -> dict:
+    """One (scenario, seed) of table (d); runs in its own process (OMPL's global seed). With mc_runs, each
+    planner's final path also gets its OMPL-log properties ("log") and its progress samples."""
     s = riskplan.load_scenario(name)
     problem, opts = build_problem(s), aorrt_options()
     p = plan_aorrt(s, time_limit=max(budgets), seed=seed)
     out = {"aorrt": {"first": p.timings["first_solution_s"],
                      "costs": [cost_at(p.trace, b) if p.has_solution else float("nan") for b in budgets]}}
-    sst_costs, first = [], None
+    if mc_runs:
+        run = {"time": p.timings["total_s"], "solved": p.has_solution, "approximate solution": False,
+               "status": 6 if p.has_solution else 4, "time to first solution": p.timings["first_solution_s"],
+               "graph states": p.stats["nodes"], "iterations": p.stats["iterations"]}
+        if p.has_solution:
+            run.update(path_properties(s, problem, opts, p.controls, p.substeps, mc_runs, seed))
+        out["aorrt"]["log"] = run
+        out["aorrt"]["progress"] = [{"time": t, "iterations": int(it), "best cost": c} for t, it, c in p.trace]
+    sst_costs, first, last = [], None, None
     for b in budgets:  # SST hands over its path only when solve() returns: one run per budget
         r = _core.run_ompl_planner(problem, opts, "sst", b, seed)
         sc = _core.score_path(problem, opts, r.controls, r.substeps) if r.solved else None
         sst_costs.append(sc.cost if sc is not None and sc.valid and sc.reaches_goal else float("nan"))
         if r.solved and first is None:
             first = b
+        last = r
     out["sst"] = {"first": first, "costs": sst_costs}
     r = _core.run_ompl_planner(problem, opts, "rrt", max(budgets), seed)
     c = _core.score_path(problem, opts, r.controls, r.substeps).cost if r.solved else float("nan")
     out["rrt"] = {"first": r.time_s if r.solved else None,
                   "costs": [c if r.solved and r.time_s <= b else float("nan") for b in budgets]}
+    if mc_runs:
+        for key, run_ in (("sst", last), ("rrt", r)):
+            rec = {"time": run_.time_s, "solved": run_.solved, "approximate solution": False,
+                   "status": 6 if run_.solved else 4, "iterations": run_.iterations}
+            if run_.solved:
+                rec.update(path_properties(s, problem, opts, run_.controls, run_.substeps, mc_runs, seed))
+            out[key]["log"] = rec
+        out["sst"]["progress"] = [{"time": b, "best cost": c} for b, c in zip(budgets, sst_costs) if math.isfinite(c)]
     return out
 
 
-def planners(scenarios, seeds, budgets):
+RUN_PROPERTIES = [("time", "REAL"), ("solved", "BOOLEAN"), ("approximate solution", "BOOLEAN"), ("status", "ENUM"),
+                  ("time to first solution", "REAL"), ("iterations", "INTEGER"), ("graph states", "INTEGER"),
+                  ("solution length", "REAL"), ("solution segments", "INTEGER"), ("correct solution", "BOOLEAN"),
+                  ("closed loop cost", "REAL"), ("closed loop cvar", "REAL"), ("control effort", "REAL"),
+                  ("joint collision risk", "REAL"), ("min clearance", "REAL"), ("mc collision rate", "REAL")]
+PROGRESS_PROPERTIES = {"aorrt": [("time", "REAL"), ("iterations", "INTEGER"), ("best cost", "REAL")],
+                       "sst": [("time", "REAL"), ("best cost", "REAL")], "rrt": []}
+PLANNER_NAMES = {"aorrt": "riskplan_AO-RRT", "sst": "control_SST", "rrt": "control_RRT"}
+
+
+def ompl_logs(out: Path, cases: dict, budgets, seeds, mc_runs: int, started, elapsed: dict) -> None:
+    """Write table (d)'s runs as OMPL logs (one experiment per scenario) and their database."""
+    from riskplan.evaluation.ompl_log import BenchmarkLog, PlannerRuns, write_benchmark_db, write_ompl_log
+
+    logs = []
+    opts = aorrt_options().to_dict()
+    for name, per_seed in cases.items():
+        planners_ = []
+        for key in ("aorrt", "sst", "rrt"):
+            common = {"budget_s": max(budgets), "seeds": f"{seeds[0]}..{seeds[-1]}"}
+            if key == "aorrt":
+                common.update({k: opts[k] for k in ("risk_weight", "alpha", "goal_bias", "extension_candidates")
+                               if k in opts})
+            runs = [case[key]["log"] for case in per_seed]
+            progress = [case[key].get("progress", []) for case in per_seed] if PROGRESS_PROPERTIES[key] else []
+            planners_.append(PlannerRuns(PLANNER_NAMES[key], common, RUN_PROPERTIES, runs, PROGRESS_PROPERTIES[key],
+                                         progress))
+        logs.append(BenchmarkLog(
+            experiment=f"riskplan_{name}", planners=planners_, time_limit_s=max(budgets), memory_limit_mb=0.0,
+            runs_per_planner=len(seeds), total_time_s=elapsed[name], seed=seeds[0], host=platform.node(),
+            date=started, setup=f"scenario {name}; AO-RRT against OMPL's SST and RRT on riskplan's control space; "
+                                f"every path scored by riskplan._core.score_path; Monte Carlo {mc_runs} runs",
+            cpuinfo=f"{platform.machine()} {platform.processor()}", version=riskplan.__version__,
+            properties={"mc_runs": ("INTEGER", mc_runs), "seeds": ("INTEGER", len(seeds))}))
+    stem = out.with_suffix("")
+    for name, log in zip(cases, logs):
+        path = write_ompl_log(stem.parent / f"{stem.name}_{name}.log", log)
+        print(f"    wrote {path}")
+    db = write_benchmark_db(stem.with_suffix(".db"), logs)
+    print(f"    wrote {db} (OMPL benchmark database: {len(logs)} experiments)")
+
+
+def planners(scenarios, seeds, budgets, ompl_log: Path | None = None, mc_runs: int = 0):
     print(f"\n(d) planners, {len(seeds)} seeds (one process each), budgets {budgets} s; cost = closed-loop CVaR edge "
           f"cost (effort + time + w_risk CVaR), medians over solved runs")
     head = f"{'scenario':10s} {'planner':7s} {'success':>8s} {'t_first (s)':>11s} " + " ".join(
         f"{'cost@' + format(b, 'g') + 's':>10s}" for b in budgets)
     print(head)
     print("-" * len(head))
-    summary = {}
+    summary, cases, elapsed = {}, {}, {}
+    started = datetime.now()
     for name in scenarios:
         rows = {"aorrt": [], "sst": [], "rrt": []}
+        t_scenario = time.perf_counter()
         for seed in seeds:
+            extra = ["--mc-runs", str(mc_runs)] if ompl_log else []
             proc = subprocess.run([sys.executable, __file__, "--peer-case", name, str(seed), "--budgets",
-                                   *map(str, budgets)], capture_output=True, text=True, check=True)
+                                   *map(str, budgets), *extra], capture_output=True, text=True, check=True)
             case = json.loads(proc.stdout.strip().splitlines()[-1])
+            cases.setdefault(name, []).append(case)
             for planner in rows:
                 rows[planner].append((case[planner]["first"], case[planner]["costs"]))
         for planner, runs in rows.items():
@@ -205,11 +306,14 @@ def planners(scenarios, seeds, budgets):
             tag = "<=" if planner == "sst" else "  "
             print(f"{name:10s} {planner:7s} {succ:8.0%} {tag}{tf[2:] if tag.strip() else tf} " +
                   " ".join(f"{m:10.3f}" for m in med))
+        elapsed[name] = time.perf_counter() - t_scenario
     print("SST hands over its path only when solve() returns, so its t_first is the smallest budget that solved.")
     for name in scenarios:
         a, s = summary[(name, "aorrt")][0], summary[(name, "sst")][-1]
         verdict = "better" if a < s else "NOT better"
         print(f"    {name}: AO-RRT at {budgets[0]:g} s {a:.3f} vs SST at {budgets[-1]:g} s {s:.3f}: {verdict}")
+    if ompl_log:
+        ompl_logs(ompl_log, cases, budgets, seeds, mc_runs, started, elapsed)
 
 
 def main():
@@ -218,17 +322,36 @@ def main():
     ap.add_argument("--seeds", type=int, default=None)
     ap.add_argument("--repeats", type=int, default=7)
     ap.add_argument("--peer-case", nargs=2, metavar=("SCENARIO", "SEED"), help=argparse.SUPPRESS)
-    ap.add_argument("--budgets", nargs="+", type=float, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--budgets", nargs="+", type=float, default=None,
+                    help="table (d)'s time budgets (s); default 0.25 1 4 (--quick: 0.25 1)")
+    ap.add_argument("--tables", default="abcd", help="which tables to run, e.g. 'd' (default: abcd)")
+    ap.add_argument("--scenarios", nargs="+", default=None, help="table (d)'s scenarios (default: every bundled one)")
+    ap.add_argument("--ompl-log", type=Path, metavar="OUT.log",
+                    help="also write table (d) in OMPL's benchmark log format (OUT_<scenario>.log) and its SQLite "
+                         "database (OUT.db) for Planner Arena")
+    ap.add_argument("--mc-runs", type=int, default=200,
+                    help="Monte Carlo runs per final path for the log's 'mc collision rate' (default 200)")
     args = ap.parse_args()
     if args.peer_case:
-        print(json.dumps(peer_case(args.peer_case[0], int(args.peer_case[1]), args.budgets)))
+        print(json.dumps(peer_case(args.peer_case[0], int(args.peer_case[1]), args.budgets, args.mc_runs)))
         return
+    if set(args.tables) - set("abcd"):
+        ap.error(f"--tables: letters of abcd, got {args.tables!r}")
+    if args.ompl_log and "d" not in args.tables:
+        ap.error("--ompl-log writes table (d): include d in --tables")
+    if args.mc_runs < 1:
+        ap.error("--mc-runs must be >= 1")
     n_seeds = args.seeds or (3 if args.quick else 10)
     budgets = args.budgets or ([0.25, 1.0] if args.quick else [0.25, 1.0, 4.0])
-    edge_throughput(args.repeats)
-    demo_stage(3 if args.quick else 5)
-    nn_scaling([1000, 10000] if args.quick else [1000, 10000, 100000])
-    planners(sorted(riskplan.bundled_scenarios()), list(range(1, n_seeds + 1)), budgets)
+    if "a" in args.tables:
+        edge_throughput(args.repeats)
+    if "b" in args.tables:
+        demo_stage(3 if args.quick else 5)
+    if "c" in args.tables:
+        nn_scaling([1000, 10000] if args.quick else [1000, 10000, 100000])
+    if "d" in args.tables:
+        scenarios = args.scenarios or sorted(riskplan.bundled_scenarios())
+        planners(scenarios, list(range(1, n_seeds + 1)), budgets, args.ompl_log, args.mc_runs if args.ompl_log else 0)
 
 
 if __name__ == "__main__":
