@@ -139,17 +139,32 @@ def test_log_reader(tmp_path_factory, data):
     assert all(np.all(np.isfinite(v)) for v in cols.values())
 
 
+PCD_HEADER = b"VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 8\nHEIGHT 1\nPOINTS 8\n"
+
+
 @FUZZ
-@given(st.binary(max_size=400), st.sampled_from([".ply", ".npy", ".xyz", ".csv"]))
+@given(st.binary(max_size=400), st.sampled_from([".ply", ".npy", ".xyz", ".csv", ".pcd", "header.pcd"]))
 def test_cloud_reader(tmp_path_factory, data, suffix):
-    path = tmp_path_factory.mktemp("cloud") / f"cloud{suffix}"
-    path.write_bytes(data)
+    path = tmp_path_factory.mktemp("cloud") / f"cloud{suffix.replace('header', '')}"
+    path.write_bytes(PCD_HEADER + b"DATA binary\n" + data if suffix == "header.pcd" else data)
     try:
         pts, _ = read_cloud(path)
     except RiskplanError as e:
         assert str(path) in str(e)
         return
     assert pts.ndim == 2 and pts.shape[1] == 3 and np.all(np.isfinite(pts))
+
+
+@FUZZ
+@given(st.binary(max_size=400), st.sampled_from([".bag", ".mcap", ".db3"]))
+def test_bag_reader(tmp_path_factory, data, suffix):
+    from riskplan.ros.bag_clouds import read_bag_cloud
+
+    path = tmp_path_factory.mktemp("bag") / f"drive{suffix}"
+    path.write_bytes(data)
+    with pytest.raises(RiskplanError) as e:
+        read_bag_cloud(path)
+    assert str(path) in str(e.value) and "\n" not in str(e.value)
 
 
 _PROBLEM = build_problem(riskplan.load_scenario("paper"))
