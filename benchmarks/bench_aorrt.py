@@ -253,6 +253,8 @@ def ompl_logs(out: Path, cases: dict, budgets, seeds, mc_runs: int, started, ela
         planners_ = []
         for key in ("aorrt", "sst", "rrt"):
             common = {"budget_s": max(budgets), "seeds": f"{seeds[0]}..{seeds[-1]}"}
+            if key != "aorrt":
+                common["ompl_version"] = _core.ompl_version()
             if key == "aorrt":
                 common.update({k: opts[k] for k in ("risk_weight", "alpha", "goal_bias", "extension_candidates")
                                if k in opts})

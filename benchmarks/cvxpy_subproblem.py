@@ -22,7 +22,7 @@ def _build(prob, param: bool):
          "d": cp.Parameter((K, 5)), "gs": [cp.Parameter((M, 5)) for _ in range(K)],
          "gu": [cp.Parameter((M, 2)) for _ in range(K)], "Rt": cp.Parameter((K, M)),
          "dh": cp.Parameter((K + 1, 2)), "sdf_rhs": cp.Parameter(K + 1), "xbar": cp.Parameter((K + 1, 5)),
-         "ubar": cp.Parameter((K, 2)), "goal": cp.Parameter(5), "eta": cp.Parameter(nonneg=True)}
+         "ubar": cp.Parameter((K, 2)), "goal": cp.Parameter(5), "trust_scale": cp.Parameter(nonneg=True)}
     dt = prob.durations
     effort = cp.sum(cp.multiply(o.effort_weight_v * dt, cp.square(u[:, 0])) +
                     cp.multiply(o.effort_weight_omega * dt, cp.square(u[:, 1])))
@@ -35,12 +35,12 @@ def _build(prob, param: bool):
     cons.append(cp.sum(cp.multiply(P["dh"], x[:, :2]), axis=1) >= P["sdf_rhs"] - sig)
     tx, tu = np.asarray(o.trust_x), np.asarray(o.trust_u)
     cons += [u >= prob.u_min, u <= prob.u_max, x[:, :2] >= prob.sub.pos_lo, x[:, :2] <= prob.sub.pos_hi,
-             x - P["xbar"] <= P["eta"] * np.tile(tx, (K + 1, 1)), P["xbar"] - x <= P["eta"] * np.tile(tx, (K + 1, 1)),
-             u - P["ubar"] <= P["eta"] * np.tile(tu, (K, 1)), P["ubar"] - u <= P["eta"] * np.tile(tu, (K, 1))]
+             x - P["xbar"] <= P["trust_scale"] * np.tile(tx, (K + 1, 1)), P["xbar"] - x <= P["trust_scale"] * np.tile(tx, (K + 1, 1)),
+             u - P["ubar"] <= P["trust_scale"] * np.tile(tu, (K, 1)), P["ubar"] - u <= P["trust_scale"] * np.tile(tu, (K, 1))]
     return cp.Problem(cp.Minimize(obj), cons), P, (x, u, tau, e, nup, num)
 
 
-def _fill(P, prob, lin, xbar, ubar, goal, eta):
+def _fill(P, prob, lin, xbar, ubar, goal, trust_scale):
     o = prob.options
     for k in range(prob.K):
         P["A"][k].value, P["B"][k].value = lin.A[k], lin.B[k]
@@ -49,24 +49,24 @@ def _fill(P, prob, lin, xbar, ubar, goal, eta):
     P["Rt"].value = lin.R - np.einsum("kmj,kj->km", lin.gs, xbar[:-1]) - np.einsum("kmj,kj->km", lin.gu, ubar)
     P["dh"].value = lin.dh
     P["sdf_rhs"].value = o.d_safe - lin.h + np.sum(lin.dh * xbar[:, :2], axis=1)
-    P["xbar"].value, P["ubar"].value, P["goal"].value, P["eta"].value = xbar, ubar, goal, eta
+    P["xbar"].value, P["ubar"].value, P["goal"].value, P["trust_scale"].value = xbar, ubar, goal, trust_scale
 
 
 def _solution(pr, vars_, t_build, t_solve):
     x, u, tau, e, nup, num = vars_
     ok = pr.status in ("optimal", "optimal_inaccurate")
-    return SubproblemSolution(status="Solved" if ok else pr.status, solved=ok, x=x.value, u=u.value, tau=tau.value,
-                              eta=e.value, nu=None if not ok else nup.value - num.value,
+    return SubproblemSolution(status="Solved" if ok else pr.status, solved=ok, x=x.value, u=u.value, var=tau.value,
+                              cvar_slack=e.value, nu=None if not ok else nup.value - num.value,
                               objective=float(pr.value) if ok else float("nan"), z=None, solve_time_s=t_solve,
                               setup_time_s=t_build, iterations=0)
 
 
 def rebuilt():
     """A subproblem callable that builds the CVXPY problem anew each iteration."""
-    def solve(prob, lin, xbar, ubar, goal, eta):
+    def solve(prob, lin, xbar, ubar, goal, trust_scale):
         t0 = time.perf_counter()
         pr, P, vars_ = _build(prob, param=False)
-        _fill(P, prob, lin, xbar, ubar, goal, eta)
+        _fill(P, prob, lin, xbar, ubar, goal, trust_scale)
         t1 = time.perf_counter()
         pr.solve(solver=cp.CLARABEL)
         t2 = time.perf_counter()
@@ -78,11 +78,11 @@ def parametrised():
     """A subproblem callable that builds once (DPP) and re-solves with new parameter values."""
     cache = {}
 
-    def solve(prob, lin, xbar, ubar, goal, eta):
+    def solve(prob, lin, xbar, ubar, goal, trust_scale):
         t0 = time.perf_counter()
         if "pr" not in cache:
             cache["pr"], cache["P"], cache["vars"] = _build(prob, param=True)
-        _fill(cache["P"], prob, lin, xbar, ubar, goal, eta)
+        _fill(cache["P"], prob, lin, xbar, ubar, goal, trust_scale)
         t1 = time.perf_counter()
         cache["pr"].solve(solver=cp.CLARABEL)
         t2 = time.perf_counter()

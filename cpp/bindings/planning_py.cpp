@@ -91,11 +91,6 @@ void bind_planning(py::module_& m) {
           },
           py::arg("reference"), py::arg("u"), py::arg("keep_states") = false);
 
-  py::enum_<PlanStatus>(m, "PlanStatus")
-      .value("solved", PlanStatus::kSolved)
-      .value("no_solution", PlanStatus::kNoSolution)
-      .value("cancelled", PlanStatus::kCancelled);
-
   py::class_<PlanResult>(m, "PlanResult")
       .def_property_readonly("status", [](const PlanResult& r) { return toString(r.status); })
       .def_readonly("has_solution", &PlanResult::has_solution)
@@ -189,7 +184,7 @@ void bind_planning(py::module_& m) {
       py::arg("max_iterations") = 0,
       "Plan through OMPL's control::SpaceInformation with 'aorrt', 'sst' or 'rrt' for at most time_limit s and,\n"
       "when max_iterations > 0, at most that many planner iterations.");
-  m.def("ompl_version", &ompl_bridge::omplVersion);
+  m.def("ompl_version", &ompl_bridge::omplVersion, "The linked OMPL's version string (recorded in OMPL benchmark logs).");
 }
 
 }  // namespace riskplan::bindings

@@ -116,7 +116,8 @@ class Grammar:
                 for sample in self.line(r"((?:(?:[^,;]*,)+;)*)").group(1).split(";")[:-1]:
                     tokens = sample.split(",")[:-1]
                     assert len(tokens) == len(p["progress_properties"])
-                    series.append({name: self.data(t, kind) for (name, kind), t in zip(p["progress_properties"], tokens)})
+                    series.append({name: self.data(t, kind)
+                                   for (name, kind), t in zip(p["progress_properties"], tokens)})
                 p["progress"].append(series)
         self.line(r"\.")
         return p

@@ -70,7 +70,8 @@ def test_pcd_with_extra_fields_and_compression_reads_xyz(tmp_path):
     xyz[7] = np.nan
     intensity = rng.uniform(0, 1, (500, 1)).astype(np.float32)
     path = tmp_path / "scan.pcd"
-    pypcd4.PointCloud.from_xyzi_points(np.hstack([xyz, intensity])).save(path, encoding=pypcd4.Encoding.BINARY_COMPRESSED)
+    cloud = pypcd4.PointCloud.from_xyzi_points(np.hstack([xyz, intensity]))
+    cloud.save(path, encoding=pypcd4.Encoding.BINARY_COMPRESSED)
     pts, dropped = read_cloud(path)
     assert dropped == 1
     np.testing.assert_array_equal(pts, np.delete(xyz, 7, axis=0).astype(float))
@@ -103,8 +104,8 @@ def _cloud_msg(ts, xyz, frame, stamp_ns, big_endian=False, pad=4, height=1, row_
     fields = [PF(name=c, offset=k * size, datatype=code, count=1) for k, c in enumerate(["x", "y", "z", "intensity"])]
     if ts is ROS1:
         sec, nsec = divmod(stamp_ns, 10**9)
-        hdr = ts.types["std_msgs/msg/Header"](seq=0, stamp=ts.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec),
-                                              frame_id=frame)
+        stamp = ts.types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec)
+        hdr = ts.types["std_msgs/msg/Header"](seq=0, stamp=stamp, frame_id=frame)
     else:
         hdr = header(frame, stamp_ns, ts)
     kw = dict(header=hdr, height=height, width=width, fields=fields, is_bigendian=big_endian,
@@ -276,7 +277,8 @@ def test_plan_bag_matches_trajectory_json(tmp_path):
     assert {m.ns for m in markers.markers} == {"nominal", "sigma_outer", "sigma_inner", "label"}
     (_, grid), = seen["/riskplan/risk_map"]
     cells = map_cells(scenario, 0.05)
-    assert (grid.info.height, grid.info.width) == cells.shape and grid.info.resolution == np.float32(0.05)  # float32 field
+    assert (grid.info.height, grid.info.width) == cells.shape
+    assert grid.info.resolution == np.float32(0.05)  # a float32 field
     np.testing.assert_array_equal(np.asarray(grid.data).reshape(cells.shape), np.rint(100 * cells).astype(np.int8))
 
 
@@ -328,7 +330,8 @@ def test_status_codes_cover_every_plan_status():
 
     from riskplan import end_to_end
     documented = set(re.findall(r'"([a-z_]+)"', inspect.getdoc(end_to_end.PlanResult).split("final_stage")[0]))
-    assert documented - {"converged", "max_iterations", "none"} == set(STATUS_ERROR_CODES)  # refiner statuses, refiner "none"
+    # less the refiners' own statuses and the refiner "none"
+    assert documented - {"converged", "max_iterations", "none"} == set(STATUS_ERROR_CODES)
     assert STATUS_ERROR_CODES["no_solution"] == ComputePathToPoseError.NO_VALID_PATH
     assert all(STATUS_ERROR_CODES[s] == 0 for s in ("refined_scp", "refined_ipopt", "aorrt_only", "fallback_aorrt"))
 

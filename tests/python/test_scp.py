@@ -89,7 +89,7 @@ def test_risk_aggregate_is_logsumexp_of_tracked_riskmap(small, initial):
             assert R[k, m] == pytest.approx(np.log(np.sum(np.exp(beta * r))) / beta, abs=1e-9)
 
 
-def _cvxpy_solve(prob: ScpProblem, lin, xbar, ubar, goal, eta):
+def _cvxpy_solve(prob: ScpProblem, lin, xbar, ubar, goal, trust_scale):
     cp = pytest.importorskip("cvxpy")  # only this comparison needs CVXPY (the test extra installs it)
     """The subproblem of the paper written independently in CVXPY (same data)."""
     o, K, M = prob.options, prob.K, prob.M
@@ -110,7 +110,7 @@ def _cvxpy_solve(prob: ScpProblem, lin, xbar, ubar, goal, eta):
     for k in range(K + 1):
         cons.append(lin.dh[k] @ x[k, :2] >= o.d_safe - lin.h[k] + lin.dh[k] @ xbar[k, :2] - sig[k])
     cons += [u >= prob.u_min, u <= prob.u_max, x[:, :2] >= prob.sub.pos_lo, x[:, :2] <= prob.sub.pos_hi,
-             cp.abs(x - xbar) <= eta * np.asarray(o.trust_x), cp.abs(u - ubar) <= eta * np.asarray(o.trust_u)]
+             cp.abs(x - xbar) <= trust_scale * np.asarray(o.trust_x), cp.abs(u - ubar) <= trust_scale * np.asarray(o.trust_u)]
     pr = cp.Problem(cp.Minimize(obj), cons)
     pr.solve(solver=cp.CLARABEL)
     return pr.value, x.value, u.value
@@ -121,12 +121,12 @@ def test_subproblem_matches_cvxpy_over_several_iterations(small, initial):
     prob = ScpProblem(small, load_model(), load_conformal(), initial.substeps, o)
     xbar, ubar = np.array(initial.states), np.array(initial.controls)
     goal = prob.goal_for(xbar[-1])
-    eta = 0.5
+    trust_scale = 0.5
     for it in range(3):
-        lin = prob.fns.linearize(xbar, ubar, prob.n, prob.W)
-        A, b = prob.sub.assemble(lin, xbar, ubar, np.asarray(small.start), goal, eta)
+        lin = prob.fns.linearize(xbar, ubar, prob.n, prob.disturbances)
+        A, b = prob.sub.assemble(lin, xbar, ubar, np.asarray(small.start), goal, trust_scale)
         ours = prob.sub.solve(A, b)
-        val, xc, uc = _cvxpy_solve(prob, lin, xbar, ubar, goal, eta)
+        val, xc, uc = _cvxpy_solve(prob, lin, xbar, ubar, goal, trust_scale)
         assert ours.solved
         assert ours.objective == pytest.approx(val, rel=1e-5, abs=1e-6)
         np.testing.assert_allclose(ours.u, uc, atol=2e-3)
@@ -159,7 +159,7 @@ def test_risk_weight_lowers_cvar_of_a_risky_start(small, initial):
     r1 = refine_scp(small, initial.states, initial.controls, initial.substeps, options=o1)
     prob = ScpProblem(small, load_model(), load_conformal(), initial.substeps, o1)
     start_cvar = np.sum(prob.cvar(prob.fns.evaluate(np.array(initial.states), np.array(initial.controls), prob.n,
-                                                    prob.W).R))
+                                                    prob.disturbances).R))
     assert r1.metrics["riskmap_cvar_sum"] < start_cvar
     assert r1.metrics["riskmap_cvar_sum"] < r0.metrics["riskmap_cvar_sum"]
 
@@ -188,7 +188,7 @@ def test_ipopt_hessian_matches_finite_differences_of_the_lagrangian_gradient(sma
     nlp = _Nlp(prob, prob.goal_for(x0[-1]), np.array(small.start, dtype=float))
     L, rng = nlp.L, np.random.default_rng(7)
     z = np.zeros(L.n)
-    z[L.x:L.u], z[L.u:L.tau] = x0.ravel(), u0.ravel()
+    z[L.x:L.u], z[L.u:L.var] = x0.ravel(), u0.ravel()
     lam, sigma = rng.normal(size=nlp.m), 0.7
 
     def lagrangian_gradient(zz):
@@ -202,7 +202,7 @@ def test_ipopt_hessian_matches_finite_differences_of_the_lagrangian_gradient(sma
     H = H + np.tril(H, -1).T
     for _ in range(3):
         d = np.zeros(L.n)
-        d[L.x:L.tau] = rng.normal(size=L.tau - L.x) * 1e-5
+        d[L.x:L.var] = rng.normal(size=L.var - L.x) * 1e-5
         fd = (lagrangian_gradient(z + d) - lagrangian_gradient(z - d)) / 2
         np.testing.assert_allclose(H @ d, fd, atol=1e-9 + 1e-5 * np.abs(fd).max())
 

@@ -79,7 +79,7 @@ State AoRrtPlanner::sampleState(double* cost_bound) {
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   auto uniform = [&](double lo, double hi) { return lo + (hi - lo) * unit(rng_); };
   const double r = problem_.checker->robotRadius();
-  const double W = problem_.workspace.x(), H = problem_.workspace.y();
+  const double width = problem_.workspace.x(), height = problem_.workspace.y();
   State xs;
   if (unit(rng_) < options_.goal_bias) {
     const double a = uniform(-kPi, kPi), rad = problem_.goal_tolerance_position * std::sqrt(unit(rng_));
@@ -89,8 +89,8 @@ State AoRrtPlanner::sampleState(double* cost_bound) {
             : uniform(-kPi, kPi),
         uniform(params.v_cmd_min, params.v_cmd_max), uniform(params.omega_cmd_min, params.omega_cmd_max);
   } else {
-    xs << uniform(r, W - r), uniform(r, H - r), uniform(-kPi, kPi), uniform(params.v_cmd_min, params.v_cmd_max),
-        uniform(params.omega_cmd_min, params.omega_cmd_max);
+    xs << uniform(r, width - r), uniform(r, height - r), uniform(-kPi, kPi),
+        uniform(params.v_cmd_min, params.v_cmd_max), uniform(params.omega_cmd_min, params.omega_cmd_max);
   }
   *cost_bound = std::isfinite(c_best_) ? uniform(0.0, c_best_) : 0.0;
   return xs;

@@ -43,7 +43,7 @@ void EdgeEvaluator::derivative(const Eigen::Matrix<double, 5, Eigen::Dynamic>& S
   const auto& p = problem_.model.params();
   const auto& net = problem_.model.residual();
   const double inv_tau_v = 1.0 / p.tau_v, inv_tau_omega = 1.0 / p.tau_omega;
-  const double* W = problem_.disturbances.data();
+  const double* w_grid = problem_.disturbances.data();  // (2, M) column-major: w_m = (w_grid[2m], w_grid[2m+1])
   const Eigen::Index M = S.cols();
   net.phiLanes(S.data() + 3, 5, M, phi_.data());
   for (Eigen::Index m = 0; m < M; ++m) {
@@ -56,8 +56,8 @@ void EdgeEvaluator::derivative(const Eigen::Matrix<double, 5, Eigen::Dynamic>& S
     d[0] = s[3] * cos_th;
     d[1] = s[3] * sin_th;
     d[2] = s[4];
-    d[3] = (u0 - s[3]) * inv_tau_v + (ph[0] * u0 + ph[1] * u1) + W[2 * m];
-    d[4] = (u1 - s[4]) * inv_tau_omega + (ph[2] * u0 + ph[3] * u1) + W[2 * m + 1];
+    d[3] = (u0 - s[3]) * inv_tau_v + (ph[0] * u0 + ph[1] * u1) + w_grid[2 * m];
+    d[4] = (u1 - s[4]) * inv_tau_omega + (ph[2] * u0 + ph[3] * u1) + w_grid[2 * m + 1];
   }
 }
 

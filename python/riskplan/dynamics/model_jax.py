@@ -83,5 +83,5 @@ def rollout(rover: JaxRover, x0, controls, w):
 
 
 def ensemble_rollout(rover: JaxRover):
-    """jit(vmap) over disturbances: (x0 (5,), controls (n, 2), W (M, 2)) -> (M, n + 1, 5)."""
+    """jit(vmap) over disturbances: (x0 (5,), controls (n, 2), disturbances (M, 2)) -> (M, n + 1, 5)."""
     return jax.jit(jax.vmap(lambda x0, us, w: rollout(rover, x0, us, w), in_axes=(None, None, 0)))

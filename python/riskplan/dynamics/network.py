@@ -51,8 +51,8 @@ def normalised_weights(params, spec: NetworkSpec):
     """Effective weights [(W, b)] with ||W||_2 <= spec.layer_lipschitz."""
     out = []
     for V, b in params:
-        sigma = jnp.linalg.norm(V, ord=2)
-        out.append((V * jnp.minimum(1.0, spec.layer_lipschitz / sigma), b))
+        spectral_norm = jnp.linalg.norm(V, ord=2)
+        out.append((V * jnp.minimum(1.0, spec.layer_lipschitz / spectral_norm), b))
     return out
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import hashlib
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -47,7 +47,6 @@ class TrainOptions:
 class TrainResult:
     model: RoverModelFile
     summary: dict
-    holdout_index: np.ndarray = field(repr=False)
 
 
 def file_sha256(path) -> str:
@@ -152,4 +151,4 @@ def train(data: ResidualData, rover: "_core.RoverParams", options: TrainOptions 
     }
     model = RoverModelFile(rover=rover, weights=weights, mean=mean, std=std, output_scale=spec.output_scale,
                            lipschitz_bound=bound * (1 + 1e-12), hidden=spec.hidden, metadata=metadata)
-    return TrainResult(model, summary, i_hold)
+    return TrainResult(model, summary)

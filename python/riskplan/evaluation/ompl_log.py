@@ -231,13 +231,15 @@ def _fill(con: sqlite3.Connection, log: BenchmarkLog) -> None:
             "seed", "setup", *exp_cols]
     vals = [log.experiment, log.total_time_s, log.time_limit_s, log.memory_limit_mb, log.runs_per_planner,
             f"{log.library} {log.version}", log.host, _block_text(log.cpuinfo),
-            log.date.strftime("%Y-%b-%d %H:%M:%S"), str(log.seed), _block_text(log.setup), *(_sql_value(v, kind) for kind, v in exp_cols.values())]
+            log.date.strftime("%Y-%b-%d %H:%M:%S"), str(log.seed), _block_text(log.setup),
+            *(_sql_value(v, kind) for kind, v in exp_cols.values())]
     c.execute(f"INSERT INTO experiments ({', '.join(cols)}) VALUES ({', '.join('?' * len(vals))})", vals)
     experiment_id = c.lastrowid
     run_cols, progress_cols = _columns(c, "runs"), _columns(c, "progress")
     for p in log.planners:
         settings = "".join(f"{k} = {v}\n;" for k, v in sorted(p.common.items()))
-        found = c.execute("SELECT id FROM plannerConfigs WHERE name = ? AND settings = ?", (p.name, settings)).fetchone()
+        found = c.execute("SELECT id FROM plannerConfigs WHERE name = ? AND settings = ?",
+                          (p.name, settings)).fetchone()
         if found:
             planner_id = found[0]
         else:

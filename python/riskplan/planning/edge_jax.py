@@ -3,7 +3,7 @@ tracking under every disturbance of M. The same math as
 cpp/src/planning/edge_evaluator.cpp (parity-tested), written with lax.scan
 over substeps and vmap over M so SCP can differentiate through it.
 
-Shapes: x0 (5,), u (2,), W (M, 2); n substeps (static).
+Shapes: x0 (5,), u (2,), disturbances (M, 2); n substeps (static).
 """
 
 from __future__ import annotations
@@ -60,10 +60,10 @@ def track(rover: mj.JaxRover, gains: TrackingGains, ref, u, w):
     return jnp.concatenate([ref[:1], xs], axis=0)
 
 
-def track_ensemble(rover: mj.JaxRover, gains: TrackingGains, x0, u, W, n: int):
+def track_ensemble(rover: mj.JaxRover, gains: TrackingGains, x0, u, disturbances, n: int):
     """(reference (n + 1, 5), tracked (M, n + 1, 5))."""
     ref = reference(rover, x0, u, n)
-    return ref, jax.vmap(lambda w: track(rover, gains, ref, u, w))(W)
+    return ref, jax.vmap(lambda w: track(rover, gains, ref, u, w))(disturbances)
 
 
 class JaxEdge:
@@ -73,5 +73,5 @@ class JaxEdge:
     def __init__(self, rover: mj.JaxRover, gains: TrackingGains = TrackingGains()):
         self.rover, self.gains = rover, gains
         self.reference = jax.jit(lambda x0, u, n: reference(rover, x0, u, n), static_argnums=2)
-        self.track_ensemble = jax.jit(lambda x0, u, W, n: track_ensemble(rover, gains, x0, u, W, n),
+        self.track_ensemble = jax.jit(lambda x0, u, disturbances, n: track_ensemble(rover, gains, x0, u, disturbances, n),
                                       static_argnums=3)

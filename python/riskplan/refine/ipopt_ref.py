@@ -1,8 +1,9 @@
 """The reference: the same nonlinear problem, before convexification, solved
 by Debian's Ipopt through cyipopt from the same initial guess.
 
-Variables: x (K+1, 5), u (K, 2), tau (K), eta (K, M) >= 0, sT+, sT- (5) >= 0,
-sigma (K+1) >= 0. Objective: the paper's eq. (7) without the virtual
+Variables (the layout of riskplan.refine.subproblem less the virtual controls):
+x (K+1, 5), u (K, 2), var tau (K), cvar_slack eta (K, M) >= 0, sT+, sT- (5) >= 0,
+sdf_slack sigma (K+1) >= 0. Objective: the paper's eq. (7) without the virtual
 controls. Constraints: x_0 = x_start; x_{k+1} = f_edge(x_k, u_k) (hard);
 x_K - sT+ + sT- = x_goal; eta_{k,m} + tau_k - R_{k,m}(x_k, u_k) >= 0;
 h(p_k) - d_safe + sigma_k >= 0; control and workspace bounds as bounds.
@@ -35,10 +36,10 @@ class _Nlp:
         o = prob.options
         L = self.L
         self.q = np.zeros(L.n)
-        self.q[L.tau:L.tau + K] = o.w_risk
-        self.q[L.eta:L.eta + K * M] = o.w_risk / (o.alpha * M)
+        self.q[L.var:L.var + K] = o.w_risk
+        self.q[L.cvar_slack:L.cvar_slack + K * M] = o.w_risk / (o.alpha * M)
         self.q[L.tp:L.tm + 5] = o.w_term
-        self.q[L.sig:L.sig + K + 1] = o.w_sdf
+        self.q[L.sdf_slack:L.sdf_slack + K + 1] = o.w_sdf
         self.Rw = np.stack([o.w_u * o.effort_weight_v * prob.durations, o.w_u * o.effort_weight_omega * prob.durations], 1)
         # constraint rows: start (5) | dynamics (5K) | goal (5) | cvar (KM) | sdf (K+1)
         rows, cols = [], []
@@ -65,14 +66,14 @@ class _Nlp:
             for m in range(M):
                 rr = r + M * k + m
                 rows += [rr, rr]
-                cols += [L.eta + M * k + m, L.tau + k]
+                cols += [L.cvar_slack + M * k + m, L.var + k]
                 rows += [rr] * 7
                 cols += [L.xi(k, j) for j in range(5)] + [L.ui(k, j) for j in range(2)]
         r += K * M
         self.r_sdf = r
         for k in range(K + 1):
             rows += [r + k] * 3
-            cols += [L.sig + k, L.xi(k, 0), L.xi(k, 1)]
+            cols += [L.sdf_slack + k, L.xi(k, 0), L.xi(k, 1)]
         r += K + 1
         self.m = r
         self.rows, self.cols = np.array(rows), np.array(cols)
@@ -108,7 +109,7 @@ class _Nlp:
         return self.hrows, self.hcols
 
     def hessian(self, z, lagrange, obj_factor):
-        """sigma * Hess(objective) + sum_i lambda_i Hess(c_i), lower triangle in ``hessianstructure`` order."""
+        """obj_factor * Hess(objective) + sum_i lambda_i Hess(c_i), lower triangle in ``hessianstructure`` order."""
         K, M, o = self.p.K, self.p.M, self.p.options
         x, u = self.split(z)
         lam = np.asarray(lagrange)
@@ -116,7 +117,7 @@ class _Nlp:
         lam_R = -lam[self.r_cvar:self.r_sdf].reshape(K, M)           # c_cvar = eta + tau - R(x_k, u_k)
         lam_h = lam[self.r_sdf:]                                     # c_sdf = h(p_k) - d_safe + sigma_k
         values = np.zeros(len(self.hrows))
-        blocks = self.p.fns.hessian_blocks(x, u, self.p.n, self.p.W, lam_f, lam_R)
+        blocks = self.p.fns.hessian_blocks(x, u, self.p.n, self.p.disturbances, lam_f, lam_R)
         lower = np.tril(np.ones((7, 7), dtype=bool))
         np.add.at(values, self._edge_slots[:, lower], blocks[:, lower])
         lower2 = np.tril(np.ones((2, 2), dtype=bool))
@@ -132,12 +133,12 @@ class _Nlp:
 
     def split(self, z):
         L, K = self.L, self.p.K
-        return z[L.x:L.u].reshape(K + 1, 5), z[L.u:L.tau].reshape(K, 2)
+        return z[L.x:L.u].reshape(K + 1, 5), z[L.u:L.var].reshape(K, 2)
 
     def lin(self, z):
         if self._at is None or not np.array_equal(self._at, z):
             x, u = self.split(z)
-            self._lin = self.p.fns.linearize(x, u, self.p.n, self.p.W)
+            self._lin = self.p.fns.linearize(x, u, self.p.n, self.p.disturbances)
             self._at = z.copy()
         return self._lin
 
@@ -150,7 +151,7 @@ class _Nlp:
         x, u = self.split(z)
         g = self.q.copy()
         L = self.L
-        g[L.u:L.tau] += (2 * self.Rw * u).ravel()
+        g[L.u:L.var] += (2 * self.Rw * u).ravel()
         dp = np.diff(x[:, :2], axis=0)
         ga = np.zeros((self.p.K + 1, 5))
         ga[1:, :2] += 2 * self.p.options.w_arc * dp
@@ -166,10 +167,10 @@ class _Nlp:
         c[0:5] = x[0] - self.x_start
         c[self.r_dyn:self.r_goal] = (x[1:] - lin.f).ravel()
         c[self.r_goal:self.r_cvar] = x[K] - z[L.tp:L.tp + 5] + z[L.tm:L.tm + 5] - self.goal
-        eta = z[L.eta:L.nup].reshape(K, M)
-        tau = z[L.tau:L.eta]
-        c[self.r_cvar:self.r_sdf] = (eta + tau[:, None] - lin.R).ravel()
-        c[self.r_sdf:] = lin.h - self.p.options.d_safe + z[L.sig:L.sig + K + 1]
+        cvar_slack = z[L.cvar_slack:L.nup].reshape(K, M)
+        var = z[L.var:L.cvar_slack]
+        c[self.r_cvar:self.r_sdf] = (cvar_slack + var[:, None] - lin.R).ravel()
+        c[self.r_sdf:] = lin.h - self.p.options.d_safe + z[L.sdf_slack:L.sdf_slack + K + 1]
         return c
 
     def jacobianstructure(self):
@@ -219,17 +220,17 @@ def refine_ipopt(scenario, states, controls, substeps, model: RoverModelFile | N
     for k in range(K):
         for j in range(2):
             lb[L.ui(k, j)], ub[L.ui(k, j)] = prob.u_min[j], prob.u_max[j]
-    lb[L.eta:] = 0.0
+    lb[L.cvar_slack:] = 0.0
     ub[L.nup:L.tp] = 0.0  # no virtual controls in the nonlinear problem
     z0 = np.zeros(L.n)
     z0[L.x:L.u] = x0.ravel()
-    z0[L.u:L.tau] = u0.ravel()
-    lin0 = prob.fns.linearize(x0, u0, prob.n, prob.W)
-    z0[L.tau:L.eta] = np.max(lin0.R, axis=1)
+    z0[L.u:L.var] = u0.ravel()
+    lin0 = prob.fns.linearize(x0, u0, prob.n, prob.disturbances)
+    z0[L.var:L.cvar_slack] = np.max(lin0.R, axis=1)
     d = x0[K] - goal
     z0[L.tp:L.tp + 5] = np.maximum(d, 0.0)
     z0[L.tm:L.tm + 5] = np.maximum(-d, 0.0)
-    z0[L.sig:L.sig + K + 1] = np.maximum(0.0, options.d_safe - lin0.h)
+    z0[L.sdf_slack:L.sdf_slack + K + 1] = np.maximum(0.0, options.d_safe - lin0.h)
     cl = np.zeros(nlp.m)
     cu = np.zeros(nlp.m)
     cu[nlp.r_cvar:] = np.inf

@@ -17,7 +17,7 @@ How the work is laid out (each choice measured, see benchmarks/README.md):
   chained with the reference tangents. One vjp per disturbance serves every
   edge, because edge k's risk depends on edge k's inputs only.
 
-Shapes: x (K+1, 5), u (K, 2), n (K,) int, W (M, 2).
+Shapes: x (K+1, 5), u (K, 2), n (K,) int, disturbances (M, 2).
 """
 
 from __future__ import annotations
@@ -117,15 +117,15 @@ class EdgeFunctions:
             rm = risk_map(pos.reshape(-1, 2))
             return _segment_logsumexp(rm, edge.reshape(-1), count + 1, self.beta)[:count]
 
-        def evaluate(x, u, edge, first, last, W):
+        def evaluate(x, u, edge, first, last, disturbances):
             count = u.shape[0]
             start, control = gather(x, u, edge)
             ref, after = lanes_reference(start, control, first)
             f = after.reshape(-1, 5)[last]
-            R = jax.vmap(lambda w: risks(lanes_tracked(start, control, first, ref, w), edge, count))(W)
+            R = jax.vmap(lambda w: risks(lanes_tracked(start, control, first, ref, w), edge, count))(disturbances)
             return f, R.T, jax.vmap(sdf)(x[:, :2])
 
-        def linearize(x, u, edge, first, last, W):
+        def linearize(x, u, edge, first, last, disturbances):
             count = u.shape[0]
             start, control = gather(x, u, edge)
             # forward mode over the reference: 7 directions, seeded on every edge at once
@@ -151,12 +151,12 @@ class EdgeFunctions:
                 g = jax.ops.segment_sum(per_slot.reshape(-1, 7), segments, num_segments=count + 1)[:count]
                 return R, g
 
-            R, g = jax.vmap(risk_and_gradient)(W)  # (M, count), (M, count, 7)
+            R, g = jax.vmap(risk_and_gradient)(disturbances)  # (M, count), (M, count, 7)
             h, dh = sdf_value_grad(x[:, :2])
             g = jnp.moveaxis(g, 0, 1)
             return f, AB[:, :, :5], AB[:, :, 5:], R.T, g[:, :, :5], g[:, :, 5:], h, dh
 
-        def hessian_blocks(x, u, edge, first, last, W, lam_f, lam_R):
+        def hessian_blocks(x, u, edge, first, last, disturbances, lam_f, lam_R):
             """Per edge k, the 7x7 Hessian over (x_k, u_k) of lam_f[k] . f_edge + sum_m lam_R[k, m] R_{k,m}
             (count, 7, 7): forward-over-reverse products along the 7 unit directions, seeded on every
             edge at once (the edges' blocks do not interact)."""
@@ -166,7 +166,7 @@ class EdgeFunctions:
                 start, control = gather(xx, uu, edge)
                 ref, after = lanes_reference(start, control, first)
                 f = after.reshape(-1, 5)[last]
-                R = jax.vmap(lambda w: risks(lanes_tracked(start, control, first, ref, w), edge, count))(W)
+                R = jax.vmap(lambda w: risks(lanes_tracked(start, control, first, ref, w), edge, count))(disturbances)
                 return jnp.sum(lam_f * f) + jnp.sum(lam_R.T * R)
 
             gradient = jax.grad(weighted, argnums=(0, 1))
@@ -200,30 +200,30 @@ class EdgeFunctions:
         return packing, (jnp.asarray(x), jnp.asarray(u), jnp.asarray(packing.edge), jnp.asarray(packing.first),
                          jnp.asarray(packing.last))
 
-    def linearize(self, xbar, ubar, n, W) -> Linearization:
+    def linearize(self, xbar, ubar, n, disturbances) -> Linearization:
         packing, args = self._inputs(xbar, ubar, n)
         K = packing.K
-        out = [np.asarray(o) for o in self._linearize(*args, jnp.asarray(W))]
+        out = [np.asarray(o) for o in self._linearize(*args, jnp.asarray(disturbances))]
         f, A, B, R, gs, gu, h, dh = out
         return Linearization(f[:K], A[:K], B[:K], R[:K], gs[:K], gu[:K], h[:K + 1], dh[:K + 1])
 
-    def hessian_blocks(self, x, u, n, W, lam_f, lam_R) -> np.ndarray:
+    def hessian_blocks(self, x, u, n, disturbances, lam_f, lam_R) -> np.ndarray:
         """(K, 7, 7): for each edge, the Hessian over (x_k, u_k) of lam_f[k] . f_edge(x_k, u_k)
         + sum_m lam_R[k, m] R_{k,m}(x_k, u_k); lam_f (K, 5), lam_R (K, M). For Ipopt's exact Hessian."""
         packing, args = self._inputs(x, u, n)
         K, extra = packing.K, packing.edges - packing.K
         lam_f = np.concatenate([np.asarray(lam_f, float), np.zeros((extra, 5))])
-        lam_R = np.concatenate([np.asarray(lam_R, float), np.zeros((extra, np.shape(W)[0]))])
-        return np.asarray(self._hessian_blocks(*args, jnp.asarray(W), jnp.asarray(lam_f), jnp.asarray(lam_R)))[:K]
+        lam_R = np.concatenate([np.asarray(lam_R, float), np.zeros((extra, np.shape(disturbances)[0]))])
+        return np.asarray(self._hessian_blocks(*args, jnp.asarray(disturbances), jnp.asarray(lam_f), jnp.asarray(lam_R)))[:K]
 
     def sdf_hessian(self, x) -> np.ndarray:
         """(K+1, 2, 2) Hessian of the true SDF h at the knots' positions (m^-1)."""
         return np.asarray(self._sdf_hessian(jnp.asarray(np.asarray(x, float)[:, :2])))
 
-    def evaluate(self, x, u, n, W) -> Evaluation:
+    def evaluate(self, x, u, n, disturbances) -> Evaluation:
         packing, args = self._inputs(x, u, n)
         K = packing.K
-        f, R, h = (np.asarray(o) for o in self._evaluate(*args, jnp.asarray(W)))
+        f, R, h = (np.asarray(o) for o in self._evaluate(*args, jnp.asarray(disturbances)))
         return Evaluation(f[:K], R[:K], h[:K + 1])
 
 

@@ -26,11 +26,11 @@ class ScpOptions:
     alpha: float = 0.1               # CVaR tail probability
     beta: float = 50.0               # log-sum-exp sharpness of R_{k,m} (eq. 6)
     d_safe: float = 0.05             # required clearance of the rover disc on the true SDF, m
-    trust_x: tuple = (0.3, 0.3, 0.3, 0.1, 0.3)  # per-dimension state trust radius at eta = 1 (m, m, rad, m/s, rad/s)
-    trust_u: tuple = (0.1, 0.3)      # per-dimension control trust radius at eta = 1 (m/s, rad/s)
-    eta0: float = 1.0                # initial trust scale
-    eta_min: float = 1e-3            # stop when the trust scale falls below this
-    eta_max: float = 4.0
+    trust_x: tuple = (0.3, 0.3, 0.3, 0.1, 0.3)  # state trust radius at trust scale 1 (m, m, rad, m/s, rad/s)
+    trust_u: tuple = (0.1, 0.3)      # control trust radius at trust scale 1 (m/s, rad/s)
+    trust_scale_initial: float = 1.0  # the trust region's scale at the first iteration
+    trust_scale_min: float = 1e-3    # stop when the trust scale falls below this
+    trust_scale_max: float = 4.0
     rho0: float = 0.0                # reject a step when actual/predicted < rho0
     rho1: float = 0.1                # accept and shrink below rho1
     rho2: float = 0.5                # accept and grow at or above rho2
@@ -50,7 +50,6 @@ class ScpOptions:
                                     # close to the optimised ones (inf-norm over x, y (m), theta (rad), v (m/s),
                                     # omega (rad/s)); a larger drift means the optimised plan was not dynamic
     progress: bool = True
-    seed: int = 0                    # unused by the deterministic SCP; kept for a uniform interface
 
     def __post_init__(self):
         for f in ("w_u", "w_risk", "w_term", "w_nu", "w_sdf", "w_arc", "d_safe", "effort_weight_v", "effort_weight_omega"):
@@ -62,8 +61,8 @@ class ScpOptions:
             raise ValueError(f"ScpOptions.beta must be > 0, got {self.beta}")
         if len(self.trust_x) != 5 or len(self.trust_u) != 2:
             raise ValueError("ScpOptions.trust_x needs 5 values and trust_u 2")
-        if not (0 < self.eta_min <= self.eta0 <= self.eta_max):
-            raise ValueError("ScpOptions: need 0 < eta_min <= eta0 <= eta_max")
+        if not (0 < self.trust_scale_min <= self.trust_scale_initial <= self.trust_scale_max):
+            raise ValueError("ScpOptions: need 0 < trust_scale_min <= trust_scale_initial <= trust_scale_max")
         if not 0 < self.solver_tolerance < 1:
             raise ValueError(f"ScpOptions.solver_tolerance must be in (0, 1), got {self.solver_tolerance}")
         if not self.accept_deviation >= 0:

@@ -97,9 +97,9 @@ class ScpProblem:
     def __init__(self, scenario, model: RoverModelFile, conformal: ConformalSet, substeps, options: ScpOptions):
         self.scenario, self.model, self.options = scenario, model, options
         self.conformal = conformal
-        self.W = np.asarray(conformal.grid, dtype=float)
+        self.disturbances = np.asarray(conformal.grid, dtype=float)
         self.n = np.asarray(substeps, dtype=np.int64)
-        self.K, self.M = len(self.n), len(self.W)
+        self.K, self.M = len(self.n), len(self.disturbances)
         p = model.rover
         self.dt = p.dt
         self.durations = self.n * p.dt
@@ -133,7 +133,7 @@ class ScpProblem:
         """(J, parts) of the penalised nonlinear cost at (x, u); ``ev`` (an Evaluation or a Linearization
         at (x, u)) saves the rollouts when the caller has them."""
         o = self.options
-        ev = ev if ev is not None else self.fns.evaluate(x, u, self.n, self.W)
+        ev = ev if ev is not None else self.fns.evaluate(x, u, self.n, self.disturbances)
         effort = float(np.sum((o.effort_weight_v * u[:, 0] ** 2 + o.effort_weight_omega * u[:, 1] ** 2) * self.durations))
         risk = float(np.sum(self.cvar(ev.R)))
         defect = np.abs(x[1:] - ev.f)
@@ -166,14 +166,14 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
 
     ``callback(ScpIteration)`` is called after every iteration. ``subproblem``
     (for benchmarks) replaces the built-in Clarabel assembly: a callable
-    ``(problem, lin, xbar, ubar, goal, eta) -> SubproblemSolution``.
+    ``(problem, lin, xbar, ubar, goal, trust_scale) -> SubproblemSolution``.
     """
     t_start = time.perf_counter()
     prob, model, xbar, ubar = setup(scenario, states, controls, substeps, model, conformal, options)
     options = prob.options
     x_start = np.array(scenario.start, dtype=float)
     goal = prob.goal_for(xbar[-1])
-    eta = options.eta0
+    trust_scale = options.trust_scale_initial
     log = []
     status = "max_iterations"
     totals = {"jacobian_s": 0.0, "assembly_s": 0.0, "solve_s": 0.0, "setup_s": 0.0}
@@ -184,7 +184,7 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
     # One compiled JAX call per iteration: the linearisation at each candidate also gives its cost, and it
     # is the next linearisation when the candidate is accepted.
     t0 = time.perf_counter()
-    lin = prob.fns.linearize(xbar, ubar, prob.n, prob.W)
+    lin = prob.fns.linearize(xbar, ubar, prob.n, prob.disturbances)
     totals["jacobian_s"] += time.perf_counter() - t0
     J_bar, parts_bar = prob.cost(xbar, ubar, goal, lin)
     J0 = J_bar
@@ -192,11 +192,11 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
     for it in range(1, options.max_iterations + 1):
         t1 = time.perf_counter()
         if subproblem is None:
-            A, b = prob.sub.assemble(lin, xbar, ubar, x_start, goal, eta)
+            A, b = prob.sub.assemble(lin, xbar, ubar, x_start, goal, trust_scale)
             t2 = time.perf_counter()
             sol = prob.sub.solve(A, b)
         else:  # an external modelling layer: its own time (setup_time_s) counts as assembly
-            sol = subproblem(prob, lin, xbar, ubar, goal, eta)
+            sol = subproblem(prob, lin, xbar, ubar, goal, trust_scale)
             t2 = t1 + sol.setup_time_s
         totals["assembly_s"] += t2 - t1
         totals["solve_s"] += sol.solve_time_s
@@ -204,12 +204,12 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
         if not sol.solved:
             status = f"solver_{sol.status}"
             log.append(ScpIteration(it, J_bar, float("nan"), float("nan"), float("nan"), False, parts_bar["risk"],
-                                    parts_bar["max_defect"], eta, sol.solve_time_s, sol.setup_time_s, 0.0, t2 - t1,
+                                    parts_bar["max_defect"], trust_scale, sol.solve_time_s, sol.setup_time_s, 0.0, t2 - t1,
                                     sol.status))
             break
         t3 = time.perf_counter()
         x_c = sol.x
-        lin_new = prob.fns.linearize(x_c, sol.u, prob.n, prob.W)
+        lin_new = prob.fns.linearize(x_c, sol.u, prob.n, prob.disturbances)
         t4 = time.perf_counter()
         totals["jacobian_s"] += t4 - t3
         J_new, parts_new = prob.cost(x_c, sol.u, goal, lin_new)
@@ -217,31 +217,31 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
         actual = J_bar - J_new
         rho = actual / predicted if predicted > 1e-12 else (1.0 if actual >= 0 else -np.inf)
         accepted = rho >= options.rho0 and actual >= -1e-12
-        eta_used = eta
+        trust_scale_used = trust_scale
         if accepted:
             xbar, ubar, J_bar, parts_bar, lin = x_c, sol.u, J_new, parts_new, lin_new
             if rho < options.rho1:
-                eta = max(eta / options.shrink, options.eta_min * 0.5)
+                trust_scale = max(trust_scale / options.shrink, options.trust_scale_min * 0.5)
             elif rho >= options.rho2:
-                eta = min(eta * options.grow, options.eta_max)
+                trust_scale = min(trust_scale * options.grow, options.trust_scale_max)
         else:
-            eta = eta / options.shrink
+            trust_scale = trust_scale / options.shrink
         entry = ScpIteration(it, J_bar, predicted, actual, rho, accepted, parts_new["risk"], parts_new["max_defect"],
-                             eta_used, sol.solve_time_s, sol.setup_time_s, t4 - t3, t2 - t1, sol.status)
+                             trust_scale_used, sol.solve_time_s, sol.setup_time_s, t4 - t3, t2 - t1, sol.status)
         log.append(entry)
         if callback is not None:
             callback(entry)
         if bar is not None:
             bar.update(1)
             bar.set_postfix(J=f"{J_bar:.4g}", risk=f"{parts_bar['risk']:.3g}", defect=f"{parts_bar['max_defect']:.1e}",
-                            trust=f"{eta_used:.3g}")
+                            trust=f"{trust_scale_used:.3g}")
         if accepted:
             stalled = stalled + 1 if actual < options.progress_tol * abs(J_bar) else 0
         feasible = parts_bar["max_defect"] <= options.defect_tol
         if feasible and (predicted <= options.tol * max(1.0, abs(J_bar)) or stalled >= 3):
             status = "converged"
             break
-        if eta < options.eta_min:
+        if trust_scale < options.trust_scale_min:
             status = "trust_region_collapsed" if parts_bar["max_defect"] > options.defect_tol else "converged"
             break
     if bar is not None:
@@ -257,13 +257,13 @@ def finish(prob: "ScpProblem", scenario, model, xbar, ubar, status, cost, initia
     options = prob.options
     knots, dense = prob.resimulate(ubar)
     # per-edge defect of the optimised iterate, and how far the re-simulated chain drifts from it
-    f_opt = (lin if lin is not None else prob.fns.linearize(xbar, ubar, prob.n, prob.W)).f
+    f_opt = (lin if lin is not None else prob.fns.linearize(xbar, ubar, prob.n, prob.disturbances)).f
     max_defect = float(np.max(np.abs(xbar[1:] - f_opt)))
     resim_deviation = float(np.max(np.abs(knots - xbar)))
     elapsed = time.perf_counter() - t_start
     metrics = trajectory_metrics(scenario, knots, ubar, prob.durations, dense, elapsed, options.effort_weight_v,
                                  options.effort_weight_omega)
-    ev = prob.fns.linearize(knots, ubar, prob.n, prob.W)  # the compiled call the loop uses: no second compilation
+    ev = prob.fns.linearize(knots, ubar, prob.n, prob.disturbances)  # the compiled call the loop uses: no second compilation
     metrics["riskmap_cvar_sum"] = float(np.sum(prob.cvar(ev.R)))  # sum_k CVaR_alpha(R_k), the SCP risk (eq. 6)
     # the AO-RRT edge CVaR (RiskSDF violation of the tracked ensemble), so stages compare on one scale
     from riskplan.planning import aorrt_options, build_problem

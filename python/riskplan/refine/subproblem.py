@@ -2,14 +2,20 @@
 native data: min 1/2 z'Pz + q'z  s.t.  A z + s = b, s in {0}^{n_eq} x R_+^{n_in}.
 
 Decision vector z (in this order):
-    x (K+1, 5) | u (K, 2) | tau (K) | eta (K, M) | nu+ (K, 5) | nu- (K, 5) | sT+ (5) | sT- (5) | sigma (K+1)
+    x (K+1, 5) | u (K, 2) | var (K) | cvar_slack (K, M) | nu+ (K, 5) | nu- (K, 5) | sT+ (5) | sT- (5)
+    | sdf_slack (K+1)
+
+(``var`` is the paper's VaR level tau_k, ``cvar_slack`` its epigraph slacks
+eta_{k,m}, ``sdf_slack`` the l1 slacks sigma_k of the SDF rows; the trust
+region's scale is ``trust_scale``.)
 
 Equalities: x_0 = x_start; x_K - sT+ + sT- = x_goal;
             x_{k+1} - A_k x_k - B_k u_k - nu+_k + nu-_k = d_k,  d_k = f_k - A_k xbar_k - B_k ubar_k.
 Inequalities (A z <= b):
     g^s x_k + g^u u_k - tau_k - eta_{k,m} <= -Rtilde_{k,m},  Rtilde = R - g^s xbar_k - g^u ubar_k
     -eta <= 0;  -grad_k p_k - sigma_k <= -(d_safe - hbar_k + grad_k pbar_k);  -slacks <= 0
-    u_min <= u_k <= u_max;  r <= x_k, y_k <= (W, H) - r;  |x - xbar| <= Dx, |u - ubar| <= Du.
+    u_min <= u_k <= u_max;  r <= x_k, y_k <= (width, height) - r;
+    |x - xbar| <= trust_scale Dx, |u - ubar| <= trust_scale Du.
 
 Each variable's bound box and trust box are one pair of rows holding their
 intersection (the same feasible set with 8K + 4 fewer rows).
@@ -37,8 +43,8 @@ class SubproblemSolution:
     solved: bool           # Solved or AlmostSolved
     x: np.ndarray          # (K+1, 5)
     u: np.ndarray          # (K, 2)
-    tau: np.ndarray        # (K,)
-    eta: np.ndarray        # (K, M)
+    var: np.ndarray        # (K,) the VaR level tau_k of each edge's CVaR epigraph
+    cvar_slack: np.ndarray  # (K, M) eta_{k,m}, the epigraph slacks
     nu: np.ndarray         # (K, 5) nu+ - nu-
     objective: float       # 1/2 z'Pz + q'z at the solution (the linearised penalised cost L)
     z: np.ndarray
@@ -55,13 +61,13 @@ class Layout:
         o = 0
         self.x = o; o += 5 * (K + 1)
         self.u = o; o += 2 * K
-        self.tau = o; o += K
-        self.eta = o; o += K * M
+        self.var = o; o += K
+        self.cvar_slack = o; o += K * M
         self.nup = o; o += 5 * K
         self.num = o; o += 5 * K
         self.tp = o; o += 5
         self.tm = o; o += 5
-        self.sig = o; o += K + 1
+        self.sdf_slack = o; o += K + 1
         self.n = o
 
     def xi(self, k, i):
@@ -97,11 +103,11 @@ class ConvexSubproblem:
         rows, cols = zip(*Pd.keys())
         self.P = sparse.csc_matrix((list(Pd.values()), (rows, cols)), shape=(L.n, L.n))
         q = np.zeros(L.n)
-        q[L.tau:L.tau + K] = o.w_risk
-        q[L.eta:L.eta + K * M] = o.w_risk / (o.alpha * M)
+        q[L.var:L.var + K] = o.w_risk
+        q[L.cvar_slack:L.cvar_slack + K * M] = o.w_risk / (o.alpha * M)
         q[L.nup:L.num + 5 * K] = o.w_nu
         q[L.tp:L.tm + 5] = o.w_term
-        q[L.sig:L.sig + K + 1] = o.w_sdf
+        q[L.sdf_slack:L.sdf_slack + K + 1] = o.w_sdf
         self.q = q
 
         # ---- constraint pattern: static entries, then dynamic blocks (filled per iteration)
@@ -130,21 +136,21 @@ class ConvexSubproblem:
                 add(row, L.num + 5 * k + i, 1.0)
                 row += 1
         self.n_eq = row
-        # CVaR epigraph rows (static part: -tau, -eta)
+        # CVaR epigraph rows (static part: -var, -cvar_slack)
         self.r_cvar = row
         for k in range(K):
             for m in range(M):
-                add(row, L.tau + k, -1.0)
-                add(row, L.eta + k * M + m, -1.0)
+                add(row, L.var + k, -1.0)
+                add(row, L.cvar_slack + k * M + m, -1.0)
                 row += 1
-        # SDF rows (static: -sigma)
+        # SDF rows (static: -sdf_slack)
         self.r_sdf = row
         for k in range(K + 1):
-            add(row, L.sig + k, -1.0)
+            add(row, L.sdf_slack + k, -1.0)
             row += 1
-        # slack nonnegativity: eta, nu+, nu-, sT+, sT-, sigma
+        # slack nonnegativity: cvar_slack, nu+, nu-, sT+, sT-, sdf_slack
         self.r_slack = row
-        for start, count in ((L.eta, K * M), (L.nup, 5 * K), (L.num, 5 * K), (L.tp, 5), (L.tm, 5), (L.sig, K + 1)):
+        for start, count in ((L.cvar_slack, K * M), (L.nup, 5 * K), (L.num, 5 * K), (L.tp, 5), (L.tm, 5), (L.sdf_slack, K + 1)):
             for j in range(count):
                 add(row, start + j, -1.0)
                 row += 1
@@ -195,8 +201,8 @@ class ConvexSubproblem:
         self.P_full = (self.P_triu + sparse.triu(self.P_triu, k=1).T).tocsc()
 
     # ------------------------------------------------------------------
-    def assemble(self, lin, xbar, ubar, x_start, x_goal, eta_tr: float):
-        """(A (CSC), b) for linearisation `lin` at (xbar, ubar), trust scale eta_tr."""
+    def assemble(self, lin, xbar, ubar, x_start, x_goal, trust_scale: float):
+        """(A (CSC), b) for linearisation `lin` at (xbar, ubar), trust scale trust_scale."""
         K, M, L, o = self.K, self.M, self.L, self.options
         data = np.concatenate([self.static_values, (-lin.A).ravel(), (-lin.B).ravel(), lin.gs.ravel(), lin.gu.ravel(),
                                (-lin.dh).ravel()])
@@ -211,14 +217,14 @@ class ConvexSubproblem:
         pbar = xbar[:, :2]
         b[self.r_sdf:self.r_sdf + K + 1] = -(o.d_safe - lin.h + np.sum(lin.dh * pbar, axis=1))
         # slacks: b = 0 already
-        dx = eta_tr * np.asarray(o.trust_x)
+        dx = trust_scale * np.asarray(o.trust_x)
         tx = np.empty((K + 1, 5, 2))
         tx[:, :, 0] = xbar + dx
         tx[:, :, 1] = -(xbar - dx)
         tx[:, :2, 0] = np.minimum(tx[:, :2, 0], self.pos_hi)
         tx[:, :2, 1] = np.minimum(tx[:, :2, 1], -self.pos_lo)
         b[self.r_trust_x:self.r_trust_x + 10 * (K + 1)] = tx.ravel()
-        du = eta_tr * np.asarray(o.trust_u)
+        du = trust_scale * np.asarray(o.trust_u)
         tu = np.empty((K, 2, 2))
         tu[:, :, 0] = np.minimum(ubar + du, self.u_max)
         tu[:, :, 1] = np.minimum(-(ubar - du), -self.u_min)
@@ -245,7 +251,7 @@ class ConvexSubproblem:
         obj = self.objective(z) if solved else float("nan")
         return SubproblemSolution(
             status=status, solved=solved,
-            x=z[L.x:L.u].reshape(K + 1, 5), u=z[L.u:L.tau].reshape(K, 2), tau=z[L.tau:L.eta],
-            eta=z[L.eta:L.nup].reshape(K, M), nu=(z[L.nup:L.num] - z[L.num:L.tp]).reshape(K, 5),
+            x=z[L.x:L.u].reshape(K + 1, 5), u=z[L.u:L.var].reshape(K, 2), var=z[L.var:L.cvar_slack],
+            cvar_slack=z[L.cvar_slack:L.nup].reshape(K, M), nu=(z[L.nup:L.num] - z[L.num:L.tp]).reshape(K, 5),
             objective=obj, z=z, solve_time_s=t2 - t1, setup_time_s=t1 - t0, iterations=int(sol.iterations),
         )

@@ -27,19 +27,19 @@ def _check(resolution: float) -> None:
 def risk_grid(scenario: Scenario, resolution: float = 0.02):
     """RiskMap at the grid lines: (xs (nx,), ys (ny,), risk (ny, nx)), metres, risk in [0, 1]."""
     _check(resolution)
-    W, H = scenario.workspace
-    xs = np.arange(0.0, W + 1e-9, resolution)
-    ys = np.arange(0.0, H + 1e-9, resolution)
+    width, height = scenario.workspace
+    xs = np.arange(0.0, width + 1e-9, resolution)
+    ys = np.arange(0.0, height + 1e-9, resolution)
     X, Y = np.meshgrid(xs, ys)
     risk = scenario.risk_map(np.stack([X.ravel(), Y.ravel()], axis=1)).reshape(X.shape)
     return xs, ys, risk
 
 
 def risk_cells(scenario: Scenario, resolution: float) -> np.ndarray:
-    """RiskMap at cell centres: (ny, nx) with nx = ceil(W / h), ny = ceil(H / h); cell (j, i) is centred at
+    """RiskMap at cell centres: (ny, nx) with nx = ceil(width / h), ny = ceil(height / h); cell (j, i) is centred at
     ((i + 1/2) h, (j + 1/2) h) m, so row 0 is the bottom row (y = h/2)."""
     _check(resolution)
-    W, H = scenario.workspace
-    nx, ny = max(1, math.ceil(W / resolution - 1e-9)), max(1, math.ceil(H / resolution - 1e-9))
+    width, height = scenario.workspace
+    nx, ny = max(1, math.ceil(width / resolution - 1e-9)), max(1, math.ceil(height / resolution - 1e-9))
     X, Y = np.meshgrid((np.arange(nx) + 0.5) * resolution, (np.arange(ny) + 0.5) * resolution)
     return scenario.risk_map(np.stack([X.ravel(), Y.ravel()], axis=1)).reshape(ny, nx)

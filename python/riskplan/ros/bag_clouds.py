@@ -90,7 +90,8 @@ def _read(reader, path: Path, topic, time_s, origin) -> BagCloud:
         raise RiskplanError(f"{path}: no sensor_msgs/PointCloud2 topic in the bag (it has {have})")
     if topic is None:
         if len(clouds) > 1:
-            raise RiskplanError(f"{path}: {len(clouds)} PointCloud2 topics, choose one with --topic: {', '.join(clouds)}")
+            raise RiskplanError(f"{path}: {len(clouds)} PointCloud2 topics, choose one with --topic: "
+                                f"{', '.join(clouds)}")
         topic = clouds[0]
     elif topic not in clouds:
         raise RiskplanError(f"{path}: no PointCloud2 topic {topic!r} (PointCloud2 topics: {', '.join(clouds)})")

@@ -73,13 +73,13 @@ def error_code(result) -> tuple[ComputePathToPoseError, str]:
 def request_error(scenario: Scenario, start, goal) -> tuple[ComputePathToPoseError, str]:
     """Check a request's start and goal (x, y[, theta]) against the map before planning: (code, message),
     (NONE, "") when both are usable. Outside means the rover disc leaves the workspace."""
-    W, H = scenario.workspace
+    width, height = scenario.workspace
     r = scenario.robot_radius
     for name, p, outside, occupied in (("start", start, E.START_OUTSIDE_MAP, E.START_OCCUPIED),
                                        ("goal", goal, E.GOAL_OUTSIDE_MAP, E.GOAL_OCCUPIED)):
         x, y = float(p[0]), float(p[1])
-        if not (math.isfinite(x) and math.isfinite(y) and r <= x <= W - r and r <= y <= H - r):
-            return outside, f"{name} ({x:g}, {y:g}) m: the rover disc leaves the map [0, {W:g}] x [0, {H:g}] m"
+        if not (math.isfinite(x) and math.isfinite(y) and r <= x <= width - r and r <= y <= height - r):
+            return outside, f"{name} ({x:g}, {y:g}) m: the rover disc leaves the map [0, {width:g}] x [0, {height:g}] m"
         if bool(scenario.in_collision(np.array([[x, y]]))[0]):
             return occupied, f"{name} ({x:g}, {y:g}) m: the rover disc overlaps an obstacle"
     return E.NONE, ""

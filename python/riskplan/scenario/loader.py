@@ -4,7 +4,7 @@ The format (keys are exactly these; ``description`` is optional)::
 
     name: paper-like
     description: free text            # optional
-    workspace: [6.0, 4.0]             # W, H (m)
+    workspace: [6.0, 4.0]             # width, height (m)
     robot: {radius: 0.2}              # rover disc radius r (m)
     start: [0.5, 2.0, 0.0, 0.0, 0.0]  # x, y (m), theta (rad), v_x (m/s), omega (rad/s)
     goal:  [5.5, 2.0, 0.0, 0.0, 0.0]
@@ -198,10 +198,10 @@ def scenario_from_dict(data: Any, source: str = "<dict>") -> Scenario:
     )
     for key, state in (("start", start), ("goal", goal)):
         x, y = state[:2]
-        W, H = workspace
-        if not (radius <= x <= W - radius and radius <= y <= H - radius):
+        width, height = workspace
+        if not (radius <= x <= width - radius and radius <= y <= height - radius):
             r.fail(key, f"position ({x:g}, {y:g}) is outside the workspace: the rover centre must stay in "
-                        f"[{radius:g}, {W - radius:g}] x [{radius:g}, {H - radius:g}] m")
+                        f"[{radius:g}, {width - radius:g}] x [{radius:g}, {height - radius:g}] m")
         if obstacles:
             d = scenario.sdf(state[None, :2], per_obstacle=True)[0]
             hit = int(np.argmin(d))

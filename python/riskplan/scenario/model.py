@@ -69,7 +69,7 @@ class Scenario:
 
     Attributes:
         name: scenario name.
-        workspace: (2,) extents W, H (m); the rover centre stays in [r, W-r] x [r, H-r].
+        workspace: (2,) extents width, height (m); the rover centre stays in [r, width - r] x [r, height - r].
         robot_radius: rover disc radius r (m).
         start, goal: (5,) states [x, y, theta, v_x, omega].
         goal_tolerance_position: goal region radius around goal[:2] (m).

@@ -40,9 +40,9 @@ def save_trajectories_figure(scenario, panels: list, out, stages=("aorrt", "scp"
 
     Each panel: the risk map with the uncertainty bands, every seed's final
     trajectory faint, and the representative seed's stages bold."""
-    W, H = scenario.workspace
+    width, height = scenario.workspace
     n = len(panels)
-    fig, axes = plt.subplots(1, n, figsize=(6.2 * n, 6.2 * H / W + 0.9), squeeze=False)
+    fig, axes = plt.subplots(1, n, figsize=(6.2 * n, 6.2 * height / width + 0.9), squeeze=False)
     for ax, (title, rep, everyone) in zip(axes[0], panels):
         draw_scenario(ax, scenario, resolution=0.03, colorbar=False)
         for r in everyone:
@@ -86,8 +86,8 @@ def save_ensemble_figure(scenario, problem, stage_record: dict, out, title: str 
         ok, ref = ev.reference(v.states[k], v.controls[k], int(v.substeps[k]))
         res = ev.track(ref, v.controls[k], keep_states=True)
         tracked_all.append((ref, np.asarray(res.tracked).reshape(-1, int(v.substeps[k]) + 1, 5), res.cvar))
-    W, H = scenario.workspace
-    fig, (a, b) = plt.subplots(1, 2, figsize=(13.0, 6.2 * H / W + 0.9))
+    width, height = scenario.workspace
+    fig, (a, b) = plt.subplots(1, 2, figsize=(13.0, 6.2 * height / width + 0.9))
     draw_scenario(a, scenario, resolution=0.03, colorbar=False)
     for ref, tracked, _ in tracked_all:
         draw_ensemble(a, tracked, color="k", alpha=0.5)

@@ -37,8 +37,8 @@ def draw_ensemble(ax, tracked, color="w", alpha=0.6):
 
 def save_plan_figure(scenario, stages: dict, out, title: str = "", ensembles=None) -> Path:
     """stages: {"aorrt": plan, "scp": plan, ...} (objects with dense, states, metrics)."""
-    W, H = scenario.workspace
-    fig, ax = plt.subplots(figsize=(8.0, 8.0 * H / W + 0.6))
+    width, height = scenario.workspace
+    fig, ax = plt.subplots(figsize=(8.0, 8.0 * height / width + 0.6))
     draw_scenario(ax, scenario, resolution=0.03)
     for name, plan in stages.items():
         style = dict(STAGE_STYLE.get(name, dict(color="w", lw=1.5, label=name)))

@@ -38,9 +38,9 @@ def draw_scenario(ax, scenario: Scenario, resolution: float = 0.02, risk_alpha: 
         ax.annotate(label, state[:2], textcoords="offset points", xytext=(6, 6), fontsize=8)
     goal_circle = plt.Circle(scenario.goal[:2], scenario.goal_tolerance_position, fill=False, color="tab:blue", lw=1)
     ax.add_patch(goal_circle)
-    W, H = scenario.workspace
-    ax.set_xlim(0, W)
-    ax.set_ylim(0, H)
+    width, height = scenario.workspace
+    ax.set_xlim(0, width)
+    ax.set_ylim(0, height)
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -49,8 +49,8 @@ def draw_scenario(ax, scenario: Scenario, resolution: float = 0.02, risk_alpha: 
 
 def save_risk_map(scenario: Scenario, out: Path, resolution: float = 0.02) -> Path:
     """Write the risk-map figure of `scenario` to `out` (PNG, PDF or SVG by extension)."""
-    W, H = scenario.workspace
-    fig, ax = plt.subplots(figsize=(8.0, 8.0 * H / W + 0.6))
+    width, height = scenario.workspace
+    fig, ax = plt.subplots(figsize=(8.0, 8.0 * height / width + 0.6))
     draw_scenario(ax, scenario, resolution)
     ax.set_title(f"{scenario.name}: RiskMap, nominal obstacles and ±σ bands")
     fig.tight_layout()

@@ -22,8 +22,8 @@ using geometry::Vec2;
 
 class FootprintChecker {
  public:
-  /// `workspace` = (W, H) in metres; the rover centre must stay in
-  /// [r, W - r] x [r, H - r].
+  /// `workspace` = (width, height) in metres; the rover centre must stay in
+  /// [r, width - r] x [r, height - r].
   FootprintChecker(const risk::ObstacleField& field, const Eigen::Vector2d& workspace);
   ~FootprintChecker();
   FootprintChecker(const FootprintChecker&) = delete;

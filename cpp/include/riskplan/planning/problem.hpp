@@ -25,7 +25,7 @@ struct PlanningProblem {
   dynamics::RoverModel model;
   std::shared_ptr<const risk::ObstacleField> field;
   std::shared_ptr<const collision::FootprintChecker> checker;
-  Eigen::Vector2d workspace;  ///< W, H (m)
+  Eigen::Vector2d workspace;  ///< width, height (m)
   State start;
   State goal;
   double goal_tolerance_position;  ///< m
