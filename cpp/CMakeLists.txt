@@ -14,6 +14,7 @@ add_library(riskplan_core STATIC
   src/planning/aorrt_options.cpp
   src/planning/aorrt.cpp
   src/planning/path_score.cpp
+  src/planning/trajectory_metrics.cpp
   src/io/json_io.cpp
 )
 add_library(riskplan::core ALIAS riskplan_core)
@@ -62,7 +63,9 @@ if(RISKPLAN_BUILD_PYTHON)
     bindings/risk_py.cpp
     bindings/collision_py.cpp
     bindings/dynamics_py.cpp
+    bindings/control_py.cpp
     bindings/planning_py.cpp
+    bindings/ompl_py.cpp
     bindings/io_py.cpp
   )
   target_link_libraries(_core PRIVATE riskplan_core riskplan_ompl)

@@ -6,7 +6,6 @@
 
 #include "bindings.hpp"
 #include "options_binding.hpp"
-#include "riskplan/ompl_bridge/ompl_problem.hpp"
 #include "riskplan/planning/aorrt.hpp"
 #include "riskplan/planning/path_score.hpp"
 #include "riskplan/risk/cvar.hpp"
@@ -38,17 +37,17 @@ PlanResult runInterruptibly(AoRrtPlanner& planner, Method method) {
   return result;
 }
 
-}  // namespace
-
-
-void bind_planning(py::module_& m) {
+void bindOptions(py::module_& m) {
   py::class_<AoRrtOptions> opts(m, "AoRrtOptions",
                                 "Options of risk-aware AO-RRT (keyword constructor; AoRrtOptions.fields() lists "
                                 "defaults, units and meaning).");
   RISKPLAN_BIND_OPTIONS(opts, AoRrtOptions, RISKPLAN_AORRT_OPTIONS_FIELDS);
   opts.def(py::pickle([](const AoRrtOptions& o) { return toJson(o).dump(); },
                       [](const std::string& s) { return aorrtOptionsFromJson(nlohmann::json::parse(s)); }));
+  opts.def("control", &AoRrtOptions::control, "The gains and effort weights of these options (ControlOptions).");
+}
 
+void bindProblem(py::module_& m) {
   m.def(
       "empirical_cvar", [](Eigen::VectorXd v, double alpha) { return risk::empiricalCvar(v, alpha); },
       py::arg("values"), py::arg("alpha"), "Mean of the worst alpha-fraction of values (fractional atom allowed).");
@@ -62,7 +61,10 @@ void bind_planning(py::module_& m) {
       .def_readonly("goal", &PlanningProblem::goal)
       .def_readonly("disturbances", &PlanningProblem::disturbances)
       .def("in_goal", &PlanningProblem::inGoal, py::arg("x"));
+}
 
+void bindEdgeEvaluator(py::module_& m) {
+  const ControlOptions defaults;
   py::class_<EnsembleResult>(m, "EnsembleResult")
       .def_readonly("violation", &EnsembleResult::violation)
       .def_readonly("cvar", &EnsembleResult::cvar)
@@ -72,7 +74,8 @@ void bind_planning(py::module_& m) {
       .def(py::init([](const PlanningProblem& p, double k_x, double k_y, double k_theta, double alpha) {
              return EdgeEvaluator(p, TrackingGains{k_x, k_y, k_theta}, alpha);
            }),
-           py::arg("problem"), py::arg("k_x") = 2.0, py::arg("k_y") = 6.0, py::arg("k_theta") = 4.9,
+           py::arg("problem"), py::arg("k_x") = defaults.k_x, py::arg("k_y") = defaults.k_y,
+           py::arg("k_theta") = defaults.k_theta,
            py::arg("alpha") = 0.1, py::keep_alive<1, 2>())
       .def(
           "reference",
@@ -90,7 +93,31 @@ void bind_planning(py::module_& m) {
             return out;
           },
           py::arg("reference"), py::arg("u"), py::arg("keep_states") = false);
+}
 
+py::dict statsDict(const TreeStats& s) {
+  py::dict d;
+  d["iterations"] = s.iterations;
+  d["nodes"] = s.nodes;
+  d["invalid_extensions"] = s.invalid_extensions;
+  d["bound_rejections"] = s.bound_rejections;
+  d["pruned_nodes"] = s.pruned_nodes;
+  d["ensemble_rollouts"] = s.ensemble_rollouts;
+  d["solutions"] = s.solutions;
+  return d;
+}
+
+py::dict timingsDict(const Timings& t) {
+  py::dict d;
+  d["total_s"] = t.total_s;
+  d["ensemble_s"] = t.ensemble_s;
+  d["reference_s"] = t.reference_s;
+  d["nearest_s"] = t.nearest_s;
+  d["first_solution_s"] = t.first_solution_s < 0 ? py::object(py::none()) : py::object(py::float_(t.first_solution_s));
+  return d;
+}
+
+void bindPlanResult(py::module_& m) {
   py::class_<PlanResult>(m, "PlanResult")
       .def_property_readonly("status", [](const PlanResult& r) { return toString(r.status); })
       .def_readonly("has_solution", &PlanResult::has_solution)
@@ -109,19 +136,7 @@ void bind_planning(py::module_& m) {
                                  t.row(i) << r.trace[i].time_s, double(r.trace[i].iteration), r.trace[i].cost;
                                return t;
                              })
-      .def_property_readonly("stats",
-                             [](const PlanResult& r) {
-                               const auto& s = r.stats;
-                               py::dict d;
-                               d["iterations"] = s.iterations;
-                               d["nodes"] = s.nodes;
-                               d["invalid_extensions"] = s.invalid_extensions;
-                               d["bound_rejections"] = s.bound_rejections;
-                               d["pruned_nodes"] = s.pruned_nodes;
-                               d["ensemble_rollouts"] = s.ensemble_rollouts;
-                               d["solutions"] = s.solutions;
-                               return d;
-                             })
+      .def_property_readonly("stats", [](const PlanResult& r) { return statsDict(r.stats); })
       .def_property_readonly("growth",
                              [](const PlanResult& r) {
                                Eigen::MatrixXd g(r.growth.size(), 3);
@@ -132,17 +147,10 @@ void bind_planning(py::module_& m) {
                              },
                              "(G, 3): nodes, iterations, search time (s), each time the tree reaches a multiple of "
                              "1000 nodes")
-      .def_property_readonly("timings", [](const PlanResult& r) {
-        const auto& t = r.timings;
-        py::dict d;
-        d["total_s"] = t.total_s;
-        d["ensemble_s"] = t.ensemble_s;
-        d["reference_s"] = t.reference_s;
-        d["nearest_s"] = t.nearest_s;
-        d["first_solution_s"] = t.first_solution_s < 0 ? py::object(py::none()) : py::object(py::float_(t.first_solution_s));
-        return d;
-      });
+      .def_property_readonly("timings", [](const PlanResult& r) { return timingsDict(r.timings); });
+}
 
+void bindPlanner(py::module_& m) {
   py::class_<AoRrtPlanner>(m, "AoRrtPlanner", "Risk-aware AO-RRT. plan() releases the GIL and honours Ctrl-C.")
       .def(py::init<const PlanningProblem&, AoRrtOptions>(), py::arg("problem"), py::arg("options"),
            py::keep_alive<1, 2>())
@@ -155,7 +163,9 @@ void bind_planning(py::module_& m) {
       .def("clear", &AoRrtPlanner::clear, "Forget the tree; the next grow() starts from the seed.")
       .def("tree_nodes", &AoRrtPlanner::treeNodes, "(nodes, 6): x, y, theta, v_x, omega, cost")
       .def("tree_parents", &AoRrtPlanner::treeParents);
+}
 
+void bindPathScore(py::module_& m) {
   py::class_<PathScore>(m, "PathScore")
       .def_readonly("valid", &PathScore::valid)
       .def_readonly("reaches_goal", &PathScore::reaches_goal)
@@ -165,26 +175,17 @@ void bind_planning(py::module_& m) {
       .def_readonly("states", &PathScore::states);
   m.def("score_path", &scorePath, py::arg("problem"), py::arg("options"), py::arg("controls"), py::arg("substeps"),
         "Re-simulate and cost a control path with AO-RRT's edge cost (the one score for every planner).");
+}
 
-  py::class_<ompl_bridge::OmplRun>(m, "OmplRun")
-      .def_readonly("planner", &ompl_bridge::OmplRun::planner)
-      .def_readonly("solved", &ompl_bridge::OmplRun::solved)
-      .def_readonly("time_s", &ompl_bridge::OmplRun::time_s)
-      .def_readonly("iterations", &ompl_bridge::OmplRun::iterations)
-      .def_readonly("controls", &ompl_bridge::OmplRun::controls)
-      .def_readonly("substeps", &ompl_bridge::OmplRun::substeps);
-  m.def(
-      "run_ompl_planner",
-      [](const PlanningProblem& p, const AoRrtOptions& o, const std::string& planner, double time_limit,
-         std::uint64_t seed, std::size_t max_iterations) {
-        py::gil_scoped_release release;
-        return ompl_bridge::runOmplPlanner(p, o, planner, time_limit, seed, max_iterations);
-      },
-      py::arg("problem"), py::arg("options"), py::arg("planner"), py::arg("time_limit"), py::arg("seed"),
-      py::arg("max_iterations") = 0,
-      "Plan through OMPL's control::SpaceInformation with 'aorrt', 'sst' or 'rrt' for at most time_limit s and,\n"
-      "when max_iterations > 0, at most that many planner iterations.");
-  m.def("ompl_version", &ompl_bridge::omplVersion, "The linked OMPL's version string (recorded in OMPL benchmark logs).");
+}  // namespace
+
+void bind_planning(py::module_& m) {
+  bindOptions(m);
+  bindProblem(m);
+  bindEdgeEvaluator(m);
+  bindPlanResult(m);
+  bindPlanner(m);
+  bindPathScore(m);
 }
 
 }  // namespace riskplan::bindings

@@ -13,6 +13,8 @@
 #include <unistd.h>
 #endif
 
+#include "riskplan/planning/trajectory_metrics.hpp"
+
 namespace riskplan::io {
 namespace {
 
@@ -184,21 +186,15 @@ planning::Disturbances readConformalGrid(const std::string& path) { return parse
 
 nlohmann::json trajectoryMetrics(const risk::ObstacleField& field, const planning::PlanResult& r,
                                  const planning::AoRrtOptions& o) {
+  const planning::TrajectoryMetrics t =
+      planning::trajectoryMetrics(field, r.states, r.controls, r.durations, r.dense, o.control());
   nlohmann::json m;
-  const Eigen::MatrixX2d knots = r.states.leftCols<2>();
-  m["joint_collision_risk"] = field.trajectoryRisk(knots);
-  double effort = 0.0;
-  for (Eigen::Index k = 0; k < r.controls.rows(); ++k)
-    effort += (o.effort_weight_v * r.controls(k, 0) * r.controls(k, 0) +
-               o.effort_weight_omega * r.controls(k, 1) * r.controls(k, 1)) * r.durations[k];
-  m["control_cost"] = effort;
-  double clearance = std::numeric_limits<double>::infinity();
-  for (Eigen::Index i = 0; i < r.dense.rows(); ++i)
-    clearance = std::min(clearance, field.minClearance(r.dense.row(i).segment<2>(1).transpose()));
-  m["min_clearance"] = std::isfinite(clearance) ? nlohmann::json(clearance) : nlohmann::json(nullptr);
+  m["joint_collision_risk"] = t.joint_collision_risk;
+  m["control_cost"] = t.control_cost;
+  m["min_clearance"] = std::isfinite(t.min_clearance) ? nlohmann::json(t.min_clearance) : nlohmann::json(nullptr);
   m["plan_time_s"] = r.timings.total_s;
-  m["duration_s"] = r.durations.sum();
-  m["knots"] = r.states.rows();
+  m["duration_s"] = t.duration_s;
+  m["knots"] = t.knots;
   m["cvar_sum"] = r.edge_cvar.sum();
   m["cost"] = r.cost;
   return m;

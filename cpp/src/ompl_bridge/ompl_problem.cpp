@@ -60,7 +60,7 @@ void fromState(const State& x, double cost, ob::State* s) {
 class Propagator : public oc::StatePropagator {
  public:
   Propagator(const oc::SpaceInformationPtr& si, const PlanningProblem& p, const planning::AoRrtOptions& o)
-      : oc::StatePropagator(si), p_(p), o_(o), kappa_(risk::cvarKappa(o.alpha)) {}
+      : oc::StatePropagator(si), p_(p), o_(o), control_(o.control()), kappa_(risk::cvarKappa(o.alpha)) {}
   void propagate(const ob::State* start, const oc::Control* control, double duration, ob::State* result) const override {
     const double* u = control->as<oc::RealVectorControlSpace::ControlType>()->values;
     const dynamics::Control uc(u[0], u[1]);
@@ -71,8 +71,7 @@ class Propagator : public oc::StatePropagator {
     for (int i = 0; i < steps; ++i) {
       x = p_.model.step(x, uc, dynamics::Disturbance::Zero());
       const double viol = std::max(0.0, -p_.field->riskSdfWithKappa(x.head<2>(), kappa_));
-      cost += (o_.effort_weight_v * uc[0] * uc[0] + o_.effort_weight_omega * uc[1] * uc[1] + o_.time_weight +
-               o_.risk_weight * viol) * dt;
+      cost += (planning::effortRate(control_, uc) + o_.time_weight + o_.risk_weight * viol) * dt;
     }
     fromState(x, cost, result);
   }
@@ -80,6 +79,7 @@ class Propagator : public oc::StatePropagator {
  private:
   const PlanningProblem& p_;
   planning::AoRrtOptions o_;  // a copy: the space information may outlive the caller's options
+  planning::ControlOptions control_;
   double kappa_;
 };
 

@@ -14,7 +14,7 @@ using Clock = std::chrono::steady_clock;
 
 double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 
-constexpr double kPi = 3.14159265358979323846;
+using geometry::kPi;
 
 }  // namespace
 
@@ -41,7 +41,7 @@ void AoRrtPlanner::setOptions(const AoRrtOptions& options) {
                                options.yaw_rate_weight != options_.yaw_rate_weight;
   options_ = options;
   evaluator_ = std::make_unique<EdgeEvaluator>(
-      problem_, TrackingGains{options_.k_x, options_.k_y, options_.k_theta}, options_.alpha);
+      problem_, options_.control().gains(), options_.alpha);
   if (!started_ || weights_changed) clear();  // the index is built for one distance
 }
 
@@ -150,6 +150,7 @@ PlanResult AoRrtPlanner::grow(const std::function<bool()>& should_stop) {
   if (!started_) start();
   const auto& params = problem_.model.params();
   const auto& o = options_;
+  const ControlOptions control = o.control();
   const std::int64_t first_iteration = stats_.iterations;
   auto last_poll = t_call;
   bool cancelled = false;
@@ -189,9 +190,7 @@ PlanResult AoRrtPlanner::grow(const std::function<bool()>& should_stop) {
     }
     const State x_new = best_candidate_.row(ext.substeps).transpose();
     const double T = ext.substeps * params.dt;
-    const double nominal_cost =
-        (o.effort_weight_v * ext.u[0] * ext.u[0] + o.effort_weight_omega * ext.u[1] * ext.u[1]) * T +
-        o.time_weight * T;
+    const double nominal_cost = controlEffort(control, ext.u, T) + o.time_weight * T;
     const double h_new = heuristic(x_new);
     if (c_near + nominal_cost + h_new >= c_best_) {
       ++stats_.bound_rejections;

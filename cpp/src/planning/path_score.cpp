@@ -11,7 +11,8 @@ PathScore scorePath(const PlanningProblem& problem, const AoRrtOptions& o,
   if (controls.rows() != substeps.size())
     throw std::invalid_argument("scorePath: expected one substep count per control, got " +
                                 std::to_string(substeps.size()) + " for " + std::to_string(controls.rows()));
-  EdgeEvaluator evaluator(problem, TrackingGains{o.k_x, o.k_y, o.k_theta}, o.alpha);
+  const ControlOptions control = o.control();
+  EdgeEvaluator evaluator(problem, control.gains(), o.alpha);
   PathScore score;
   score.valid = true;
   const Eigen::Index K = controls.rows();
@@ -27,7 +28,7 @@ PathScore scorePath(const PlanningProblem& problem, const AoRrtOptions& o,
     if (n < 1) throw std::invalid_argument("scorePath: edge " + std::to_string(k) + " has no substeps");
     score.valid = evaluator.reference(x, u, n, ref) && score.valid;
     const double T = n * dt;
-    const double effort = (o.effort_weight_v * u[0] * u[0] + o.effort_weight_omega * u[1] * u[1]) * T;
+    const double effort = controlEffort(control, u, T);
     double cvar = 0.0;
     if (ref.rows() == n + 1) {
       evaluator.track(ref, u, ens);

@@ -10,7 +10,7 @@
 namespace riskplan::planning {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using geometry::kPi;
 constexpr double kSlack = 1e-9;  // m: lower bounds are lowered by this against rounding
 constexpr int kHeadingBins = 8;
 constexpr int kSpeedBins = 4;

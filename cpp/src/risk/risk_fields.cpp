@@ -5,10 +5,12 @@
 #include <stdexcept>
 #include <string>
 
+#include "riskplan/geometry/angles.hpp"
+
 namespace riskplan::risk {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using geometry::kPi;
 
 double normalPdf(double z) { return std::exp(-0.5 * z * z) / std::sqrt(2.0 * kPi); }
 double normalCdf(double z) { return 0.5 * std::erfc(-z / std::sqrt(2.0)); }

@@ -7,12 +7,14 @@ with every obstacle's boundary displaced by delta_i ~ N(0, sigma_i) (its
 clearance becomes d_i - delta_i). A run collides when the rover disc meets a
 displaced obstacle at any step.
 
-Tracking: the Kanayama controller (gains as AO-RRT) with slip-adjusted
-feed-forward, as on the paper's rover: the reference command u_r is divided
-by the learned steady-state gain g(v_r) = 1 + tau Phi(v_r)_{ii} of the
-nominal + residual model (v = u + tau Phi(v) u at rest), so the commanded
-speed compensates the slip the model has learned. The controller runs at
-the planner's step dt; the plant is integrated at sub_dt with RK4.
+Tracking: the Kanayama controller (riskplan.planning.tracking, gains as the
+planners') with slip-adjusted feed-forward, as on the paper's rover: the
+reference *velocity* (v_x, omega) of the dense plan is divided by the
+learned steady-state gain g(v_r) = 1 + tau Phi(v_r)_{ii} of the nominal +
+residual model (v = u + tau Phi(v) u at rest), so the commanded speed
+compensates the slip the model has learned (:func:`slip_adjusted_feedforward`).
+The controller runs at the planner's step dt; the plant is integrated at
+sub_dt with RK4.
 
 Returned: collision rate with its 95% Wilson interval, and the RMS position
 tracking error over all runs and steps (m).
@@ -27,6 +29,7 @@ import numpy as np
 
 from riskplan.dynamics import load_model
 from riskplan.dynamics.simulator import SlipTerrain
+from riskplan.planning.tracking import TrackingGains, kanayama_command
 
 
 def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple:
@@ -66,30 +69,62 @@ def _true_accel(t: SlipTerrain, v, w, u, n):
     return a, al
 
 
-def monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, model=None, terrain: SlipTerrain = SlipTerrain(),
-                gains=(2.0, 6.0, 4.9), sub_steps: int = 5, progress: bool = False) -> MonteCarloResult:
-    """Validate a plan's dense reference (T, 6) [t, x, y, theta, v_x, omega] over `runs` runs."""
+def slip_adjusted_feedforward(model, dense) -> np.ndarray:
+    """(T, 2) feed-forward commands for a dense reference (T, 6) [t, x, y, theta, v_x, omega].
+
+    The reference *velocity* (v_x, omega) of each substep, divided by the learned steady-state gain
+    g(v_r) = 1 + tau Phi(v_r)_ii of the nominal + residual model (clipped to [0.3, 3]): at rest
+    v = u + tau Phi(v) u, so u_ff = v_r / g(v_r) is the command that holds the velocity v_r the plan moves at,
+    slip included. This is what the paper's rover does (slip-adjusted feed-forward velocities); the planner's
+    own held command is not used, since the plan's reference velocity already carries its response to it.
+    """
+    p = model.rover
+    net = model.core().residual
+    gain = np.ones((len(dense), 2))
+    for i in range(len(dense)):
+        ph = net.phi(dense[i, 4:6])
+        gain[i] = 1.0 + np.array([p.tau_v * ph[0, 0], p.tau_omega * ph[1, 1]])
+    return dense[:, 4:6] / np.clip(gain, 0.3, 3.0)
+
+
+def _plant_rk4(terrain: SlipTerrain, x, u, noise, h: float):
+    """One RK4 step of h s of the true plant for N runs at once: x (N, 5), u (N, 2), noise (N, 2)."""
+    def f(z):
+        a, al = _true_accel(terrain, z[:, 3], z[:, 4], u, noise)
+        return np.stack([z[:, 3] * np.cos(z[:, 2]), z[:, 3] * np.sin(z[:, 2]), z[:, 4], a, al], axis=1)
+
+    k1 = f(x)
+    k2 = f(x + 0.5 * h * k1)
+    k3 = f(x + 0.5 * h * k2)
+    k4 = f(x + h * k3)
+    x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+    x[:, 3] = np.clip(x[:, 3], -terrain.v_max, terrain.v_max)
+    x[:, 4] = np.clip(x[:, 4], -terrain.omega_max, terrain.omega_max)
+    return x
+
+
+def _check(dense, runs: int) -> np.ndarray:
     dense = np.asarray(dense, dtype=float)
     if dense.ndim != 2 or dense.shape[1] != 6 or len(dense) < 2:
         raise ValueError(f"monte_carlo: expected dense (T, 6) with T >= 2, got {dense.shape}")
     if runs < 1:
         raise ValueError("monte_carlo: runs must be >= 1")
+    return dense
+
+
+def monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, model=None, terrain: SlipTerrain = SlipTerrain(),
+                gains: TrackingGains | None = None, sub_steps: int = 5, progress: bool = False) -> MonteCarloResult:
+    """Validate a plan's dense reference (T, 6) [t, x, y, theta, v_x, omega] over ``runs`` runs; ``gains``
+    default to the planners' (riskplan._core.ControlOptions)."""
+    dense = _check(dense, runs)
     model = model if model is not None else load_model()
+    gains = gains if gains is not None else TrackingGains()
     p = model.rover
     u_lo, u_hi = np.array([p.v_cmd_min, p.omega_cmd_min]), np.array([p.v_cmd_max, p.omega_cmd_max])
     rng = np.random.default_rng(seed)
     N, T = runs, len(dense)
-    dt = float(dense[1, 0] - dense[0, 0])
-    h = dt / sub_steps
-    kx, ky, kth = gains
-    # slip-adjusted feed-forward from the learned model's steady-state gain
-    ff = dense[:, 4:6].copy()
-    net = model.core().residual
-    gain = np.ones((T, 2))
-    for i in range(T):
-        ph = net.phi(dense[i, 4:6])
-        gain[i] = 1.0 + np.array([p.tau_v * ph[0, 0], p.tau_omega * ph[1, 1]])
-    ff = ff / np.clip(gain, 0.3, 3.0)
+    h = float(dense[1, 0] - dense[0, 0]) / sub_steps
+    ff = slip_adjusted_feedforward(model, dense)
     # per-run boundary displacements and process noise
     sig = scenario.sigmas
     delta = rng.normal(0.0, 1.0, (N, len(sig))) * sig
@@ -107,33 +142,12 @@ def monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, model=None, te
             collided |= np.any(d < 0.0, axis=1)
 
     check(x)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-        bar = tqdm(total=T - 1, desc="Monte Carlo", unit="step", leave=False, disable=None)
+    bar = _progress_bar(T - 1) if progress else None
     for i in range(T - 1):
-        ref = dense[i, 1:4]
-        c, s = np.cos(x[:, 2]), np.sin(x[:, 2])
-        dx, dy = ref[0] - x[:, 0], ref[1] - x[:, 1]
-        ex, ey = c * dx + s * dy, -s * dx + c * dy
-        eth = np.angle(np.exp(1j * (ref[2] - x[:, 2])))
-        vr, wr = ff[i]
-        u = np.stack([vr * np.cos(eth) + kx * ex, wr + vr * (ky * ey + kth * np.sin(eth))], axis=1)
-        u = np.clip(u, u_lo, u_hi)
+        u = np.clip(kanayama_command(gains, x, dense[i, 1:4], ff[i]), u_lo, u_hi)
         for _ in range(sub_steps):
             noise = decay * noise + kick * rng.standard_normal((N, 2))
-
-            def f(z):
-                a, al = _true_accel(terrain, z[:, 3], z[:, 4], u, noise)
-                return np.stack([z[:, 3] * np.cos(z[:, 2]), z[:, 3] * np.sin(z[:, 2]), z[:, 4], a, al], axis=1)
-
-            k1 = f(x)
-            k2 = f(x + 0.5 * h * k1)
-            k3 = f(x + 0.5 * h * k2)
-            k4 = f(x + h * k3)
-            x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-            x[:, 3] = np.clip(x[:, 3], -terrain.v_max, terrain.v_max)
-            x[:, 4] = np.clip(x[:, 4], -terrain.omega_max, terrain.omega_max)
+            x = _plant_rk4(terrain, x, u, noise, h)
         check(x)
         e = np.linalg.norm(x[:, :2] - dense[i + 1, 1:3], axis=1)
         sq_err += float(np.sum(e ** 2))
@@ -146,3 +160,9 @@ def monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, model=None, te
     return MonteCarloResult(runs=N, collisions=k, collision_rate=k / N, ci95=wilson_interval(k, N),
                             rms_tracking_error_m=math.sqrt(sq_err / (N * (T - 1))), max_tracking_error_m=max_err,
                             per_run_collided=collided, seed=seed)
+
+
+def _progress_bar(total: int):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc="Monte Carlo", unit="step", leave=False, disable=None)

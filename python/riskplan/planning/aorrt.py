@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from riskplan import _core
+from riskplan.arrays import frozen
 from riskplan.dynamics import ConformalSet, RoverModelFile, load_conformal, load_model
 from riskplan.errors import RiskplanError
 from riskplan.planning.metrics import trajectory_metrics
@@ -49,12 +50,6 @@ def _option_problem(overrides: dict) -> str:
         except ValueError:
             continue
     return ""
-
-
-def _frozen(a, dtype=float):
-    arr = np.array(a, dtype=dtype)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True)
@@ -103,14 +98,14 @@ def plan_aorrt(scenario: Scenario, model: RoverModelFile | None = None, conforma
     metrics = {}
     if r.has_solution:
         metrics = trajectory_metrics(scenario, r.states, r.controls, r.durations, r.dense, r.timings["total_s"],
-                                     opts.effort_weight_v, opts.effort_weight_omega)
+                                     opts.control())
         metrics["cvar_sum"] = float(np.sum(r.edge_cvar))
         metrics["cost"] = float(r.cost)
     plan = AoRrtPlan(
-        status=r.status, has_solution=r.has_solution, cost=float(r.cost), states=_frozen(r.states),
-        controls=_frozen(r.controls), durations=_frozen(r.durations), substeps=_frozen(r.substeps, int),
-        dense=_frozen(r.dense), edge_cvar=_frozen(r.edge_cvar), edge_cost=_frozen(r.edge_cost),
-        trace=_frozen(r.trace), growth=_frozen(r.growth), stats=dict(r.stats), timings=dict(r.timings), metrics=metrics,
+        status=r.status, has_solution=r.has_solution, cost=float(r.cost), states=frozen(r.states),
+        controls=frozen(r.controls), durations=frozen(r.durations), substeps=frozen(r.substeps, int),
+        dense=frozen(r.dense), edge_cvar=frozen(r.edge_cvar), edge_cost=frozen(r.edge_cost),
+        trace=frozen(r.trace), growth=frozen(r.growth), stats=dict(r.stats), timings=dict(r.timings), metrics=metrics,
         options=opts.to_dict(),
     )
     return (plan, planner, problem) if return_planner else plan

@@ -8,40 +8,14 @@ Shapes: x0 (5,), u (2,), disturbances (M, 2); n substeps (static).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from riskplan.jax_config import jax
 import jax.numpy as jnp
 from jax import lax
 
 from riskplan.dynamics import model_jax as mj
+from riskplan.planning.tracking import TrackingGains, kanayama_command
 
-
-@dataclass(frozen=True)
-class TrackingGains:
-    """Kanayama gains: k_x (1/s), k_y (1/m^2), k_theta (1/m)."""
-
-    k_x: float = 2.0
-    k_y: float = 6.0
-    k_theta: float = 4.9
-
-    @classmethod
-    def from_options(cls, options) -> "TrackingGains":
-        return cls(options.k_x, options.k_y, options.k_theta)
-
-
-def wrap_angle(a):
-    """Wrap to (-pi, pi] (same convention as the C++ wrapAngle)."""
-    return a - 2.0 * jnp.pi * jnp.ceil((a - jnp.pi) / (2.0 * jnp.pi))
-
-
-def kanayama(g: TrackingGains, x, ref, u):
-    c, s = jnp.cos(x[2]), jnp.sin(x[2])
-    dx, dy = ref[0] - x[0], ref[1] - x[1]
-    ex = c * dx + s * dy
-    ey = -s * dx + c * dy
-    eth = wrap_angle(ref[2] - x[2])
-    return jnp.stack([u[0] * jnp.cos(eth) + g.k_x * ex, u[1] + u[0] * (g.k_y * ey + g.k_theta * jnp.sin(eth))])
+__all__ = ["JaxEdge", "TrackingGains", "reference", "track", "track_ensemble"]
 
 
 def reference(rover: mj.JaxRover, x0, u, n: int):
@@ -52,7 +26,7 @@ def reference(rover: mj.JaxRover, x0, u, n: int):
 def track(rover: mj.JaxRover, gains: TrackingGains, ref, u, w):
     """Tracked states (n + 1, 5) under one disturbance w (2,)."""
     def body(x, r):
-        cmd = jnp.clip(kanayama(gains, x, r, u), rover.u_min, rover.u_max)
+        cmd = jnp.clip(kanayama_command(gains, x, r, u, jnp), rover.u_min, rover.u_max)
         nx = mj.step(rover, x, cmd, w)
         return nx, nx
 

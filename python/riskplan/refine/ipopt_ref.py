@@ -21,6 +21,7 @@ import time
 import numpy as np
 
 from riskplan.dynamics import ConformalSet, RoverModelFile
+from riskplan.planning.control import effort_coefficients
 from riskplan.refine.options import ScpOptions
 from riskplan.refine.scp import ScpProblem, ScpResult, finish, setup
 from riskplan.refine.subproblem import Layout
@@ -40,7 +41,7 @@ class _Nlp:
         self.q[L.cvar_slack:L.cvar_slack + K * M] = o.w_risk / (o.alpha * M)
         self.q[L.tp:L.tm + 5] = o.w_term
         self.q[L.sdf_slack:L.sdf_slack + K + 1] = o.w_sdf
-        self.Rw = np.stack([o.w_u * o.effort_weight_v * prob.durations, o.w_u * o.effort_weight_omega * prob.durations], 1)
+        self.Rw = o.w_u * effort_coefficients(prob.durations, o)  # (K, 2): the effort term is sum(Rw * u**2)
         # constraint rows: start (5) | dynamics (5K) | goal (5) | cvar (KM) | sdf (K+1)
         rows, cols = [], []
         r = 0

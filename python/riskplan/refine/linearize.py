@@ -33,7 +33,7 @@ import jax.numpy as jnp
 from jax import lax
 
 from riskplan.dynamics import model_jax as mj
-from riskplan.planning import edge_jax as ej
+from riskplan.planning.tracking import TrackingGains, kanayama_command
 from riskplan.refine.packing import Packing, pack
 from riskplan.risk import fields_jax as fj
 
@@ -74,7 +74,7 @@ class EdgeFunctions:
     and keeps the executables (and the persistent cache, :mod:`riskplan.jax_cache`).
     """
 
-    def __init__(self, rover: mj.JaxRover, obstacles: fj.JaxObstacles, gains: ej.TrackingGains, beta: float):
+    def __init__(self, rover: mj.JaxRover, obstacles: fj.JaxObstacles, gains: TrackingGains, beta: float):
         self.beta = float(beta)
         zero = jnp.zeros(2)
 
@@ -94,7 +94,7 @@ class EdgeFunctions:
             def body(c, inp):
                 x0, u, f, r = inp
                 x = jnp.where(f, x0, c)
-                cmd = jnp.clip(ej.kanayama(gains, x, r, u), rover.u_min, rover.u_max)
+                cmd = jnp.clip(kanayama_command(gains, x, r, u, jnp), rover.u_min, rover.u_max)
                 nx = mj.step(rover, x, cmd, w)
                 return nx, nx[:2]
             _, pos = lax.scan(body, start[0], (start, control, first, ref))
@@ -255,7 +255,7 @@ def _fingerprint(*parts) -> str:
     return digest.hexdigest()
 
 
-def edge_functions(model, scenario, gains: ej.TrackingGains, beta: float) -> EdgeFunctions:
+def edge_functions(model, scenario, gains: TrackingGains, beta: float) -> EdgeFunctions:
     """The compiled functions for this model, obstacle set, gains and beta, shared by every call with the
     same content (a model read twice from one file is the same model): JAX traces and compiles once per
     process for each problem size. The last few are kept."""

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+from riskplan.planning.control import DEFAULT_CONTROL
+
 
 @dataclass(frozen=True)
 class ScpOptions:
@@ -21,8 +23,8 @@ class ScpOptions:
     w_nu: float = 100.0              # defect (virtual control) l1 weight (1000 made second-order defects stall the trust region)
     w_sdf: float = 100.0             # SDF buffer l1 weight
     w_arc: float = 0.1               # arc-length weight, 1/m^2
-    effort_weight_v: float = 1.0     # R_v, s/m^2
-    effort_weight_omega: float = 0.1  # R_omega, s/rad^2
+    effort_weight_v: float = DEFAULT_CONTROL.effort_weight_v          # R_v, s/m^2
+    effort_weight_omega: float = DEFAULT_CONTROL.effort_weight_omega  # R_omega, s/rad^2
     alpha: float = 0.1               # CVaR tail probability
     beta: float = 50.0               # log-sum-exp sharpness of R_{k,m} (eq. 6)
     d_safe: float = 0.05             # required clearance of the rover disc on the true SDF, m
@@ -40,9 +42,9 @@ class ScpOptions:
     tol: float = 1e-5                # converged when predicted reduction <= tol * max(1, |J|) ...
     defect_tol: float = 1e-6         # ... and the max true defect of the iterate is below this
     progress_tol: float = 3e-4       # or: 3 accepted steps in a row each improve J by < progress_tol * |J| (stalled)
-    k_x: float = 2.0                 # Kanayama gains of the tracked ensemble (as AO-RRT)
-    k_y: float = 6.0
-    k_theta: float = 4.9
+    k_x: float = DEFAULT_CONTROL.k_x  # Kanayama gains of the tracked ensemble (as AO-RRT's, one definition:
+    k_y: float = DEFAULT_CONTROL.k_y  # riskplan._core.ControlOptions)
+    k_theta: float = DEFAULT_CONTROL.k_theta
     solver_method: str = "qdldl"     # Clarabel direct_solve_method
     solver_tolerance: float = 1e-6   # Clarabel tol_gap_abs/rel and tol_feas (its default 1e-8 costs 2-3 more
                                      # interior-point iterations; J moves by < 1e-6 relative, benchmarks/README.md)

@@ -32,19 +32,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from riskplan import _core
+from riskplan.angles import wrap_angle
+from riskplan.arrays import frozen
 from riskplan.dynamics import ConformalSet, RoverModelFile, load_conformal, load_model
-from riskplan.planning import edge_jax as ej
+from riskplan.planning.control import control_effort, control_options
 from riskplan.planning.metrics import trajectory_metrics
+from riskplan.planning.tracking import TrackingGains
 from riskplan.refine.linearize import edge_functions
 from riskplan.refine.options import ScpOptions
 from riskplan.refine.subproblem import ConvexSubproblem
-from riskplan import _core
-
-
-def _frozen(a):
-    arr = np.array(a, dtype=float)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True)
@@ -107,7 +104,7 @@ class ScpProblem:
         self.x_start = np.array(scenario.start, dtype=float)
         self.u_min = np.array([p.v_cmd_min, p.omega_cmd_min])
         self.u_max = np.array([p.v_cmd_max, p.omega_cmd_max])
-        gains = ej.TrackingGains(options.k_x, options.k_y, options.k_theta)
+        gains = TrackingGains.from_options(options)
         self.fns = edge_functions(model, scenario, gains, options.beta)
         self.sub = ConvexSubproblem(self.K, self.M, self.durations, scenario.workspace, scenario.robot_radius,
                                     self.u_min, self.u_max, options)
@@ -123,7 +120,7 @@ class ScpProblem:
 
     def goal_for(self, x_end):
         g = np.array(self.scenario.goal, dtype=float)
-        g[2] = x_end[2] + np.angle(np.exp(1j * (g[2] - x_end[2])))  # the goal heading nearest the path's
+        g[2] = x_end[2] + wrap_angle(g[2] - x_end[2])  # the goal heading nearest the path's
         return g
 
     def cvar(self, R):
@@ -134,7 +131,7 @@ class ScpProblem:
         at (x, u)) saves the rollouts when the caller has them."""
         o = self.options
         ev = ev if ev is not None else self.fns.evaluate(x, u, self.n, self.disturbances)
-        effort = float(np.sum((o.effort_weight_v * u[:, 0] ** 2 + o.effort_weight_omega * u[:, 1] ** 2) * self.durations))
+        effort = control_effort(u, self.durations, o)
         risk = float(np.sum(self.cvar(ev.R)))
         defect = np.abs(x[1:] - ev.f)
         term = float(np.sum(np.abs(x[-1] - goal)))
@@ -261,14 +258,13 @@ def finish(prob: "ScpProblem", scenario, model, xbar, ubar, status, cost, initia
     max_defect = float(np.max(np.abs(xbar[1:] - f_opt)))
     resim_deviation = float(np.max(np.abs(knots - xbar)))
     elapsed = time.perf_counter() - t_start
-    metrics = trajectory_metrics(scenario, knots, ubar, prob.durations, dense, elapsed, options.effort_weight_v,
-                                 options.effort_weight_omega)
+    metrics = trajectory_metrics(scenario, knots, ubar, prob.durations, dense, elapsed, control_options(options))
     ev = prob.fns.linearize(knots, ubar, prob.n, prob.disturbances)  # the compiled call the loop uses: no second compilation
     metrics["riskmap_cvar_sum"] = float(np.sum(prob.cvar(ev.R)))  # sum_k CVaR_alpha(R_k), the SCP risk (eq. 6)
     # the AO-RRT edge CVaR (RiskSDF violation of the tracked ensemble), so stages compare on one scale
     from riskplan.planning import aorrt_options, build_problem
-    score = _core.score_path(build_problem(scenario, model, prob.conformal), aorrt_options(alpha=options.alpha),
-                             ubar, prob.n.astype(np.int32))
+    scoring = aorrt_options(alpha=options.alpha, k_x=options.k_x, k_y=options.k_y, k_theta=options.k_theta)
+    score = _core.score_path(build_problem(scenario, model, prob.conformal), scoring, ubar, prob.n.astype(np.int32))
     metrics["cvar_sum"] = float(score.cvar_sum)
     metrics["max_defect"] = max_defect
     metrics["resim_deviation"] = resim_deviation
@@ -277,8 +273,8 @@ def finish(prob: "ScpProblem", scenario, model, xbar, ubar, status, cost, initia
     metrics["objective"] = float(cost)
     timings = {**totals, "total_s": elapsed}
     return ScpResult(
-        status=status, converged=status == "converged", states=_frozen(knots), controls=_frozen(ubar),
-        durations=_frozen(prob.durations), substeps=np.array(prob.n), dense=_frozen(dense),
-        optimised_states=_frozen(xbar), max_defect=max_defect, cost=float(cost), initial_cost=float(initial_cost),
+        status=status, converged=status == "converged", states=frozen(knots), controls=frozen(ubar),
+        durations=frozen(prob.durations), substeps=np.array(prob.n), dense=frozen(dense),
+        optimised_states=frozen(xbar), max_defect=max_defect, cost=float(cost), initial_cost=float(initial_cost),
         metrics=metrics, log=tuple(log), timings=timings, options=options.to_dict(),
     )

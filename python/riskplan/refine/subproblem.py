@@ -36,6 +36,8 @@ import clarabel
 import numpy as np
 from scipy import sparse
 
+from riskplan.planning.control import effort_coefficients
+
 
 @dataclass(frozen=True)
 class SubproblemSolution:
@@ -91,9 +93,10 @@ class ConvexSubproblem:
 
         # ---- objective: P (upper triangle) and q, constant across iterations
         Pd = {}
+        effort = effort_coefficients(dt, o)  # the effort term is w_u sum(effort * u**2)
         for k in range(K):
-            Pd[(L.ui(k, 0), L.ui(k, 0))] = 2 * o.w_u * o.effort_weight_v * dt[k]
-            Pd[(L.ui(k, 1), L.ui(k, 1))] = 2 * o.w_u * o.effort_weight_omega * dt[k]
+            Pd[(L.ui(k, 0), L.ui(k, 0))] = 2 * o.w_u * effort[k, 0]
+            Pd[(L.ui(k, 1), L.ui(k, 1))] = 2 * o.w_u * effort[k, 1]
         for k in range(K):  # arc length: w_arc ||p_{k+1} - p_k||^2
             for i in range(2):
                 a, b = L.xi(k, i), L.xi(k + 1, i)

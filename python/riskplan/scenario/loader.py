@@ -30,7 +30,8 @@ import yaml
 from riskplan import _core
 from riskplan.errors import RiskplanError, ScenarioError
 from riskplan.files import read_text
-from riskplan.scenario.model import CircleObstacle, PolygonObstacle, Scenario, _frozen
+from riskplan.arrays import frozen
+from riskplan.scenario.model import CircleObstacle, PolygonObstacle, Scenario
 
 _TOP_REQUIRED = ("name", "workspace", "robot", "start", "goal", "goal_tolerance", "obstacles")
 _TOP_OPTIONAL = ("description",)
@@ -146,7 +147,7 @@ def _obstacle(r: _Reader, raw: Any, key: str):
         c = r.mapping(raw["circle"], _join(key, "circle"), required=("center", "radius"))
         center = r.vector(c["center"], _join(key, "circle.center"), 2)
         radius = r.number(c["radius"], _join(key, "circle.radius"), positive=True)
-        return CircleObstacle(_frozen(center), radius, sigma)
+        return CircleObstacle(frozen(center), radius, sigma)
     pkey = _join(key, "polygon")
     verts_raw = raw["polygon"]
     if not isinstance(verts_raw, (list, tuple)):
@@ -160,7 +161,7 @@ def _obstacle(r: _Reader, raw: Any, key: str):
     area2 = float(np.sum(verts[:, 0] * np.roll(verts[:, 1], -1) - np.roll(verts[:, 0], -1) * verts[:, 1]))
     if area2 < 0:
         verts = verts[::-1]
-    return PolygonObstacle(_frozen(verts), sigma)
+    return PolygonObstacle(frozen(verts), sigma)
 
 
 def scenario_from_dict(data: Any, source: str = "<dict>") -> Scenario:
@@ -192,8 +193,8 @@ def scenario_from_dict(data: Any, source: str = "<dict>") -> Scenario:
     obstacles = tuple(_obstacle(r, o, f"obstacles[{i}]") for i, o in enumerate(obstacles_raw))
 
     scenario = Scenario(
-        name=name, workspace=_frozen(workspace), robot_radius=radius, start=_frozen(start),
-        goal=_frozen(goal), goal_tolerance_position=tol_pos, goal_tolerance_heading=tol_head,
+        name=name, workspace=frozen(workspace), robot_radius=radius, start=frozen(start),
+        goal=frozen(goal), goal_tolerance_position=tol_pos, goal_tolerance_heading=tol_head,
         obstacles=obstacles, source=source, description=description,
     )
     for key, state in (("start", start), ("goal", goal)):

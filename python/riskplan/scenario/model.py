@@ -14,12 +14,7 @@ from typing import Optional, Union
 import numpy as np
 
 from riskplan import _core
-
-
-def _frozen(a) -> np.ndarray:
-    arr = np.array(a, dtype=float)
-    arr.setflags(write=False)
-    return arr
+from riskplan.angles import wrap_angle
 
 
 @dataclass(frozen=True)
@@ -130,7 +125,7 @@ class Scenario:
             return False
         if self.goal_tolerance_heading is None:
             return True
-        return abs(np.angle(np.exp(1j * (s[2] - self.goal[2])))) <= self.goal_tolerance_heading
+        return abs(wrap_angle(s[2] - self.goal[2])) <= self.goal_tolerance_heading
 
     def is_valid(self, points) -> np.ndarray:
         """Inside the workspace bounds and collision-free, (N,) bool."""
@@ -178,4 +173,4 @@ class Scenario:
         return "\n".join(lines)
 
 
-__all__ = ["CircleObstacle", "PolygonObstacle", "Obstacle", "Scenario", "_frozen"]
+__all__ = ["CircleObstacle", "PolygonObstacle", "Obstacle", "Scenario"]

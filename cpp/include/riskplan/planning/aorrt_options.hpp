@@ -6,9 +6,12 @@
 #include <cstdint>
 #include <nlohmann/json_fwd.hpp>
 
+#include "riskplan/planning/control_options.hpp"
+
 namespace riskplan::planning {
 
-// X(type, name, default, unit, description)
+// X(type, name, default, unit, description). The gains and effort weights take their defaults from
+// ControlOptions (control_options.hpp), their one definition.
 // Upper bounds validate() enforces: beyond them a value is a mistake (or would exhaust memory), not a plan.
 inline constexpr double kMaxTimeLimit = 1e6;                  ///< s
 inline constexpr std::int64_t kMaxIterations = 1'000'000'000'000;
@@ -22,8 +25,10 @@ inline constexpr int kMaxNodes = 50'000'000;
   X(std::uint64_t, seed, 1, "-", "seed of the planner's own random generator (no global state)")                \
   X(double, risk_weight, 5.0, "1/(m s)", "w_risk: weight of the edge CVaR in the edge cost; 0 = risk-neutral")   \
   X(double, alpha, 0.1, "-", "CVaR tail probability, for both the edge CVaR over M and RiskSDF's kappa(alpha)")  \
-  X(double, effort_weight_v, 1.0, "s/m^2", "R_v: effort weight of v_cmd^2 per second")                           \
-  X(double, effort_weight_omega, 0.1, "s/rad^2", "R_omega: effort weight of omega_cmd^2 per second")             \
+  X(double, effort_weight_v, ControlOptions{}.effort_weight_v, "s/m^2",                                          \
+    "R_v: effort weight of v_cmd^2 per second")                                                                 \
+  X(double, effort_weight_omega, ControlOptions{}.effort_weight_omega, "s/rad^2",                                  \
+    "R_omega: effort weight of omega_cmd^2 per second")                                                         \
   X(double, time_weight, 0.2, "1/s", "cost per second of travel (keeps the planner from crawling)")              \
   X(int, min_substeps, 5, "-", "shortest edge, in RK4 substeps of dt")                                           \
   X(int, max_substeps, 20, "-", "longest edge, in RK4 substeps of dt (n_t)")                                     \
@@ -35,9 +40,9 @@ inline constexpr int kMaxNodes = 50'000'000;
   X(double, yaw_rate_weight, 0.1, "m s/rad", "distance weight of the omega difference")                          \
   X(double, cost_weight, 0.3, "m", "distance per unit of cost above the sampled cost bound")                     \
   X(double, speed_bound_factor, 1.5, "-", "heuristic: the rover never exceeds this times max |v_cmd|")           \
-  X(double, k_x, 2.0, "1/s", "Kanayama along-track gain")                                                        \
-  X(double, k_y, 6.0, "1/m^2", "Kanayama cross-track gain")                                                      \
-  X(double, k_theta, 4.9, "1/m", "Kanayama heading gain")                                                        \
+  X(double, k_x, ControlOptions{}.k_x, "1/s", "Kanayama along-track gain")                                      \
+  X(double, k_y, ControlOptions{}.k_y, "1/m^2", "Kanayama cross-track gain")                                    \
+  X(double, k_theta, ControlOptions{}.k_theta, "1/m", "Kanayama heading gain")                                  \
   X(int, max_nodes, 200000, "-", "tree size limit (memory guard); planning stops when reached")
 
 struct AoRrtOptions {
@@ -47,6 +52,9 @@ struct AoRrtOptions {
 
   /// Throws std::invalid_argument naming the first field out of its domain.
   void validate() const;
+
+  /// The gains and effort weights of these options.
+  ControlOptions control() const { return {k_x, k_y, k_theta, effort_weight_v, effort_weight_omega}; }
 };
 
 /// Fields present in `j` override the defaults; unknown keys are rejected.

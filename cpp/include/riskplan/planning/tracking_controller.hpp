@@ -8,27 +8,22 @@
 // with (v_r, omega_r) the reference's feed-forward command. With zero error
 // the controller returns the reference command exactly, so the tracked
 // rollout under zero disturbance is the reference itself.
+//
+// Twins: riskplan.planning.tracking.kanayama_command (Python, numpy and JAX);
+// tests/python/test_aorrt.py (the tracked ensemble, C++ against JAX) and
+// tests/python/test_one_definition.py (the command itself) hold them equal.
 #pragma once
 
 #include <Eigen/Core>
 #include <cmath>
 
 #include "riskplan/dynamics/sincos_kernel.hpp"
+#include "riskplan/geometry/angles.hpp"
+#include "riskplan/planning/control_options.hpp"
 
 namespace riskplan::planning {
 
-struct TrackingGains {
-  double k_x = 2.0;      ///< 1/s, along-track gain
-  double k_y = 6.0;      ///< 1/m^2, cross-track gain
-  double k_theta = 4.9;  ///< 1/m, heading gain (2 sqrt(k_y): critically damped linearisation)
-};
-
-inline double wrapAngle(double a) {
-  constexpr double kPi = 3.14159265358979323846;
-  a = std::fmod(a + kPi, 2.0 * kPi);
-  if (a <= 0.0) a += 2.0 * kPi;
-  return a - kPi;
-}
+using geometry::wrapAngle;
 
 /// Tracking command for actual pose (x, y, theta) against reference pose
 /// (xr, yr, thr) with feed-forward command (v_r, omega_r).

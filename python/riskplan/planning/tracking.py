@@ -1,0 +1,49 @@
+"""The Kanayama tracking controller, the Python side's one definition, for
+numpy (batched over runs: Monte Carlo) and JAX (differentiated: SCP).
+
+Error in the robot frame: [e_x, e_y, e_th] = R(theta)^T [x_r - x, y_r - y, theta_r - theta]
+(e_th wrapped to (-pi, pi]). Commands, for feed-forward (v_r, omega_r):
+
+    v_cmd     = v_r cos(e_th) + k_x e_x
+    omega_cmd = omega_r + v_r (k_y e_y + k_theta sin(e_th))
+
+Its C++ twin is ``riskplan::planning::kanayamaCommand``
+(cpp/include/riskplan/planning/tracking_controller.hpp);
+tests/python/test_one_definition.py holds the two equal, and
+tests/python/test_aorrt.py the tracked ensembles built on them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from riskplan.angles import wrap_angle
+from riskplan.planning.control import DEFAULT_CONTROL
+
+
+@dataclass(frozen=True)
+class TrackingGains:
+    """Kanayama gains: k_x (1/s), k_y (1/m^2), k_theta (1/m); defaults from ``_core.ControlOptions``."""
+
+    k_x: float = DEFAULT_CONTROL.k_x
+    k_y: float = DEFAULT_CONTROL.k_y
+    k_theta: float = DEFAULT_CONTROL.k_theta
+
+    @classmethod
+    def from_options(cls, options) -> "TrackingGains":
+        """From any options object with k_x, k_y, k_theta (AoRrtOptions, ScpOptions, ControlOptions)."""
+        return cls(options.k_x, options.k_y, options.k_theta)
+
+
+def kanayama_command(g: TrackingGains, pose, ref, u_ff, xp=np):
+    """Tracking command (..., 2) for poses (..., >= 3) [x, y, theta] against reference poses (..., >= 3)
+    with feed-forward (..., 2) [v_r, omega_r]; ``xp`` is numpy or jax.numpy. Not clipped."""
+    c, s = xp.cos(pose[..., 2]), xp.sin(pose[..., 2])
+    dx, dy = ref[..., 0] - pose[..., 0], ref[..., 1] - pose[..., 1]
+    ex = c * dx + s * dy
+    ey = -s * dx + c * dy
+    eth = wrap_angle(ref[..., 2] - pose[..., 2], xp)
+    v_r, w_r = u_ff[..., 0], u_ff[..., 1]
+    return xp.stack([v_r * xp.cos(eth) + g.k_x * ex, w_r + v_r * (g.k_y * ey + g.k_theta * xp.sin(eth))], axis=-1)

@@ -1,0 +1,119 @@
+"""One definition per concept: where C++ and Python both hold one, the pair is named here and held equal.
+
+| concept | C++ | Python |
+| --- | --- | --- |
+| angle wrapping | geometry::wrapAngle (geometry/angles.hpp) | riskplan.angles.wrap_angle (numpy and JAX) |
+| Kanayama command | planning::kanayamaCommand (tracking_controller.hpp) | riskplan.planning.tracking.kanayama_command |
+| control effort | planning::controlEffort (control_options.hpp) | riskplan.planning.control.control_effort |
+| gains and effort weights | planning::ControlOptions (control_options.hpp) | read from it: _core.ControlOptions |
+| trajectory metrics | planning::trajectoryMetrics | riskplan.planning.metrics calls it |
+"""
+
+from __future__ import annotations
+
+import inspect
+
+import numpy as np
+import pytest
+
+import riskplan
+from riskplan import _core
+from riskplan.angles import wrap_angle
+from riskplan.planning.control import DEFAULT_CONTROL, control_effort, control_options
+from riskplan.planning.tracking import TrackingGains, kanayama_command
+
+RNG = np.random.default_rng(17)
+
+
+def test_wrap_angle_twins():
+    from riskplan.jax_config import jax  # noqa: F401  (float64)
+    import jax.numpy as jnp
+
+    a = np.concatenate([RNG.uniform(-50, 50, 2000), [0.0, np.pi, -np.pi, 3 * np.pi, -3 * np.pi, 2 * np.pi]])
+    cpp = np.array([_core.wrap_angle(float(x)) for x in a])
+    np.testing.assert_allclose(wrap_angle(a), cpp, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(wrap_angle(jnp.asarray(a), jnp)), cpp, rtol=0, atol=1e-12)
+    assert np.all((cpp > -np.pi) & (cpp <= np.pi)) and np.all((wrap_angle(a) > -np.pi) & (wrap_angle(a) <= np.pi))
+
+
+def test_kanayama_twins_numpy_jax_and_cpp():
+    import jax.numpy as jnp
+
+    control = _core.ControlOptions(1.5, 4.0, 3.3, 1.0, 0.1)
+    gains = TrackingGains.from_options(control)
+    pose = np.column_stack([RNG.uniform(0, 8, 200), RNG.uniform(0, 6, 200), RNG.uniform(-7, 7, 200)])
+    ref = pose + RNG.normal(0, 0.3, pose.shape)
+    u_ff = np.column_stack([RNG.uniform(-0.2, 0.6, 200), RNG.uniform(-1, 1, 200)])
+    cpp = np.array([_core.kanayama_command(control, p, r, u) for p, r, u in zip(pose, ref, u_ff)])
+    np.testing.assert_allclose(kanayama_command(gains, pose, ref, u_ff), cpp, rtol=0, atol=1e-12)
+    one = np.array([np.asarray(kanayama_command(gains, jnp.asarray(p), jnp.asarray(r), jnp.asarray(u), jnp))
+                    for p, r, u in zip(pose[:20], ref[:20], u_ff[:20])])
+    np.testing.assert_allclose(one, cpp[:20], rtol=0, atol=1e-12)
+    # with no error the controller returns the feed-forward exactly
+    np.testing.assert_array_equal(kanayama_command(gains, pose, pose, u_ff), u_ff)
+
+
+def test_control_effort_twins():
+    controls = RNG.uniform(-1, 1, (50, 2))
+    durations = RNG.uniform(0.05, 2.0, 50)
+    for weights in (DEFAULT_CONTROL, _core.ControlOptions(effort_weight_v=2.5, effort_weight_omega=0.7)):
+        cpp = np.asarray(_core.control_effort(weights, controls, durations))
+        assert control_effort(controls, durations, weights) == pytest.approx(float(cpp.sum()), rel=1e-13)
+        by_hand = (weights.effort_weight_v * controls[:, 0] ** 2 + weights.effort_weight_omega * controls[:, 1] ** 2)
+        np.testing.assert_allclose(cpp, by_hand * durations, rtol=1e-14)
+
+
+def test_every_reader_takes_the_gains_and_effort_weights_from_one_definition():
+    from riskplan.evaluation.montecarlo import monte_carlo
+    from riskplan.planning import aorrt_options
+    from riskplan.refine import ScpOptions
+
+    fields = ("k_x", "k_y", "k_theta", "effort_weight_v", "effort_weight_omega")
+    truth = {f: getattr(_core.ControlOptions(), f) for f in fields}
+    assert truth == {"k_x": 2.0, "k_y": 6.0, "k_theta": 4.9, "effort_weight_v": 1.0, "effort_weight_omega": 0.1}
+    for reader in (aorrt_options(), ScpOptions(), aorrt_options().control(), control_options(ScpOptions())):
+        assert {f: getattr(reader, f) for f in fields} == truth, type(reader).__name__
+    assert {f: getattr(TrackingGains(), f) for f in fields[:3]} == {f: truth[f] for f in fields[:3]}
+    assert inspect.signature(monte_carlo).parameters["gains"].default is None  # None: TrackingGains(), above
+    import re
+    doc = _core.EdgeEvaluator.__init__.__doc__  # pybind11 writes the defaults into the signature
+    assert {k: float(v) for k, v in re.findall(r"(k_\w+): [^=]+= ([\d.]+)", doc)} == {f: truth[f] for f in fields[:3]}
+
+
+def test_trajectory_metrics_are_the_cpp_ones_and_inf_without_obstacles():
+    s = riskplan.load_scenario("paper")
+    plan = riskplan.plan_aorrt(s, max_iterations=1500, time_limit=300.0, seed=4)
+    m = plan.metrics
+    cpp = _core.trajectory_metrics(s.field, plan.states, plan.controls, plan.durations, plan.dense, DEFAULT_CONTROL)
+    assert m["joint_collision_risk"] == cpp.joint_collision_risk and m["control_cost"] == cpp.control_cost
+    assert m["min_clearance"] == pytest.approx(float(np.min(s.sdf(plan.dense[:, 1:3]))), abs=0)
+    assert m["control_cost"] == pytest.approx(control_effort(plan.controls, plan.durations, DEFAULT_CONTROL),
+                                              rel=1e-13)
+    empty = riskplan.scenario_from_dict({**s.to_dict(), "obstacles": []})
+    none = _core.trajectory_metrics(empty.field, plan.states, plan.controls, plan.durations, plan.dense,
+                                    DEFAULT_CONTROL)
+    assert none.min_clearance == np.inf and none.joint_collision_risk == 0.0
+    with pytest.raises(ValueError, match="controls must be"):
+        _core.trajectory_metrics(s.field, plan.states, plan.controls[:-1], plan.durations, plan.dense,
+                                 DEFAULT_CONTROL)
+
+
+def test_monte_carlo_feeds_forward_the_slip_adjusted_reference_velocity():
+    """The feed-forward is the plan's reference velocity divided by the learned steady-state gain: the command
+    under which the learned model, at rest, moves at exactly that velocity."""
+    from riskplan.dynamics import load_model
+    from riskplan.evaluation.montecarlo import slip_adjusted_feedforward
+
+    model = load_model()
+    p, net = model.rover, model.core().residual
+    dense = np.zeros((40, 6))
+    dense[:, 0] = 0.05 * np.arange(40)
+    dense[:, 4] = np.linspace(0.05, 0.5, 40)
+    dense[:, 5] = np.linspace(-0.8, 0.8, 40)
+    ff = slip_adjusted_feedforward(model, dense)
+    for (v, w), (uv, uw) in zip(dense[:, 4:6], ff):
+        ph = net.phi(np.array([v, w]))
+        # steady state of the nominal + residual model: v = u + tau Phi(v)_ii u
+        assert uv * (1 + p.tau_v * ph[0, 0]) == pytest.approx(v, rel=1e-12)
+        assert uw * (1 + p.tau_omega * ph[1, 1]) == pytest.approx(w, rel=1e-12, abs=1e-15)
+    assert not np.allclose(ff, dense[:, 4:6])  # the learned slip is there to compensate
