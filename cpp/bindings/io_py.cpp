@@ -43,6 +43,16 @@ void bind_io(py::module_& m) {
       "Validate a conformal-set document (JSON text) with the C++ reader's rules: format, confidence in (0, 1), "
       "finite ordered bounds, a grid of n_l * n_e points inside its box. Returns its fields (grid (M, 2)); "
       "raises ValueError naming the source and the key.");
+  m.def(
+      "check_scenario_json",
+      [](const std::string& text, const std::string& source) {
+        const io::ScenarioData s = io::parseScenario(parseText(text, source), source);
+        return py::make_tuple(s.name, s.obstacles.size());
+      },
+      py::arg("text"), py::arg("source"),
+      "Validate a scenario document (JSON text) with the on-board reader's rules (riskplan_plan); (name, number "
+      "of obstacles), or ValueError naming the source and the key. tests/python/test_one_definition.py holds "
+      "its messages equal to the Python loader's.");
 }
 
 }  // namespace riskplan::bindings

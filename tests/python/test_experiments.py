@@ -166,8 +166,11 @@ def test_small_experiment_writes_results_table_plans_and_figures(tmp_path):
         for seed in (1, 2):
             t = read_trajectory(tmp_path / "plans" / f"{label}_seed{seed}.json")
             assert t["scenario"] == "paper" and set(t["stages"]) >= {"aorrt"}
+    assert res.ensemble["label"] == "risk-neutral" and len(res.ensemble["edges"]) > 0
+    from riskplan.viz.experiment_plot import save_experiment_figures
+    figures = save_experiment_figures(riskplan.load_scenario("paper"), res, tmp_path)  # drawn from the result
     for name in ("trajectories", "ensemble", "montecarlo"):
-        assert res.files[name].stat().st_size > 10_000
+        assert figures[name].stat().st_size > 10_000
     # every finished case was checkpointed: a resumed run plans nothing and writes the same results
     assert len(list((tmp_path / "checkpoints").glob("*.json"))) == 4
     resumed = []
@@ -212,7 +215,8 @@ def test_sweep_on_ray_matches_the_process_pool(tmp_path):
     doc = json.loads((tmp_path / "ray" / "sweep.json").read_text())
     assert doc["finished"] == doc["total"] == 2 and [r["risk_weight"] for r in doc["rows"]] == [0.0, 50.0]
     assert (tmp_path / "new" / "pool" / "sweep.json").exists()
-    assert (tmp_path / "ray" / "pareto.png").stat().st_size > 10_000
+    from riskplan.viz.experiment_plot import save_sweep_figure
+    assert save_sweep_figure("paper", b, 0.01, tmp_path / "ray" / "pareto.png")["figure"].stat().st_size > 10_000
     assert "| 50 | 1 |" in (tmp_path / "ray" / "sweep.md").read_text()
 
 

@@ -117,3 +117,52 @@ def test_monte_carlo_feeds_forward_the_slip_adjusted_reference_velocity():
         assert uv * (1 + p.tau_v * ph[0, 0]) == pytest.approx(v, rel=1e-12)
         assert uw * (1 + p.tau_omega * ph[1, 1]) == pytest.approx(w, rel=1e-12, abs=1e-15)
     assert not np.allclose(ff, dense[:, 4:6])  # the learned slip is there to compensate
+
+
+def _bad_scenarios(paper: dict):
+    import copy
+
+    def variant(path, value):
+        d = copy.deepcopy(paper)
+        node = d
+        for key in path[:-1]:
+            node = node[key]
+        node[path[-1]] = value
+        return d
+
+    c = paper["obstacles"][0]
+    centre = c["circle"]["center"] if "circle" in c else [sum(v[i] for v in c["polygon"]) / len(c["polygon"])
+                                                          for i in (0, 1)]
+    return {
+        "start outside": variant(["start"], [0.05, 3.0, 0.0, 0.0, 0.0]),
+        "goal outside": variant(["goal"], [7.5, 9.0, 0.0, 0.0, 0.0]),
+        "start in an obstacle": variant(["start"], [*centre, 0.0, 0.0, 0.0]),
+        "goal in an obstacle": variant(["goal"], [*centre, 0.0, 0.0, 0.0]),
+        "rover too big": variant(["robot", "radius"], 3.5),
+        "workspace zero": variant(["workspace"], [0.0, 6.0]),
+        "sigma zero": variant(["obstacles", 0, "sigma"], 0.0),
+        "unknown key": {**paper, "extra": 1},
+    }
+
+
+@pytest.mark.parametrize("case", ["start outside", "goal outside", "start in an obstacle", "goal in an obstacle",
+                                  "rover too big", "workspace zero", "sigma zero", "unknown key"])
+def test_scenario_checks_cpp_and_python_name_the_same_key_and_problem(paper_dict, case):
+    """The Python loader (riskplan.scenario.loader) and the on-board reader (io::parseScenario) are twins."""
+    import json
+
+    from riskplan.errors import RiskplanError
+
+    doc = json.loads(json.dumps(_bad_scenarios(paper_dict)[case]))
+    with pytest.raises(RiskplanError) as py_err:
+        riskplan.scenario_from_dict(doc, source="s.json")
+    with pytest.raises(ValueError) as cpp_err:
+        _core.check_scenario_json(json.dumps(doc), "s.json")
+    py_msg, cpp_msg = str(py_err.value), str(cpp_err.value)
+    if case in ("start outside", "goal outside", "start in an obstacle", "goal in an obstacle", "rover too big",
+                "workspace zero"):
+        assert cpp_msg == py_msg
+    else:  # the general readers word type problems their own way; both name the file and the key
+        key = py_msg.split(": ")[1]
+        assert cpp_msg.startswith(f"s.json: {key}"), (cpp_msg, py_msg)
+    assert _core.check_scenario_json(json.dumps(paper_dict), "paper.json")[1] == len(paper_dict["obstacles"])

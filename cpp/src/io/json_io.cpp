@@ -6,9 +6,12 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <stdexcept>
+#include <string>
+#include <utility>
 #if defined(__unix__) || defined(__APPLE__)
 #include <unistd.h>
 #endif
@@ -49,6 +52,35 @@ void onlyKeys(const nlohmann::json& j, const std::string& src, const std::string
     if (!j.contains(k)) fail(src, where.empty() ? k : where + "." + k, "missing required key");
 }
 
+std::string fmt(const char* format, double a, double b = 0.0, double c = 0.0, double d = 0.0) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, format, a, b, c, d);
+  return buf;
+}
+
+/// The checks of the Python loader (riskplan.scenario.loader) that need the whole scenario, with its messages:
+/// the rover fits, start and goal keep the rover disc inside the workspace and off every obstacle.
+void checkScenario(const ScenarioData& s, const std::string& src) {
+  const double r = s.robot_radius, width = s.workspace[0], height = s.workspace[1];
+  if (2 * r >= s.workspace.minCoeff())
+    fail(src, "robot.radius", fmt("the rover (%g m across) does not fit in the workspace", 2 * r));
+  for (const auto& [key, state] : {std::pair<const char*, planning::State>{"start", s.start}, {"goal", s.goal}}) {
+    const double x = state[0], y = state[1];
+    if (!(r <= x && x <= width - r && r <= y && y <= height - r))
+      fail(src, key, fmt("position (%g, %g) is outside the workspace: the rover centre must stay in ", x, y) +
+                         fmt("[%g, %g] x [%g, %g] m", r, width - r, r, height - r));
+    double worst = std::numeric_limits<double>::infinity();
+    std::size_t hit = 0;
+    for (std::size_t i = 0; i < s.obstacles.size(); ++i) {
+      const double d = geometry::signedDistance(s.obstacles[i].shape, geometry::Vec2(x, y)) - r;
+      if (d < worst) worst = d, hit = i;
+    }
+    if (worst <= 0.0)
+      fail(src, key, fmt("position (%g, %g) is in collision with ", x, y) + "obstacles[" + std::to_string(hit) +
+                         "] " + fmt("(rover disc overlaps it by %.3g m)", -worst));
+  }
+}
+
 }  // namespace
 
 nlohmann::json readJsonFile(const std::string& path) {
@@ -84,6 +116,9 @@ ScenarioData parseScenario(const nlohmann::json& d, const std::string& src) {
   if (!d["name"].is_string()) fail(src, "name", "expected a string");
   s.name = d["name"].get<std::string>();
   s.workspace = vec(d["workspace"], src, "workspace", 2);
+  for (int i = 0; i < 2; ++i)
+    if (s.workspace[i] <= 0.0)
+      fail(src, "workspace[" + std::to_string(i) + "]", fmt("must be > 0, got %g", s.workspace[i]));
   onlyKeys(d["robot"], src, "robot", {"radius"});
   s.robot_radius = number(d["robot"]["radius"], src, "robot.radius", true);
   s.start = vec(d["start"], src, "start", 5);
@@ -118,6 +153,7 @@ ScenarioData parseScenario(const nlohmann::json& d, const std::string& src) {
       fail(src, key, what);
     }
   }
+  checkScenario(s, src);
   return s;
 }
 

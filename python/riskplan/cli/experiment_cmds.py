@@ -12,7 +12,8 @@ from riskplan.cli.output import writable_dir
 from riskplan.errors import RiskplanError
 from riskplan.end_to_end import REFINERS
 from riskplan.experiments.executors import EXECUTORS
-from riskplan.experiments.experiment import AORRT_BUDGET, RISK_AWARE, RISK_NEUTRAL, ExperimentConfig
+from riskplan.experiments.experiment import ExperimentConfig
+from riskplan.experiments.settings import AORRT_BUDGET, RISK_AWARE, RISK_NEUTRAL
 from riskplan.experiments.sweep import SweepConfig
 
 _EXPERIMENT, _SWEEP = ExperimentConfig(), SweepConfig()
@@ -97,6 +98,9 @@ def _experiment(args) -> int:
                               **_common(args))
     result = run_experiment(config, out, args.executor, args.workers, args.address, progress=not args.no_progress,
                             resume=args.resume)
+    from riskplan.scenario import load_scenario
+    from riskplan.viz.experiment_plot import save_experiment_figures
+    result.files.update(save_experiment_figures(load_scenario(config.scenario), result, out))
     print(result.files["table"].read_text())
     print("wrote " + ", ".join(str(f) for f in result.files.values()))
     if result.interrupted:
@@ -114,6 +118,9 @@ def _sweep(args) -> int:
     config = SweepConfig(scenario=args.scenario, risk_weights=tuple(args.risk_weights), seeds=_seeds(args.seeds),
                          alpha=args.alpha, refiner=args.refiner, **_common(args))
     result = run_sweep(config, out, args.executor, args.workers, args.address, progress=not args.no_progress)
+    from riskplan.scenario import load_scenario
+    from riskplan.viz.experiment_plot import save_sweep_figure
+    result.files.update(save_sweep_figure(load_scenario(config.scenario).name, result, config.alpha, out / "pareto.png"))
     print(result.files["table"].read_text())
     print("wrote " + ", ".join(str(f) for f in result.files.values()))
     if result.interrupted:

@@ -14,6 +14,7 @@ import functools
 import json
 import time
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -121,3 +122,11 @@ def run_case(case: PlanCase) -> dict:
     return {"label": case.label, "seed": case.seed, "tag": dict(case.tag), "status": result.status,
             "final_stage": result.final_stage, "refiner_error": result.refiner_error,
             "time_s": time.perf_counter() - t0, "stages": stages}
+
+
+def stage_view(stage_record: dict) -> SimpleNamespace:
+    """A stage of a ``run_case`` record as an object with status, metrics and the trajectory's arrays (states,
+    controls, durations, substeps, dense), what riskplan.planning.trajectory_io and the figures take."""
+    t = stage_record["trajectory"]
+    return SimpleNamespace(status=stage_record["status"], metrics=stage_record["metrics"],
+                           **{k: np.asarray(v) for k, v in t.items()})

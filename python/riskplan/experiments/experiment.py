@@ -18,9 +18,13 @@ Writes into the output folder:
 - ``checkpoints/<planner>_seed<S>.json``: each case's record, written as it
   finishes, so an interrupted run resumes with ``resume=True`` (CLI
   ``--resume``) and plans only the cases not yet done.
-- ``trajectories.png`` (both planners over the risk map, as the paper's
-  figure pair), ``ensemble.png`` (the tracked disturbance ensemble of an
-  edge), ``montecarlo.png`` (planned risk against collisions).
+
+The figures (``trajectories.png``, both planners over the risk map as the
+paper's figure pair; ``ensemble.png``, the tracked disturbance ensemble;
+``montecarlo.png``, planned risk against collisions) are drawn from the
+returned :class:`ExperimentResult` by
+:func:`riskplan.viz.experiment_figures.save_experiment_figures` (the CLI
+does), so this layer writes data and never imports matplotlib.
 
 The AO-RRT budget is an iteration count, not wall time, so a run is the same
 on any machine and under any load.
@@ -37,8 +41,9 @@ import numpy as np
 
 from riskplan.errors import RiskplanError
 from riskplan.experiments import summary
-from riskplan.experiments.case import BatchSettings, run_case
+from riskplan.experiments.case import BatchSettings, run_case, stage_view
 from riskplan.experiments.executors import output_folder, run_tasks
+from riskplan.experiments.settings import AORRT_BUDGET, RISK_AWARE, RISK_NEUTRAL
 from riskplan.files import dumps_json, read_json, write_json_atomic, write_text_atomic
 
 FORMAT = "riskplan.experiment/1"
@@ -51,11 +56,8 @@ PAPER = {
     ("risk-aware", "scp"): {"joint_collision_risk": 6e-3, "control_cost": 18.4},
 }
 
-
-# The experiment's planners and budget, one definition (the CLI's defaults and the sweep's come from here).
-RISK_NEUTRAL = {"risk_weight": 0.0}
-RISK_AWARE = {"risk_weight": 50.0, "alpha": 0.01}
-AORRT_BUDGET = {"max_iterations": 12000, "time_limit": 300.0}
+__all__ = ["AORRT_BUDGET", "RISK_AWARE", "RISK_NEUTRAL", "ExperimentConfig", "ExperimentResult", "PlannerSetup",
+           "representative", "run_experiment"]
 
 
 @dataclass(frozen=True)
@@ -102,15 +104,22 @@ class ExperimentConfig(BatchSettings):
 
 @dataclass(frozen=True)
 class ExperimentResult:
+    """rows, targets: the table; records: run_case records (None where unfinished), in case order; labels: the
+    planners in config order; ensemble: the first planner's representative AO-RRT plan tracked under all of M
+    ({"seed", "edges": [EdgeEnsemble], "riskiest_edge"}) or None; files: what was written (the figures add to
+    it)."""
+
     rows: list
-    records: list      # run_case records (None where unfinished), in case order
+    records: list
     targets: list
     errors: dict
     interrupted: bool
     files: dict
+    labels: tuple = ()
+    ensemble: dict | None = None
 
 
-def _representative(records: list, label: str, stage: str):
+def representative(records: list, label: str):
     """The case whose final R_traj is the (lower) median of its planner."""
     mine = [r for r in records if r is not None and r["label"] == label and r["final_stage"]]
     if not mine:
@@ -167,7 +176,6 @@ def _case_summary(r: dict) -> dict:
 
 def _write_plan(path: Path, scenario_name: str, record: dict):
     from riskplan.planning.trajectory_io import trajectory_document, write_trajectory
-    from riskplan.viz.experiment_plot import stage_view
 
     final = record["final_stage"]
     if not final:
@@ -180,7 +188,7 @@ def _write_plan(path: Path, scenario_name: str, record: dict):
 
 
 def write_outputs(scenario, config: ExperimentConfig, records: list, errors: dict, interrupted: bool, out: Path,
-                  figures: bool = True) -> ExperimentResult:
+                  ensemble: bool = True) -> ExperimentResult:
     labels = [p.label for p in config.planners]
     rows = summary.rows(records, labels, list(STAGES))
     targets = check_targets(rows)
@@ -194,35 +202,26 @@ def write_outputs(scenario, config: ExperimentConfig, records: list, errors: dic
     (out / "plans").mkdir(exist_ok=True)
     for r in done:
         _write_plan(out / "plans" / f"{r['label']}_seed{r['seed']}.json", scenario.name, r)
-    if figures and done:
-        files.update(_figures(scenario, config, done, labels, out))
-    return ExperimentResult(rows, records, targets, dict(errors), interrupted, files)
+    return ExperimentResult(rows, records, targets, dict(errors), interrupted, files, tuple(labels),
+                            representative_ensemble(scenario, config, done, labels[0]) if ensemble else None)
 
 
-def _figures(scenario, config, done, labels, out) -> dict:
+def representative_ensemble(scenario, config: ExperimentConfig, done: list, label: str):
+    """The representative AO-RRT plan of ``label`` tracked under all of M, with the planner's gains and alpha."""
     from riskplan.dynamics import load_conformal, load_model
-    from riskplan.planning import build_problem
-    from riskplan.viz.experiment_plot import (save_ensemble_figure, save_montecarlo_figure,
-                                              save_trajectories_figure)
+    from riskplan.planning import aorrt_options, build_problem
+    from riskplan.planning.ensemble import edge_ensembles, riskiest_edge
 
-    files = {}
-    panels = []
-    for label in reversed(labels):  # the paper shows risk-aware first
-        rep = _representative(done, label, "scp")
-        if rep is not None:
-            panels.append((f"{label} AO-RRT, then SCP (median seed {rep['seed']} bold)", rep,
-                           [r for r in done if r["label"] == label]))
-    if panels:
-        files["trajectories"] = save_trajectories_figure(scenario, panels, out / "trajectories.png")
-    rep = _representative(done, labels[0], "aorrt")
-    if rep is not None and "aorrt" in rep["stages"] and rep["stages"]["aorrt"]["metrics"]:
-        problem = build_problem(scenario, load_model(config.model), load_conformal(config.conformal))
-        files["ensemble"] = save_ensemble_figure(
-            scenario, problem, rep["stages"]["aorrt"], out / "ensemble.png",
-            title=f"{labels[0]} AO-RRT (seed {rep['seed']}): every edge tracked under all of M")
-    if config.mc_runs > 0:
-        files["montecarlo"] = save_montecarlo_figure(done, labels, out / "montecarlo.png")
-    return files
+    rep = representative(done, label)
+    if rep is None or "aorrt" not in rep["stages"] or not rep["stages"]["aorrt"]["metrics"]:
+        return None
+    v = stage_view(rep["stages"]["aorrt"])
+    planner = next(p for p in config.planners if p.label == label)
+    options = aorrt_options(**{k: v_ for k, v_ in planner.aorrt.items() if k != "seed"})
+    problem = build_problem(scenario, load_model(config.model), load_conformal(config.conformal))
+    edges = edge_ensembles(problem, v.states, v.controls, v.substeps, options.control(), options.alpha)
+    return {"seed": rep["seed"], "label": label, "edges": edges, "riskiest_edge": riskiest_edge(scenario, v.dense,
+                                                                                               v.substeps)}
 
 
 def case_line(r: dict) -> str:

@@ -1,12 +1,14 @@
 """The risk–cost trade-off: plan one scenario over a list of AO-RRT risk
-weights and seeds, validate each plan by Monte Carlo, and draw the Pareto
-curve of control cost against joint collision risk and collision rate.
+weights and seeds, validate each plan by Monte Carlo, and tabulate control
+cost against joint collision risk and collision rate.
 
     result = run_sweep(SweepConfig("paper", risk_weights=(0, 5, 20, 50)), "out/sweep")
 
 Writes ``sweep.json`` (format ``riskplan.sweep/1``; rewritten after every
 finished plan, so an interrupted sweep keeps what finished), ``sweep.md``
-(one row per weight: median [min, max] over seeds) and ``pareto.png``.
+(one row per weight: median [min, max] over seeds). The Pareto figure
+(``pareto.png``) is drawn from the returned :class:`SweepResult` by
+:func:`riskplan.viz.experiment_plot.save_sweep_figure` (the CLI does).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from riskplan.experiments import summary
 from riskplan.experiments.case import BatchSettings, run_case
 from riskplan.files import write_json_atomic, write_text_atomic
 from riskplan.experiments.executors import output_folder, run_tasks
-from riskplan.experiments.experiment import AORRT_BUDGET, RISK_AWARE
+from riskplan.experiments.settings import AORRT_BUDGET, RISK_AWARE
 
 FORMAT = "riskplan.sweep/1"
 
@@ -117,14 +119,13 @@ def _write_json(path: Path, doc: dict):
 def run_sweep(config: SweepConfig, out, executor: str = "process", workers: int | None = None,
               address: str | None = None, progress: bool = True, log=None) -> SweepResult:
     from riskplan.scenario import load_scenario
-    from riskplan.viz.experiment_plot import save_pareto_figure
 
     out = output_folder(out)
     scenario = load_scenario(config.scenario)
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     cases = config.cases(scenario)
     records = [None] * len(cases)
-    files = {"results": out / "sweep.json", "table": out / "sweep.md", "figure": out / "pareto.png"}
+    files = {"results": out / "sweep.json", "table": out / "sweep.md"}
 
     def document(interrupted: bool, errors: dict) -> dict:
         pts = pareto_points(records)
@@ -148,9 +149,4 @@ def run_sweep(config: SweepConfig, out, executor: str = "process", workers: int 
     doc = document(run.interrupted, run.errors)
     _write_json(files["results"], doc)
     write_text_atomic(files["table"], _markdown(scenario.name, config, doc["rows"], run.interrupted))
-    if doc["points"]:
-        save_pareto_figure(doc["points"], files["figure"],
-                           title=f"{scenario.name}: control cost against risk over w_risk (alpha {config.alpha:g})")
-    else:
-        files.pop("figure")
     return SweepResult(doc["points"], doc["rows"], run.interrupted, dict(run.errors), files)

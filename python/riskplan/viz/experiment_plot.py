@@ -6,7 +6,6 @@ curve of control cost against risk."""
 from __future__ import annotations
 
 from pathlib import Path
-from types import SimpleNamespace
 
 import matplotlib
 
@@ -14,18 +13,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from riskplan.experiments.case import stage_view  # noqa: E402
 from riskplan.viz.plan_plot import STAGE_STYLE, draw_ensemble, draw_trajectory  # noqa: E402
 from riskplan.viz.risk_plot import draw_scenario  # noqa: E402
 
 PLANNER_COLORS = ("tab:red", "tab:blue", "tab:orange", "tab:purple", "tab:brown")
 RISK_FLOOR = 1e-6  # plotted in place of a zero risk on log axes
-
-
-def stage_view(stage_record: dict) -> SimpleNamespace:
-    """A stage record of ``run_case`` as an object with states, dense, metrics (numpy arrays)."""
-    t = stage_record["trajectory"]
-    return SimpleNamespace(status=stage_record["status"], metrics=stage_record["metrics"],
-                           **{k: np.asarray(v) for k, v in t.items()})
 
 
 def _save(fig, out) -> Path:
@@ -64,28 +57,11 @@ def save_trajectories_figure(scenario, panels: list, out, stages=("aorrt", "scp"
     return _save(fig, out)
 
 
-def worst_edge(record_stage: dict, scenario) -> int:
-    """Index of the edge whose nominal substeps come closest to a high-sigma obstacle, weighted by RiskMap."""
-    v = stage_view(record_stage)
-    k_of = np.repeat(np.arange(len(v.substeps)), v.substeps)
-    risk = scenario.risk_map(v.dense[1:, 1:3])
-    return int(k_of[int(np.argmax(risk))])
-
-
-def save_ensemble_figure(scenario, problem, stage_record: dict, out, title: str = "", gains=(2.0, 6.0, 4.9),
-                         edge: int | None = None) -> Path:
-    """The tracked disturbance ensemble: every edge of a trajectory under all
-    of M (left) and a zoom on one edge (right; default the riskiest)."""
-    from riskplan import _core
-
-    v = stage_view(stage_record)
-    ev = _core.EdgeEvaluator(problem, *gains)
-    edge = worst_edge(stage_record, scenario) if edge is None else edge
-    tracked_all = []
-    for k in range(len(v.controls)):
-        ok, ref = ev.reference(v.states[k], v.controls[k], int(v.substeps[k]))
-        res = ev.track(ref, v.controls[k], keep_states=True)
-        tracked_all.append((ref, np.asarray(res.tracked).reshape(-1, int(v.substeps[k]) + 1, 5), res.cvar))
+def save_ensemble_figure(scenario, plan, ensembles: list, edge: int, out, title: str = "") -> Path:
+    """The tracked disturbance ensemble: every edge of ``plan`` (dense, states, substeps) under all of M (left;
+    ``ensembles``: riskplan.planning.ensemble.EdgeEnsemble per edge) and a zoom on edge ``edge`` (right)."""
+    v = plan
+    tracked_all = [(e.reference, e.tracked, e.cvar) for e in ensembles]
     width, height = scenario.workspace
     fig, (a, b) = plt.subplots(1, 2, figsize=(13.0, 6.2 * height / width + 0.9))
     draw_scenario(a, scenario, resolution=0.03, colorbar=False)
@@ -180,3 +156,40 @@ def save_pareto_figure(points: list, out, title: str = "") -> Path:
     axes[0][0].set_title(title or "risk–cost trade-off (medians joined; ringed = non-dominated)", fontsize=10)
     fig.tight_layout()
     return _save(fig, out)
+
+
+def save_experiment_figures(scenario, result, out, stages=("aorrt", "scp")) -> dict:
+    """Draw the figures of a finished experiment (riskplan.experiments.ExperimentResult) into folder ``out``:
+    trajectories.png, ensemble.png, montecarlo.png (when the plans were validated). Returns {name: path}."""
+    from riskplan.experiments.experiment import representative
+
+    out = Path(out)
+    done = [r for r in result.records if r is not None]
+    files = {}
+    if not done:
+        return files
+    panels = []
+    for label in reversed(result.labels):  # the paper shows risk-aware first
+        rep = representative(done, label)
+        if rep is not None:
+            panels.append((f"{label} AO-RRT, then SCP (median seed {rep['seed']} bold)", rep,
+                           [r for r in done if r["label"] == label]))
+    if panels:
+        files["trajectories"] = save_trajectories_figure(scenario, panels, out / "trajectories.png", stages)
+    ens = result.ensemble
+    if ens is not None:
+        rep = next(r for r in done if r["label"] == ens["label"] and r["seed"] == ens["seed"])
+        files["ensemble"] = save_ensemble_figure(
+            scenario, stage_view(rep["stages"]["aorrt"]), ens["edges"], ens["riskiest_edge"], out / "ensemble.png",
+            title=f"{ens['label']} AO-RRT (seed {ens['seed']}): every edge tracked under all of M")
+    if any("montecarlo" in s for r in done for s in r["stages"].values()):
+        files["montecarlo"] = save_montecarlo_figure(done, list(result.labels), out / "montecarlo.png", stages)
+    return files
+
+
+def save_sweep_figure(scenario_name: str, result, alpha: float, out) -> dict:
+    """The Pareto figure of a finished sweep (riskplan.experiments.SweepResult) as ``out`` (pareto.png)."""
+    if not result.points:
+        return {}
+    return {"figure": save_pareto_figure(result.points, out, title=f"{scenario_name}: control cost against risk "
+                                                                    f"over w_risk (alpha {alpha:g})")}
