@@ -297,6 +297,48 @@ OmplProblem makeOmplProblem(const PlanningProblem& problem, const planning::AoRr
   return OmplProblem{si, pdef};
 }
 
+namespace {
+
+/// SST, RRT or AO-RRT on `si`; `aorrt` is set for AO-RRT (its own iteration count and budget).
+ob::PlannerPtr makePlanner(const std::string& name, const oc::SpaceInformationPtr& si, const PlanningProblem& problem,
+                           const planning::AoRrtOptions& options, std::size_t max_iterations,
+                           std::shared_ptr<AoRrtOmplPlanner>* aorrt) {
+  if (name == "sst") {
+    auto sst = std::make_shared<oc::SST>(si);
+    sst->setGoalBias(options.goal_bias);
+    sst->setSelectionRadius(0.4);
+    sst->setPruningRadius(0.1);
+    return sst;
+  }
+  if (name == "rrt") {
+    auto rrt = std::make_shared<oc::RRT>(si);
+    rrt->setGoalBias(options.goal_bias);
+    return rrt;
+  }
+  if (name == "aorrt") {
+    planning::AoRrtOptions o = options;
+    if (max_iterations > 0) o.max_iterations = max_iterations;
+    *aorrt = std::make_shared<AoRrtOmplPlanner>(si, problem, o);
+    return *aorrt;
+  }
+  throw std::invalid_argument("runOmplPlanner: unknown planner '" + name + "' (expected aorrt, sst or rrt)");
+}
+
+/// The solution path's controls and substep counts (of dt) into `run`.
+void readSolution(const ob::ProblemDefinitionPtr& pdef, double dt, OmplRun& run) {
+  auto* path = pdef->getSolutionPath()->as<oc::PathControl>();
+  const std::size_t K = path->getControlCount();
+  run.controls.resize(K, 2);
+  run.substeps.resize(K);
+  for (std::size_t k = 0; k < K; ++k) {
+    const double* u = path->getControl(k)->as<oc::RealVectorControlSpace::ControlType>()->values;
+    run.controls.row(k) << u[0], u[1];
+    run.substeps[k] = static_cast<int>(std::lround(path->getControlDuration(k) / dt));
+  }
+}
+
+}  // namespace
+
 OmplRun runOmplPlanner(const PlanningProblem& problem, const planning::AoRrtOptions& options, const std::string& name,
                        double time_limit, std::uint64_t seed, std::size_t max_iterations) {
   if (!(time_limit > 0.0)) throw std::invalid_argument("runOmplPlanner: time_limit must be > 0");
@@ -305,29 +347,9 @@ OmplRun runOmplPlanner(const PlanningProblem& problem, const planning::AoRrtOpti
     g_seeded = true;
   }
   const OmplProblem op = makeOmplProblem(problem, options);
-  const auto& si = op.si;
   const auto& pdef = op.pdef;
-  const auto& params = problem.model.params();
-  ob::PlannerPtr planner;
   std::shared_ptr<AoRrtOmplPlanner> aorrt;
-  if (name == "sst") {
-    auto sst = std::make_shared<oc::SST>(si);
-    sst->setGoalBias(options.goal_bias);
-    sst->setSelectionRadius(0.4);
-    sst->setPruningRadius(0.1);
-    planner = sst;
-  } else if (name == "rrt") {
-    auto rrt = std::make_shared<oc::RRT>(si);
-    rrt->setGoalBias(options.goal_bias);
-    planner = rrt;
-  } else if (name == "aorrt") {
-    planning::AoRrtOptions o = options;
-    if (max_iterations > 0) o.max_iterations = max_iterations;
-    aorrt = std::make_shared<AoRrtOmplPlanner>(si, problem, o);
-    planner = aorrt;
-  } else {
-    throw std::invalid_argument("runOmplPlanner: unknown planner '" + name + "' (expected aorrt, sst or rrt)");
-  }
+  const ob::PlannerPtr planner = makePlanner(name, op.si, problem, options, max_iterations, &aorrt);
   planner->setProblemDefinition(pdef);
   planner->setup();
   const auto t0 = std::chrono::steady_clock::now();
@@ -346,17 +368,7 @@ OmplRun runOmplPlanner(const PlanningProblem& problem, const planning::AoRrtOpti
     run.iterations = static_cast<std::size_t>(aorrt->iterations());
   else
     run.iterations = max_iterations > 0 ? std::min(checks, max_iterations) : checks;
-  if (run.solved) {
-    auto* path = pdef->getSolutionPath()->as<oc::PathControl>();
-    const std::size_t K = path->getControlCount();
-    run.controls.resize(K, 2);
-    run.substeps.resize(K);
-    for (std::size_t k = 0; k < K; ++k) {
-      const double* u = path->getControl(k)->as<oc::RealVectorControlSpace::ControlType>()->values;
-      run.controls.row(k) << u[0], u[1];
-      run.substeps[k] = static_cast<int>(std::lround(path->getControlDuration(k) / params.dt));
-    }
-  }
+  if (run.solved) readSolution(pdef, problem.model.params().dt, run);
   return run;
 }
 

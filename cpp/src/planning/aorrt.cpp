@@ -148,9 +148,9 @@ PlanResult AoRrtPlanner::grow(const std::function<bool()>& should_stop) {
   const double t_before = timings_.total_s;  // search time of earlier calls
   auto search_time = [&] { return t_before + seconds(t_call, Clock::now()); };
   if (!started_) start();
-  const auto& params = problem_.model.params();
   const auto& o = options_;
   const ControlOptions control = o.control();
+  const std::function<double()> now_s = search_time;
   const std::int64_t first_iteration = stats_.iterations;
   auto last_poll = t_call;
   bool cancelled = false;
@@ -169,64 +169,70 @@ PlanResult AoRrtPlanner::grow(const std::function<bool()>& should_stop) {
     }
     ++stats_.iterations;
     timings_.total_s = search_time();
-
-    // 1. sample a state and a cost bound; 2. nearest in state-cost space
-    double cs = 0.0;
-    const State xs = sampleState(&cs);
-    const auto t_nn = Clock::now();
-    const int near = index_.nearest(xs, std::isfinite(c_best_), cs, o.cost_weight);
-    timings_.nearest_s += seconds(t_nn, Clock::now());
-    if (near < 0) break;  // everything pruned: the bound is optimal within the tree
-    const State x_near = nodes_[near].x;
-    const double c_near = nodes_[near].cost;
-
-    // 3. best of k candidate extensions (nominal rollouts only)
-    const auto t_ref = Clock::now();
-    const Extension ext = bestCandidate(x_near, xs);
-    timings_.reference_s += seconds(t_ref, Clock::now());
-    if (ext.substeps == 0) {
-      ++stats_.invalid_extensions;
-      continue;
-    }
-    const State x_new = best_candidate_.row(ext.substeps).transpose();
-    const double T = ext.substeps * params.dt;
-    const double nominal_cost = controlEffort(control, ext.u, T) + o.time_weight * T;
-    const double h_new = heuristic(x_new);
-    if (c_near + nominal_cost + h_new >= c_best_) {
-      ++stats_.bound_rejections;
-      continue;
-    }
-
-    // 4. closed-loop ensemble under M, CVaR edge cost
-    double edge_cvar = 0.0;
-    if (o.risk_weight > 0.0) {
-      const auto t_ens = Clock::now();
-      evaluator_->track(best_candidate_, ext.u, ensemble_);
-      timings_.ensemble_s += seconds(t_ens, Clock::now());
-      ++stats_.ensemble_rollouts;
-      edge_cvar = ensemble_.cvar;
-    }
-    const double edge_cost = nominal_cost + o.risk_weight * edge_cvar;
-    const double c_new = c_near + edge_cost;
-    if (c_new + h_new >= c_best_) {
-      ++stats_.bound_rejections;
-      continue;
-    }
-    insertNode(Node{x_new, c_new, near, ext.u, ext.substeps, edge_cvar, edge_cost, false});
-
-    // 5. goal and pruning
-    if (problem_.inGoal(x_new) && c_new < c_best_) {
-      c_best_ = c_new;
-      best_node_ = static_cast<int>(nodes_.size()) - 1;
-      ++stats_.solutions;
-      const double t = search_time();
-      if (timings_.first_solution_s < 0.0) timings_.first_solution_s = t;
-      trace_.push_back({t, stats_.iterations, c_best_});
-      pruneAbove(c_best_);
-    }
+    if (!iterate(control, now_s)) break;
   }
   timings_.total_s = search_time();
   return snapshot(cancelled);
+}
+
+bool AoRrtPlanner::iterate(const ControlOptions& control, const std::function<double()>& now_s) {
+  const auto& o = options_;
+  // 1. sample a state and a cost bound; 2. nearest in state-cost space
+  double cs = 0.0;
+  const State xs = sampleState(&cs);
+  const auto t_nn = Clock::now();
+  const int near = index_.nearest(xs, std::isfinite(c_best_), cs, o.cost_weight);
+  timings_.nearest_s += seconds(t_nn, Clock::now());
+  if (near < 0) return false;
+  const State x_near = nodes_[near].x;
+  const double c_near = nodes_[near].cost;
+
+  // 3. best of k candidate extensions (nominal rollouts only)
+  const auto t_ref = Clock::now();
+  const Extension ext = bestCandidate(x_near, xs);
+  timings_.reference_s += seconds(t_ref, Clock::now());
+  if (ext.substeps == 0) {
+    ++stats_.invalid_extensions;
+    return true;
+  }
+  const State x_new = best_candidate_.row(ext.substeps).transpose();
+  const double T = ext.substeps * problem_.model.params().dt;
+  const double nominal_cost = controlEffort(control, ext.u, T) + o.time_weight * T;
+  const double h_new = heuristic(x_new);
+  if (c_near + nominal_cost + h_new >= c_best_) {
+    ++stats_.bound_rejections;
+    return true;
+  }
+
+  // 4. closed-loop ensemble under M, CVaR edge cost
+  double edge_cvar = 0.0;
+  if (o.risk_weight > 0.0) {
+    const auto t_ens = Clock::now();
+    evaluator_->track(best_candidate_, ext.u, ensemble_);
+    timings_.ensemble_s += seconds(t_ens, Clock::now());
+    ++stats_.ensemble_rollouts;
+    edge_cvar = ensemble_.cvar;
+  }
+  const double edge_cost = nominal_cost + o.risk_weight * edge_cvar;
+  const double c_new = c_near + edge_cost;
+  if (c_new + h_new >= c_best_) {
+    ++stats_.bound_rejections;
+    return true;
+  }
+  insertNode(Node{x_new, c_new, near, ext.u, ext.substeps, edge_cvar, edge_cost, false});
+
+  // 5. goal and pruning
+  if (problem_.inGoal(x_new) && c_new < c_best_) acceptSolution(static_cast<int>(nodes_.size()) - 1, c_new, now_s());
+  return true;
+}
+
+void AoRrtPlanner::acceptSolution(int index, double cost, double t_s) {
+  c_best_ = cost;
+  best_node_ = index;
+  ++stats_.solutions;
+  if (timings_.first_solution_s < 0.0) timings_.first_solution_s = t_s;
+  trace_.push_back({t_s, stats_.iterations, c_best_});
+  pruneAbove(c_best_);
 }
 
 PlanResult AoRrtPlanner::snapshot(bool cancelled) const {
@@ -237,7 +243,9 @@ PlanResult AoRrtPlanner::snapshot(bool cancelled) const {
   result.trace = trace_;
   result.growth = growth_;
   result.has_solution = best_node_ >= 0;
-  result.status = cancelled ? PlanStatus::kCancelled : (result.has_solution ? PlanStatus::kSolved : PlanStatus::kNoSolution);
+  result.status = cancelled             ? PlanStatus::kCancelled
+                  : result.has_solution ? PlanStatus::kSolved
+                                        : PlanStatus::kNoSolution;
   if (result.has_solution) {
     result.cost = c_best_;
     extractPath(best_node_, result);

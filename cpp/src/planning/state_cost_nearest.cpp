@@ -123,33 +123,38 @@ void StateCostNearest::prune(int i) {
   pruned_[i] = 1;
 }
 
+void StateCostNearest::headingBounds(double th, double* out) const {
+  // the weighted angular gap from th to each bin's arc (0 for its own bin)
+  if (nth_ <= 1) return;
+  const double bin_width = 2.0 * kPi / nth_;
+  const int own = headingBin(th);
+  for (int b = 0; b < nth_; ++b) {
+    if (b == own) continue;
+    const double a0 = -kPi + b * bin_width, a1 = a0 + bin_width;
+    const double gap = std::min(std::abs(wrapAngle(th - a0)), std::abs(wrapAngle(th - a1)));
+    out[b] = std::max(0.0, w_.heading * gap - kSlack);
+  }
+}
+
+void StateCostNearest::speedBounds(double v, double* out) const {
+  // the weighted gap from v to each bin (the outer bins extend to infinity)
+  if (nv_ <= 1) return;
+  const double width = (v_hi_ - v_lo_) / nv_;
+  for (int b = 0; b < nv_; ++b) {
+    const double lo = b == 0 ? -std::numeric_limits<double>::infinity() : v_lo_ + b * width;
+    const double hi = b == nv_ - 1 ? std::numeric_limits<double>::infinity() : v_lo_ + (b + 1) * width;
+    out[b] = std::max(0.0, w_.velocity * std::max({0.0, lo - v, v - hi}) - kSlack);
+  }
+}
+
 int StateCostNearest::nearest(const dynamics::State& xs, bool bounded, double cs, double cost_weight) const {
   if (built_for_ == 0) return nearestLinear(xs, bounded, cs, cost_weight);
   const double px = xs[0], py = xs[1];
   const int cx = cellX(px), cy = cellY(py);
-  const double th = wrapAngle(xs[2]);
-  const double bin_width = 2.0 * kPi / nth_;
-  // heading lower bound per bin: weighted angular gap from th to the bin's arc
   double bin_bound[kHeadingBins] = {0.0};
-  if (nth_ > 1) {
-    const int own = headingBin(th);
-    for (int b = 0; b < nth_; ++b) {
-      if (b == own) continue;
-      const double a0 = -kPi + b * bin_width, a1 = a0 + bin_width;
-      const double gap = std::min(std::abs(wrapAngle(th - a0)), std::abs(wrapAngle(th - a1)));
-      bin_bound[b] = std::max(0.0, w_.heading * gap - kSlack);
-    }
-  }
-  // speed lower bound per bin: weighted gap from v to the bin (the outer bins extend to infinity)
+  headingBounds(wrapAngle(xs[2]), bin_bound);
   double speed_bound[kSpeedBins] = {0.0};
-  if (nv_ > 1) {
-    const double width = (v_hi_ - v_lo_) / nv_, v = xs[3];
-    for (int b = 0; b < nv_; ++b) {
-      const double lo = b == 0 ? -std::numeric_limits<double>::infinity() : v_lo_ + b * width;
-      const double hi = b == nv_ - 1 ? std::numeric_limits<double>::infinity() : v_lo_ + (b + 1) * width;
-      speed_bound[b] = std::max(0.0, w_.velocity * std::max({0.0, lo - v, v - hi}) - kSlack);
-    }
-  }
+  speedBounds(xs[3], speed_bound);
   int best = -1;
   double best_d = std::numeric_limits<double>::infinity();
   auto visit = [&](int ix, int iy) {

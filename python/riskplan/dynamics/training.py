@@ -66,31 +66,14 @@ def model_errors(model: RoverModelFile, data: ResidualData) -> np.ndarray:
     return np.asarray(data.d - pred)
 
 
-def train(data: ResidualData, rover: "_core.RoverParams", options: TrainOptions = TrainOptions(),
-          log_sha256: str = "") -> TrainResult:
-    """Fit Phi on the training blocks; stop on the validation blocks; leave the hold-out untouched."""
-    i_train, i_val, i_hold = split_blocks(data.t, options.block_s, options.split, options.seed)
-    if min(len(i_train), len(i_val)) < 10:
-        from riskplan.errors import RiskplanError
-        raise RiskplanError(f"log too short to train: {len(data)} usable rows "
-                            f"({len(i_train)} train, {len(i_val)} validation)")
-    tr, va = data.take(i_train), data.take(i_val)
-    mean, std = tr.v.mean(axis=0), tr.v.std(axis=0) + 1e-6
-    spec = nn.NetworkSpec(hidden=tuple(options.hidden), layer_lipschitz=options.layer_lipschitz,
-                          output_scale=float(np.max(np.abs(tr.d).std(axis=0) / (np.abs(tr.u).mean(axis=0) + 1e-3))))
-    scale = tr.d.std(axis=0) + 1e-9
-
-    def loss_fn(params, v, u, d):
-        w = nn.normalised_weights(params, spec)
-        pred = predict_residual(w, mean, std, spec.output_scale, v, u)
-        return jnp.mean(((d - pred) / scale) ** 2)
-
+def _fit(loss_fn, params, train_rows: "ResidualData", validation_rows: "ResidualData", options: TrainOptions):
+    """Adam on random mini-batches of the training rows, early-stopped on the validation loss:
+    ((best validation loss, best params, best step), steps taken)."""
     opt = optax.adam(options.learning_rate)
-    params = nn.init_params(jax.random.PRNGKey(options.seed), spec)
     state = opt.init(params)
-
-    tv, tu, td = jnp.asarray(tr.v), jnp.asarray(tr.u), jnp.asarray(tr.d)
-    batch = min(options.batch_size, len(tr))
+    tv, tu, td = jnp.asarray(train_rows.v), jnp.asarray(train_rows.u), jnp.asarray(train_rows.d)
+    batch = min(options.batch_size, len(train_rows))
+    va = validation_rows
 
     @jax.jit
     def update(params, state, key):
@@ -102,7 +85,6 @@ def train(data: ResidualData, rover: "_core.RoverParams", options: TrainOptions 
     val_loss = jax.jit(lambda p: loss_fn(p, va.v, va.u, va.d))
     best = (float(val_loss(params)), params, 0)
     bad = 0
-    t0 = time.perf_counter()
     bar = None
     if options.progress:
         from tqdm import tqdm
@@ -126,6 +108,30 @@ def train(data: ResidualData, rover: "_core.RoverParams", options: TrainOptions 
                     break
     if bar is not None:
         bar.close()
+    return best, step
+
+
+def train(data: ResidualData, rover: "_core.RoverParams", options: TrainOptions = TrainOptions(),
+          log_sha256: str = "") -> TrainResult:
+    """Fit Phi on the training blocks; stop on the validation blocks; leave the hold-out untouched."""
+    i_train, i_val, i_hold = split_blocks(data.t, options.block_s, options.split, options.seed)
+    if min(len(i_train), len(i_val)) < 10:
+        from riskplan.errors import RiskplanError
+        raise RiskplanError(f"log too short to train: {len(data)} usable rows "
+                            f"({len(i_train)} train, {len(i_val)} validation)")
+    tr, va = data.take(i_train), data.take(i_val)
+    mean, std = tr.v.mean(axis=0), tr.v.std(axis=0) + 1e-6
+    spec = nn.NetworkSpec(hidden=tuple(options.hidden), layer_lipschitz=options.layer_lipschitz,
+                          output_scale=float(np.max(np.abs(tr.d).std(axis=0) / (np.abs(tr.u).mean(axis=0) + 1e-3))))
+    scale = tr.d.std(axis=0) + 1e-9
+
+    def loss_fn(params, v, u, d):
+        w = nn.normalised_weights(params, spec)
+        pred = predict_residual(w, mean, std, spec.output_scale, v, u)
+        return jnp.mean(((d - pred) / scale) ** 2)
+
+    t0 = time.perf_counter()
+    best, step = _fit(loss_fn, nn.init_params(jax.random.PRNGKey(options.seed), spec), tr, va, options)
     train_time = time.perf_counter() - t0
 
     weights = tuple((np.asarray(W), np.asarray(b)) for W, b in nn.normalised_weights(best[1], spec))

@@ -67,6 +67,126 @@ def _segment_logsumexp(values, segments, count: int, beta: float):
     return jnp.where(occupied, top + jnp.log(jnp.where(occupied, total, 1.0)) / beta, 0.0)
 
 
+class _PackedEdgeMath:
+    """The traced functions of :class:`EdgeFunctions` over packed lanes (riskplan.refine.packing): nominal and
+    tracked rollouts, R_{k,m}, and the evaluation, linearisation and Hessian blocks built on them."""
+
+    def __init__(self, rover: mj.JaxRover, obstacles: fj.JaxObstacles, gains: TrackingGains, beta: float):
+        self.rover, self.obstacles, self.gains, self.beta = rover, obstacles, gains, float(beta)
+        self.lanes_reference = jax.vmap(self.reference)
+        self.lanes_tracked = jax.vmap(self.tracked, in_axes=(0, 0, 0, 0, None))
+        self.risk_map = jax.vmap(lambda p: fj.risk_map(obstacles, p))
+        self.sdf_value_grad = jax.vmap(jax.value_and_grad(self.sdf))
+
+    def sdf(self, p):
+        return fj.min_clearance(self.obstacles, p)
+
+    def reference(self, start, control, first):
+        """Packed nominal rollouts. start (L, 5), control (L, 2), first (L,) for one lane ->
+        states before (L, 5) and after (L, 5) each substep."""
+        rover, zero = self.rover, jnp.zeros(2)
+
+        def body(c, inp):
+            x0, u, f = inp
+            x = jnp.where(f, x0, c)
+            nx = mj.step(rover, x, u, zero)
+            return nx, (x, nx)
+        _, (before, after) = lax.scan(body, start[0], (start, control, first))
+        return before, after
+
+    def tracked(self, start, control, first, ref, w):
+        """Packed closed-loop rollouts under one w: positions after each substep (L, 2)."""
+        rover, gains = self.rover, self.gains
+
+        def body(c, inp):
+            x0, u, f, r = inp
+            x = jnp.where(f, x0, c)
+            cmd = jnp.clip(kanayama_command(gains, x, r, u, jnp), rover.u_min, rover.u_max)
+            nx = mj.step(rover, x, cmd, w)
+            return nx, nx[:2]
+        _, pos = lax.scan(body, start[0], (start, control, first, ref))
+        return pos
+
+    @staticmethod
+    def gather(x, u, edge):
+        """Per-slot start knots (lanes, length, 5) and controls (lanes, length, 2). Edge k starts at
+        knot k; the empty slots' index (the edge count) takes the last knot and a zero control."""
+        controls = jnp.concatenate([u, jnp.zeros((1, 2))], axis=0)
+        return x[edge], controls[edge]
+
+    def risks(self, pos, edge, count):
+        """R_{k} (count,) of one disturbance from its positions after each substep (lanes, length, 2)."""
+        rm = self.risk_map(pos.reshape(-1, 2))
+        return _segment_logsumexp(rm, edge.reshape(-1), count + 1, self.beta)[:count]
+
+    def ensemble_risks(self, start, control, first, ref, edge, count, disturbances):
+        """R (M, count): the risks of every disturbance's tracked rollouts."""
+        return jax.vmap(lambda w: self.risks(self.lanes_tracked(start, control, first, ref, w), edge, count))(
+            disturbances)
+
+    def evaluate(self, x, u, edge, first, last, disturbances):
+        count = u.shape[0]
+        start, control = self.gather(x, u, edge)
+        ref, after = self.lanes_reference(start, control, first)
+        f = after.reshape(-1, 5)[last]
+        R = self.ensemble_risks(start, control, first, ref, edge, count, disturbances)
+        return f, R.T, jax.vmap(self.sdf)(x[:, :2])
+
+    def linearize(self, x, u, edge, first, last, disturbances):
+        count = u.shape[0]
+        start, control = self.gather(x, u, edge)
+        # forward mode over the reference: 7 directions, seeded on every edge at once
+        seeds = jnp.eye(7)
+
+        def ref_tangent(seed):
+            dstart = jnp.broadcast_to(seed[:5], start.shape)
+            dcontrol = jnp.broadcast_to(seed[5:], control.shape)
+            return jax.jvp(lambda s, c: self.lanes_reference(s, c, first), (start, control), (dstart, dcontrol))
+
+        (ref, after), (dref, dafter) = jax.vmap(ref_tangent, out_axes=(None, 0))(seeds)
+        flat_after = after.reshape(-1, 5)
+        f = flat_after[last]
+        AB = jnp.moveaxis(dafter.reshape(7, -1, 5)[:, last], 0, -1)  # (count, 5, 7)
+        dref = jnp.moveaxis(dref, 0, -1)  # (lanes, length, 5, 7)
+        segments = edge.reshape(-1)
+
+        def risk_and_gradient(w):
+            R, pullback = jax.vjp(lambda s, c, r: self.risks(self.lanes_tracked(s, c, first, r, w), edge, count),
+                                  start, control, ref)
+            gstart, gcontrol, gref = pullback(jnp.ones(count))
+            per_slot = jnp.concatenate([gstart, gcontrol], axis=-1) + jnp.einsum("lti,ltij->ltj", gref, dref)
+            g = jax.ops.segment_sum(per_slot.reshape(-1, 7), segments, num_segments=count + 1)[:count]
+            return R, g
+
+        R, g = jax.vmap(risk_and_gradient)(disturbances)  # (M, count), (M, count, 7)
+        h, dh = self.sdf_value_grad(x[:, :2])
+        g = jnp.moveaxis(g, 0, 1)
+        return f, AB[:, :, :5], AB[:, :, 5:], R.T, g[:, :, :5], g[:, :, 5:], h, dh
+
+    def hessian_blocks(self, x, u, edge, first, last, disturbances, lam_f, lam_R):
+        """Per edge k, the 7x7 Hessian over (x_k, u_k) of lam_f[k] . f_edge + sum_m lam_R[k, m] R_{k,m}
+        (count, 7, 7): forward-over-reverse products along the 7 unit directions, seeded on every
+        edge at once (the edges' blocks do not interact)."""
+        count = u.shape[0]
+
+        def weighted(xx, uu):
+            start, control = self.gather(xx, uu, edge)
+            ref, after = self.lanes_reference(start, control, first)
+            f = after.reshape(-1, 5)[last]
+            R = self.ensemble_risks(start, control, first, ref, edge, count, disturbances)
+            return jnp.sum(lam_f * f) + jnp.sum(lam_R.T * R)
+
+        gradient = jax.grad(weighted, argnums=(0, 1))
+
+        def column(seed):
+            dx = jnp.broadcast_to(seed[:5], x.shape)
+            du = jnp.broadcast_to(seed[5:], u.shape)
+            _, (hx, hu) = jax.jvp(gradient, (x, u), (dx, du))
+            return jnp.concatenate([hx[:count], hu], axis=1)  # (count, 7): column of each edge's block
+
+        return jnp.moveaxis(jax.vmap(column)(jnp.eye(7)), 0, -1)  # (count, 7, 7)
+
+
 class EdgeFunctions:
     """Compiled linearisation and evaluation for one model, obstacle set, gains and beta.
 
@@ -76,113 +196,11 @@ class EdgeFunctions:
 
     def __init__(self, rover: mj.JaxRover, obstacles: fj.JaxObstacles, gains: TrackingGains, beta: float):
         self.beta = float(beta)
-        zero = jnp.zeros(2)
-
-        def reference(start, control, first):
-            """Packed nominal rollouts. start (L, 5), control (L, 2), first (L,) for one lane ->
-            states before (L, 5) and after (L, 5) each substep."""
-            def body(c, inp):
-                x0, u, f = inp
-                x = jnp.where(f, x0, c)
-                nx = mj.step(rover, x, u, zero)
-                return nx, (x, nx)
-            _, (before, after) = lax.scan(body, start[0], (start, control, first))
-            return before, after
-
-        def tracked(start, control, first, ref, w):
-            """Packed closed-loop rollouts under one w: positions after each substep (L, 2)."""
-            def body(c, inp):
-                x0, u, f, r = inp
-                x = jnp.where(f, x0, c)
-                cmd = jnp.clip(kanayama_command(gains, x, r, u, jnp), rover.u_min, rover.u_max)
-                nx = mj.step(rover, x, cmd, w)
-                return nx, nx[:2]
-            _, pos = lax.scan(body, start[0], (start, control, first, ref))
-            return pos
-
-        lanes_reference = jax.vmap(reference)
-        lanes_tracked = jax.vmap(tracked, in_axes=(0, 0, 0, 0, None))
-        risk_map = jax.vmap(lambda p: fj.risk_map(obstacles, p))
-        sdf = lambda p: fj.min_clearance(obstacles, p)
-        sdf_value_grad = jax.vmap(jax.value_and_grad(sdf))
-
-        def gather(x, u, edge):
-            """Per-slot start knots (lanes, length, 5) and controls (lanes, length, 2). Edge k starts at
-            knot k; the empty slots' index (the edge count) takes the last knot and a zero control."""
-            controls = jnp.concatenate([u, jnp.zeros((1, 2))], axis=0)
-            return x[edge], controls[edge]
-
-        def risks(pos, edge, count):
-            """R_{k} (count,) of one disturbance from its positions after each substep (lanes, length, 2)."""
-            rm = risk_map(pos.reshape(-1, 2))
-            return _segment_logsumexp(rm, edge.reshape(-1), count + 1, self.beta)[:count]
-
-        def evaluate(x, u, edge, first, last, disturbances):
-            count = u.shape[0]
-            start, control = gather(x, u, edge)
-            ref, after = lanes_reference(start, control, first)
-            f = after.reshape(-1, 5)[last]
-            R = jax.vmap(lambda w: risks(lanes_tracked(start, control, first, ref, w), edge, count))(disturbances)
-            return f, R.T, jax.vmap(sdf)(x[:, :2])
-
-        def linearize(x, u, edge, first, last, disturbances):
-            count = u.shape[0]
-            start, control = gather(x, u, edge)
-            # forward mode over the reference: 7 directions, seeded on every edge at once
-            seeds = jnp.eye(7)
-
-            def ref_tangent(seed):
-                dstart = jnp.broadcast_to(seed[:5], start.shape)
-                dcontrol = jnp.broadcast_to(seed[5:], control.shape)
-                return jax.jvp(lambda s, c: lanes_reference(s, c, first), (start, control), (dstart, dcontrol))
-
-            (ref, after), (dref, dafter) = jax.vmap(ref_tangent, out_axes=(None, 0))(seeds)
-            flat_after = after.reshape(-1, 5)
-            f = flat_after[last]
-            AB = jnp.moveaxis(dafter.reshape(7, -1, 5)[:, last], 0, -1)  # (count, 5, 7)
-            dref = jnp.moveaxis(dref, 0, -1)  # (lanes, length, 5, 7)
-            segments = edge.reshape(-1)
-
-            def risk_and_gradient(w):
-                R, pullback = jax.vjp(lambda s, c, r: risks(lanes_tracked(s, c, first, r, w), edge, count),
-                                      start, control, ref)
-                gstart, gcontrol, gref = pullback(jnp.ones(count))
-                per_slot = jnp.concatenate([gstart, gcontrol], axis=-1) + jnp.einsum("lti,ltij->ltj", gref, dref)
-                g = jax.ops.segment_sum(per_slot.reshape(-1, 7), segments, num_segments=count + 1)[:count]
-                return R, g
-
-            R, g = jax.vmap(risk_and_gradient)(disturbances)  # (M, count), (M, count, 7)
-            h, dh = sdf_value_grad(x[:, :2])
-            g = jnp.moveaxis(g, 0, 1)
-            return f, AB[:, :, :5], AB[:, :, 5:], R.T, g[:, :, :5], g[:, :, 5:], h, dh
-
-        def hessian_blocks(x, u, edge, first, last, disturbances, lam_f, lam_R):
-            """Per edge k, the 7x7 Hessian over (x_k, u_k) of lam_f[k] . f_edge + sum_m lam_R[k, m] R_{k,m}
-            (count, 7, 7): forward-over-reverse products along the 7 unit directions, seeded on every
-            edge at once (the edges' blocks do not interact)."""
-            count = u.shape[0]
-
-            def weighted(xx, uu):
-                start, control = gather(xx, uu, edge)
-                ref, after = lanes_reference(start, control, first)
-                f = after.reshape(-1, 5)[last]
-                R = jax.vmap(lambda w: risks(lanes_tracked(start, control, first, ref, w), edge, count))(disturbances)
-                return jnp.sum(lam_f * f) + jnp.sum(lam_R.T * R)
-
-            gradient = jax.grad(weighted, argnums=(0, 1))
-
-            def column(seed):
-                dx = jnp.broadcast_to(seed[:5], x.shape)
-                du = jnp.broadcast_to(seed[5:], u.shape)
-                _, (hx, hu) = jax.jvp(gradient, (x, u), (dx, du))
-                return jnp.concatenate([hx[:count], hu], axis=1)  # (count, 7): column of each edge's block
-
-            return jnp.moveaxis(jax.vmap(column)(jnp.eye(7)), 0, -1)  # (count, 7, 7)
-
-        self._evaluate = jax.jit(evaluate)
-        self._linearize = jax.jit(linearize)
-        self._hessian_blocks = jax.jit(hessian_blocks)
-        self._sdf_hessian = jax.jit(jax.vmap(jax.hessian(sdf)))
+        math = _PackedEdgeMath(rover, obstacles, gains, beta)
+        self._evaluate = jax.jit(math.evaluate)
+        self._linearize = jax.jit(math.linearize)
+        self._hessian_blocks = jax.jit(math.hessian_blocks)
+        self._sdf_hessian = jax.jit(jax.vmap(jax.hessian(math.sdf)))
 
     @staticmethod
     def _inputs(x, u, n):

@@ -156,6 +156,40 @@ def setup(scenario, states, controls, substeps, model=None, conformal=None, opti
     return prob, model, x, u
 
 
+def _solve_step(prob: "ScpProblem", lin, xbar, ubar, x_start, goal, trust_scale: float, subproblem, totals: dict):
+    """(solution, assembly time s) of one convex subproblem; the times go into ``totals``."""
+    t1 = time.perf_counter()
+    if subproblem is None:
+        A, b = prob.sub.assemble(lin, xbar, ubar, x_start, goal, trust_scale)
+        t2 = time.perf_counter()
+        sol = prob.sub.solve(A, b)
+    else:  # an external modelling layer: its own time (setup_time_s) counts as assembly
+        sol = subproblem(prob, lin, xbar, ubar, goal, trust_scale)
+        t2 = t1 + sol.setup_time_s
+    totals["assembly_s"] += t2 - t1
+    totals["solve_s"] += sol.solve_time_s
+    totals["setup_s"] += sol.setup_time_s if subproblem is None else 0.0
+    return sol, t2 - t1
+
+
+def _next_trust_scale(options: ScpOptions, trust_scale: float, rho: float, accepted: bool) -> float:
+    """The trust-region rule: shrink on rejection or a poor model (rho < rho1), grow on a good one (>= rho2)."""
+    if not accepted:
+        return trust_scale / options.shrink
+    if rho < options.rho1:
+        return max(trust_scale / options.shrink, options.trust_scale_min * 0.5)
+    if rho >= options.rho2:
+        return min(trust_scale * options.grow, options.trust_scale_max)
+    return trust_scale
+
+
+def _progress_bar(options: ScpOptions):
+    if not options.progress:
+        return None
+    from tqdm import tqdm
+    return tqdm(total=options.max_iterations, desc="SCP", unit="it", leave=False, disable=None)  # off without a TTY
+
+
 def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | None = None,
                conformal: ConformalSet | None = None, options: ScpOptions | None = None,
                callback=None, subproblem=None) -> ScpResult:
@@ -171,13 +205,9 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
     x_start = np.array(scenario.start, dtype=float)
     goal = prob.goal_for(xbar[-1])
     trust_scale = options.trust_scale_initial
-    log = []
-    status = "max_iterations"
+    log, status, stalled = [], "max_iterations", 0
     totals = {"jacobian_s": 0.0, "assembly_s": 0.0, "solve_s": 0.0, "setup_s": 0.0}
-    bar = None
-    if options.progress:
-        from tqdm import tqdm
-        bar = tqdm(total=options.max_iterations, desc="SCP", unit="it", leave=False, disable=None)  # off without a TTY
+    bar = _progress_bar(options)
     # One compiled JAX call per iteration: the linearisation at each candidate also gives its cost, and it
     # is the next linearisation when the candidate is accepted.
     t0 = time.perf_counter()
@@ -185,46 +215,29 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
     totals["jacobian_s"] += time.perf_counter() - t0
     J_bar, parts_bar = prob.cost(xbar, ubar, goal, lin)
     J0 = J_bar
-    stalled = 0
     for it in range(1, options.max_iterations + 1):
-        t1 = time.perf_counter()
-        if subproblem is None:
-            A, b = prob.sub.assemble(lin, xbar, ubar, x_start, goal, trust_scale)
-            t2 = time.perf_counter()
-            sol = prob.sub.solve(A, b)
-        else:  # an external modelling layer: its own time (setup_time_s) counts as assembly
-            sol = subproblem(prob, lin, xbar, ubar, goal, trust_scale)
-            t2 = t1 + sol.setup_time_s
-        totals["assembly_s"] += t2 - t1
-        totals["solve_s"] += sol.solve_time_s
-        totals["setup_s"] += sol.setup_time_s if subproblem is None else 0.0
+        sol, assembly_s = _solve_step(prob, lin, xbar, ubar, x_start, goal, trust_scale, subproblem, totals)
         if not sol.solved:
             status = f"solver_{sol.status}"
             log.append(ScpIteration(it, J_bar, float("nan"), float("nan"), float("nan"), False, parts_bar["risk"],
-                                    parts_bar["max_defect"], trust_scale, sol.solve_time_s, sol.setup_time_s, 0.0, t2 - t1,
-                                    sol.status))
+                                    parts_bar["max_defect"], trust_scale, sol.solve_time_s, sol.setup_time_s, 0.0,
+                                    assembly_s, sol.status))
             break
         t3 = time.perf_counter()
-        x_c = sol.x
-        lin_new = prob.fns.linearize(x_c, sol.u, prob.n, prob.disturbances)
-        t4 = time.perf_counter()
-        totals["jacobian_s"] += t4 - t3
-        J_new, parts_new = prob.cost(x_c, sol.u, goal, lin_new)
+        lin_new = prob.fns.linearize(sol.x, sol.u, prob.n, prob.disturbances)
+        jacobian_s = time.perf_counter() - t3
+        totals["jacobian_s"] += jacobian_s
+        J_new, parts_new = prob.cost(sol.x, sol.u, goal, lin_new)
         predicted = J_bar - sol.objective
         actual = J_bar - J_new
         rho = actual / predicted if predicted > 1e-12 else (1.0 if actual >= 0 else -np.inf)
         accepted = rho >= options.rho0 and actual >= -1e-12
         trust_scale_used = trust_scale
         if accepted:
-            xbar, ubar, J_bar, parts_bar, lin = x_c, sol.u, J_new, parts_new, lin_new
-            if rho < options.rho1:
-                trust_scale = max(trust_scale / options.shrink, options.trust_scale_min * 0.5)
-            elif rho >= options.rho2:
-                trust_scale = min(trust_scale * options.grow, options.trust_scale_max)
-        else:
-            trust_scale = trust_scale / options.shrink
+            xbar, ubar, J_bar, parts_bar, lin = sol.x, sol.u, J_new, parts_new, lin_new
+        trust_scale = _next_trust_scale(options, trust_scale, rho, accepted)
         entry = ScpIteration(it, J_bar, predicted, actual, rho, accepted, parts_new["risk"], parts_new["max_defect"],
-                             trust_scale_used, sol.solve_time_s, sol.setup_time_s, t4 - t3, t2 - t1, sol.status)
+                             trust_scale_used, sol.solve_time_s, sol.setup_time_s, jacobian_s, assembly_s, sol.status)
         log.append(entry)
         if callback is not None:
             callback(entry)
@@ -243,7 +256,6 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
             break
     if bar is not None:
         bar.close()
-
     return finish(prob, scenario, model, xbar, ubar, status, J_bar, J0, tuple(log), totals, t_start, lin)
 
 

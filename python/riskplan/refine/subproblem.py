@@ -79,19 +79,55 @@ class Layout:
         return self.u + 2 * k + j
 
 
+class _Rows:
+    """Sparse entries (R, C, V) of the constraint matrix, added row by row; ``row`` is the next free row."""
+
+    def __init__(self):
+        self.R, self.C, self.V = [], [], []
+        self.row = 0
+
+    def add(self, r: int, c: int, v: float) -> None:
+        self.R.append(r)
+        self.C.append(c)
+        self.V.append(v)
+
+    def box(self, index, outer: int, inner: int) -> int:
+        """Rows +v <= hi, -v <= -lo for v = index(a, b), a < outer, b < inner; returns the first row."""
+        first = self.row
+        for a in range(outer):
+            for b in range(inner):
+                self.add(self.row, index(a, b), 1.0)
+                self.add(self.row + 1, index(a, b), -1.0)
+                self.row += 2
+        return first
+
+
 class ConvexSubproblem:
     """Builds and solves the subproblem for fixed K, M, edge durations and scenario bounds."""
 
     def __init__(self, K: int, M: int, durations, workspace, robot_radius: float, u_min, u_max, options):
-        self.L = L = Layout(K, M)
-        self.options = o = options
+        self.L = Layout(K, M)
+        self.options = options
         self.K, self.M = K, M
         self.u_min, self.u_max = np.asarray(u_min, float), np.asarray(u_max, float)
         self.pos_lo = np.full(2, robot_radius)
         self.pos_hi = np.asarray(workspace, float) - robot_radius
-        dt = np.asarray(durations, float)
+        self.P, self.q = self._objective(np.asarray(durations, float))
+        rows = _Rows()
+        self._static_rows(rows)
+        self.m = rows.row
+        self.n_static = len(rows.V)
+        self._dynamic_pattern(rows)
+        self._csc_pattern(rows)
+        self.cones = [clarabel.ZeroConeT(self.n_eq), clarabel.NonnegativeConeT(self.m - self.n_eq)]
+        self.settings = self._solver_settings()
+        self._solver = None
+        self.P_triu = sparse.triu(self.P).tocsc()
+        self.P_full = (self.P_triu + sparse.triu(self.P_triu, k=1).T).tocsc()
 
-        # ---- objective: P (upper triangle) and q, constant across iterations
+    def _objective(self, dt):
+        """P (upper triangle, CSC) and q, constant across iterations."""
+        K, M, L, o = self.K, self.M, self.L, self.options
         Pd = {}
         effort = effort_coefficients(dt, o)  # the effort term is w_u sum(effort * u**2)
         for k in range(K):
@@ -103,77 +139,62 @@ class ConvexSubproblem:
                 Pd[(a, a)] = Pd.get((a, a), 0.0) + 2 * o.w_arc
                 Pd[(b, b)] = Pd.get((b, b), 0.0) + 2 * o.w_arc
                 Pd[(a, b)] = Pd.get((a, b), 0.0) - 2 * o.w_arc
-        rows, cols = zip(*Pd.keys())
-        self.P = sparse.csc_matrix((list(Pd.values()), (rows, cols)), shape=(L.n, L.n))
+        r, c = zip(*Pd.keys())
+        P = sparse.csc_matrix((list(Pd.values()), (r, c)), shape=(L.n, L.n))
         q = np.zeros(L.n)
         q[L.var:L.var + K] = o.w_risk
         q[L.cvar_slack:L.cvar_slack + K * M] = o.w_risk / (o.alpha * M)
         q[L.nup:L.num + 5 * K] = o.w_nu
         q[L.tp:L.tm + 5] = o.w_term
         q[L.sdf_slack:L.sdf_slack + K + 1] = o.w_sdf
-        self.q = q
+        return P, q
 
-        # ---- constraint pattern: static entries, then dynamic blocks (filled per iteration)
-        R, C, V = [], [], []
-        row = 0
-
-        def add(r, c, v):
-            R.append(r); C.append(c); V.append(v)
-
-        # equalities
-        self.r_start = row
+    def _static_rows(self, rows: "_Rows") -> None:
+        """The constant entries, row by row; records each block's first row (r_start, r_goal, ...)."""
+        K, M, L = self.K, self.M, self.L
+        add = rows.add
+        self.r_start = rows.row
         for i in range(5):
-            add(row + i, L.xi(0, i), 1.0)
-        row += 5
-        self.r_goal = row
+            add(rows.row + i, L.xi(0, i), 1.0)
+        rows.row += 5
+        self.r_goal = rows.row
         for i in range(5):
-            add(row + i, L.xi(K, i), 1.0)
-            add(row + i, L.tp + i, -1.0)
-            add(row + i, L.tm + i, 1.0)
-        row += 5
-        self.r_dyn = row
+            add(rows.row + i, L.xi(K, i), 1.0)
+            add(rows.row + i, L.tp + i, -1.0)
+            add(rows.row + i, L.tm + i, 1.0)
+        rows.row += 5
+        self.r_dyn = rows.row
         for k in range(K):
             for i in range(5):
-                add(row, L.xi(k + 1, i), 1.0)
-                add(row, L.nup + 5 * k + i, -1.0)
-                add(row, L.num + 5 * k + i, 1.0)
-                row += 1
-        self.n_eq = row
-        # CVaR epigraph rows (static part: -var, -cvar_slack)
-        self.r_cvar = row
+                add(rows.row, L.xi(k + 1, i), 1.0)
+                add(rows.row, L.nup + 5 * k + i, -1.0)
+                add(rows.row, L.num + 5 * k + i, 1.0)
+                rows.row += 1
+        self.n_eq = rows.row
+        self.r_cvar = rows.row  # CVaR epigraph rows (static part: -var, -cvar_slack)
         for k in range(K):
             for m in range(M):
-                add(row, L.var + k, -1.0)
-                add(row, L.cvar_slack + k * M + m, -1.0)
-                row += 1
-        # SDF rows (static: -sdf_slack)
-        self.r_sdf = row
+                add(rows.row, L.var + k, -1.0)
+                add(rows.row, L.cvar_slack + k * M + m, -1.0)
+                rows.row += 1
+        self.r_sdf = rows.row  # SDF rows (static: -sdf_slack)
         for k in range(K + 1):
-            add(row, L.sdf_slack + k, -1.0)
-            row += 1
-        # slack nonnegativity: cvar_slack, nu+, nu-, sT+, sT-, sdf_slack
-        self.r_slack = row
-        for start, count in ((L.cvar_slack, K * M), (L.nup, 5 * K), (L.num, 5 * K), (L.tp, 5), (L.tm, 5), (L.sdf_slack, K + 1)):
+            add(rows.row, L.sdf_slack + k, -1.0)
+            rows.row += 1
+        self.r_slack = rows.row  # slack nonnegativity: cvar_slack, nu+, nu-, sT+, sT-, sdf_slack
+        for start, count in ((L.cvar_slack, K * M), (L.nup, 5 * K), (L.num, 5 * K), (L.tp, 5), (L.tm, 5),
+                             (L.sdf_slack, K + 1)):
             for j in range(count):
-                add(row, start + j, -1.0)
-                row += 1
-        def box(index, outer: int, inner: int) -> int:
-            """Rows +v <= hi, -v <= -lo for v = index(a, b), a < outer, b < inner; returns the first row."""
-            nonlocal row
-            first = row
-            for a in range(outer):
-                for b in range(inner):
-                    add(row, index(a, b), 1.0)
-                    add(row + 1, index(a, b), -1.0)
-                    row += 2
-            return first
+                add(rows.row, start + j, -1.0)
+                rows.row += 1
+        self.r_trust_x = rows.box(L.xi, K + 1, 5)  # trust region, intersected with the workspace on x, y
+        self.r_trust_u = rows.box(L.ui, K, 2)      # trust region, intersected with the control bounds
 
-        self.r_trust_x = box(L.xi, K + 1, 5)     # trust region, intersected with the workspace on x, y
-        self.r_trust_u = box(L.ui, K, 2)         # trust region, intersected with the control bounds
-        self.m = row
-        self.n_static = len(V)
-
-        # dynamic blocks: -A_k, -B_k in dynamics rows; g^s, g^u in CVaR rows; -grad in SDF rows
+    def _dynamic_pattern(self, rows: "_Rows") -> None:
+        """Positions of the per-iteration blocks: -A_k, -B_k in the dynamics rows; g^s, g^u in the CVaR rows;
+        -grad in the SDF rows (values filled by ``assemble`` in this order)."""
+        K, M, L = self.K, self.M, self.L
+        R, C = rows.R, rows.C
         kk, ii, jj = np.meshgrid(np.arange(K), np.arange(5), np.arange(5), indexing="ij")
         R += list((self.r_dyn + 5 * kk + ii).ravel()); C += list((L.x + 5 * kk + jj).ravel())
         kk, ii, jj = np.meshgrid(np.arange(K), np.arange(5), np.arange(2), indexing="ij")
@@ -185,23 +206,25 @@ class ConvexSubproblem:
         kk, jj = np.meshgrid(np.arange(K + 1), np.arange(2), indexing="ij")
         R += list((self.r_sdf + kk).ravel()); C += list((L.x + 5 * kk + jj).ravel())
 
-        rows = np.asarray(R, dtype=np.int64)
-        cols = np.asarray(C, dtype=np.int64)
-        self.static_values = np.asarray(V, dtype=float)
-        self.order = np.lexsort((rows, cols))  # CSC order: by column, then row
-        self.indices = rows[self.order]
-        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=L.n))])
-        self.cones = [clarabel.ZeroConeT(self.n_eq), clarabel.NonnegativeConeT(self.m - self.n_eq)]
-        self.settings = clarabel.DefaultSettings()
-        self.settings.verbose = False
-        self.settings.direct_solve_method = o.solver_method
-        self.settings.presolve_enable = False  # keeps the row set fixed, so the solver can be updated in place
+    def _csc_pattern(self, rows: "_Rows") -> None:
+        """One CSC structure for every iteration: entry order, row indices, column pointers."""
+        r = np.asarray(rows.R, dtype=np.int64)
+        c = np.asarray(rows.C, dtype=np.int64)
+        self.static_values = np.asarray(rows.V, dtype=float)
+        self.order = np.lexsort((r, c))  # CSC order: by column, then row
+        self.indices = r[self.order]
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(c, minlength=self.L.n))])
+
+    def _solver_settings(self):
+        o = self.options
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        settings.direct_solve_method = o.solver_method
+        settings.presolve_enable = False  # keeps the row set fixed, so the solver can be updated in place
         for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
-            setattr(self.settings, name, o.solver_tolerance)
-        self.settings.tol_ktratio = 10 * o.solver_tolerance
-        self._solver = None
-        self.P_triu = sparse.triu(self.P).tocsc()
-        self.P_full = (self.P_triu + sparse.triu(self.P_triu, k=1).T).tocsc()
+            setattr(settings, name, o.solver_tolerance)
+        settings.tol_ktratio = 10 * o.solver_tolerance
+        return settings
 
     # ------------------------------------------------------------------
     def assemble(self, lin, xbar, ubar, x_start, x_goal, trust_scale: float):

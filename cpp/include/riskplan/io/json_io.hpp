@@ -1,8 +1,8 @@
 // JSON files for the on-board planner (no Python at run time):
-//  - scenario: the same keys as the YAML scenario format (README), as JSON;
+//  - scenario: the same keys as the YAML scenario format (docs/scenarios.md), as JSON;
 //    `riskplan check SCENARIO.yaml --write-json scenario.json` converts;
 //  - conformal set: the file `riskplan model calibrate` writes (its "grid");
-//  - trajectory: format "riskplan.trajectory/1" (README, "trajectory.json").
+//  - trajectory: format "riskplan.trajectory/1" (python/riskplan/planning/trajectory_io.py).
 // Every problem throws std::invalid_argument naming the file and the key.
 #pragma once
 

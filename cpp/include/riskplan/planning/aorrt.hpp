@@ -136,6 +136,12 @@ class AoRrtPlanner {
   void start();
   State sampleState(double* cost_bound);
   Extension bestCandidate(const State& x_near, const State& sample);
+  /// One iteration: sample, nearest, best candidate, cost-bound checks, closed-loop ensemble, insert, goal
+  /// check. `now_s` gives the search time for the trace. False when the whole tree is pruned (the bound is
+  /// optimal within the tree).
+  bool iterate(const ControlOptions& control, const std::function<double()>& now_s);
+  /// A solution reached at node `index` with cost `cost`: record it and prune the tree above it.
+  void acceptSolution(int index, double cost, double t_s);
   void insertNode(const Node& node);
   void pruneAbove(double c_best);
   PlanResult snapshot(bool cancelled) const;

@@ -67,6 +67,10 @@ class StateCostNearest {
   void rebuild();
   void insert(int i);
   double distance(int i, const dynamics::State& xs, bool bounded, double cs, double cost_weight) const;
+  /// Lower bounds on the weighted heading (speed) part of the distance from a query to any node of each
+  /// heading (speed) bin, into out[0 .. nth_) (out[0 .. nv_)).
+  void headingBounds(double theta, double* out) const;
+  void speedBounds(double v, double* out) const;
 
   Eigen::Vector2d lo_, hi_;
   StateDistanceWeights w_;
