@@ -29,8 +29,26 @@ def register(sub) -> None:
                         "which falls to 0 deep inside")
     p.set_defaults(run=_show)
 
-    p = sub.add_parser("scenarios", help="list the bundled scenarios")
+    p = sub.add_parser("scenarios", help="list the bundled scenarios; 'scenarios generate' makes a random one")
     p.set_defaults(run=_list)
+    actions = p.add_subparsers(dest="action", metavar="ACTION")
+    g = actions.add_parser("generate", help="a seeded random scenario: rocks of mixed sigma, a guaranteed route",
+                           description="Write a seeded random scenario (riskplan.scenario.generate): circles and "
+                                       "convex polygons covering --density of the workspace, each with a sigma "
+                                       "drawn from --sigma-mix, none overlapping, start and goal kept clear, and a "
+                                       "start-goal route left open. The same seed and options give the same file.")
+    g.add_argument("--seed", type=int, required=True, help="generator seed (>= 0)")
+    g.add_argument("--out", required=True, help="scenario YAML to write")
+    g.add_argument("--density", type=float, default=0.10,
+                   help="fraction of the workspace covered by obstacles, 0 to 0.5 (default 0.10)")
+    g.add_argument("--sigma-mix", nargs="+", metavar="SIGMA:WEIGHT", default=["0.02:0.5", "0.05:0.3", "0.1:0.2"],
+                   help="boundary uncertainties (m) and their relative weights (default 0.02:0.5 0.05:0.3 0.1:0.2)")
+    g.add_argument("--workspace", type=float, nargs=2, metavar=("WIDTH", "HEIGHT"), default=(8.0, 6.0),
+                   help="workspace extents (m); default 8 6")
+    g.add_argument("--circle-fraction", type=float, default=0.5, help="share of circles, the rest polygons (0.5)")
+    g.add_argument("--size", type=float, nargs=2, metavar=("MIN", "MAX"), default=(0.15, 0.5),
+                   help="obstacle radius range (m); default 0.15 0.5")
+    g.set_defaults(run=_generate)
 
 
 def _check(args) -> int:
@@ -61,6 +79,40 @@ def _show(args) -> int:
         y, pgm = write_map_server(scenario, writable_file(args.map_server, "--map-server"), args.map_resolution,
                                   args.occupied_thresh, args.free_thresh, args.map_interior)
         print(f"wrote {y} and {pgm} (nav2 map_server, {args.map_resolution:g} m cells)")
+    return 0
+
+
+def _sigma_mix(items) -> tuple:
+    from riskplan.errors import RiskplanError
+
+    mix = []
+    for item in items:
+        try:
+            sigma, weight = (float(v) for v in item.split(":"))
+        except ValueError:
+            raise RiskplanError(f"--sigma-mix: expected SIGMA:WEIGHT (e.g. 0.05:0.3), got {item!r}") from None
+        mix.append((sigma, weight))
+    return tuple(mix)
+
+
+def _generate(args) -> int:
+    import yaml
+
+    from riskplan.files import write_text_atomic
+    from riskplan.scenario import scenario_from_dict
+    from riskplan.scenario.generate import GeneratorOptions, generate_scenario
+
+    options = GeneratorOptions(workspace=tuple(args.workspace), density=args.density,
+                               sigma_mix=_sigma_mix(args.sigma_mix), circle_fraction=args.circle_fraction,
+                               size=tuple(args.size))
+    doc = generate_scenario(args.seed, options)
+    out = writable_file(args.out)
+    scenario_from_dict(doc, source=str(out))  # the written file loads as is
+    header = (f"# riskplan scenarios generate --seed {args.seed} --density {args.density:g} --sigma-mix "
+              f"{' '.join(args.sigma_mix)} --workspace {args.workspace[0]:g} {args.workspace[1]:g} "
+              f"--circle-fraction {args.circle_fraction:g} --size {args.size[0]:g} {args.size[1]:g}\n")
+    write_text_atomic(out, header + yaml.safe_dump(doc, sort_keys=False))
+    print(f"wrote {out}: {doc['description']}")
     return 0
 
 

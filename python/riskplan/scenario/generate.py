@@ -1,0 +1,206 @@
+"""Seeded random scenarios: cluttered fields of rocks with a mix of boundary
+uncertainties, for testing planners and their defaults on maps nobody tuned
+for.
+
+    doc = generate_scenario(7, GeneratorOptions(density=0.12))
+    scenario = scenario_from_dict(doc)
+
+What a generated map guarantees:
+
+- the same seed and options give the same map, on every machine (numpy's
+  PCG64 generator, nothing else random);
+- obstacles (circles and convex polygons) cover ``density`` of the workspace
+  area, within one obstacle's area, unless ``max_attempts`` placements run
+  out first (``metadata`` reports the density reached);
+- every obstacle keeps the rover disc clear of the start and the goal by
+  ``keep_out_m``, and obstacles do not overlap each other;
+- the goal is reachable: on a grid of ``grid_m`` cells, the rover centre can
+  move from start to goal through cells whose rover-disc clearance is at
+  least ``passage_m`` (an obstacle that would cut the last such route is not
+  placed).
+
+Units: metres; sigma is each obstacle's boundary uncertainty, drawn from
+``sigma_mix`` [(sigma, weight), ...].
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from riskplan.errors import RiskplanError
+
+
+@dataclass(frozen=True)
+class GeneratorOptions:
+    workspace: tuple = (8.0, 6.0)                 # width, height (m)
+    robot_radius: float = 0.2                     # m
+    density: float = 0.10                         # fraction of the workspace covered by obstacle footprints
+    sigma_mix: tuple = ((0.02, 0.5), (0.05, 0.3), (0.1, 0.2))  # (sigma m, relative weight)
+    circle_fraction: float = 0.5                  # share of circles; the rest are convex polygons (3-6 vertices)
+    size: tuple = (0.15, 0.5)                     # obstacle radius / circumradius range (m)
+    keep_out_m: float = 0.4                       # rover-disc clearance kept around start and goal (m)
+    passage_m: float = 0.05                       # clearance of the guaranteed start-goal route (m)
+    grid_m: float = 0.1                           # cell size of the route check (m)
+    goal_tolerance_m: float = 0.25
+    max_attempts: int = 5000
+
+    def __post_init__(self):
+        problems = []
+        if len(self.workspace) != 2 or not all(math.isfinite(w) and w > 0 for w in self.workspace):
+            problems.append(f"workspace must be two extents > 0 (m), got {self.workspace}")
+        if not 0.0 <= self.density <= 0.5:
+            problems.append(f"density must be in [0, 0.5], got {self.density}")
+        if not self.sigma_mix or any(len(p) != 2 or not p[0] > 0 or not p[1] > 0 for p in self.sigma_mix):
+            problems.append(f"sigma_mix must be (sigma > 0, weight > 0) pairs, got {self.sigma_mix}")
+        if not 0.0 <= self.circle_fraction <= 1.0:
+            problems.append(f"circle_fraction must be in [0, 1], got {self.circle_fraction}")
+        if len(self.size) != 2 or not 0 < self.size[0] <= self.size[1]:
+            problems.append(f"size must be (min, max) with 0 < min <= max (m), got {self.size}")
+        for name in ("robot_radius", "keep_out_m", "grid_m", "goal_tolerance_m"):
+            if not getattr(self, name) > 0:
+                problems.append(f"{name} must be > 0, got {getattr(self, name)}")
+        if not self.passage_m >= 0:
+            problems.append(f"passage_m must be >= 0, got {self.passage_m}")
+        if not self.max_attempts >= 1:
+            problems.append(f"max_attempts must be >= 1, got {self.max_attempts}")
+        if problems:
+            raise RiskplanError("scenario generator: " + "; ".join(problems))
+
+
+def _polygon(rng, centre, radius):
+    """A convex polygon of 3-6 vertices on a jittered circle, counter-clockwise, (n, 2)."""
+    n = int(rng.integers(3, 7))
+    angles = np.sort(rng.uniform(0.0, 2 * np.pi, n))
+    gaps = np.diff(np.concatenate([angles, angles[:1] + 2 * np.pi]))
+    if gaps.max() >= np.pi:  # keep the centre inside: spread the angles evenly with jitter instead
+        angles = np.arange(n) * 2 * np.pi / n + rng.uniform(0, 2 * np.pi / n)
+    r = radius * rng.uniform(0.7, 1.0, n)
+    pts = np.round(np.stack([centre[0] + r * np.cos(angles), centre[1] + r * np.sin(angles)], axis=1), 4)
+    from scipy.spatial import ConvexHull
+
+    return pts[ConvexHull(pts).vertices]  # the jitter can dent the ring: keep its hull (counter-clockwise in 2-D)
+
+
+def _area(v):
+    return 0.5 * abs(float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])))
+
+
+def _clearance_grid(field, width: float, height: float, cell: float):
+    """(xs, ys, clearance (ny, nx)) of the rover disc at cell centres (m)."""
+    xs = (np.arange(max(1, int(width / cell))) + 0.5) * cell
+    ys = (np.arange(max(1, int(height / cell))) + 0.5) * cell
+    X, Y = np.meshgrid(xs, ys)
+    pts = np.ascontiguousarray(np.stack([X.ravel(), Y.ravel()], axis=1))
+    return xs, ys, np.asarray(field.min_clearance(pts)).reshape(len(ys), len(xs))
+
+
+def _connected(free: np.ndarray, a: tuple, b: tuple) -> bool:
+    """4-connected route between cells a and b (row, col) through True cells."""
+    if not free[a] or not free[b]:
+        return False
+    seen = np.zeros_like(free, dtype=bool)
+    seen[a] = True
+    todo = deque([a])
+    while todo:
+        r, c = todo.popleft()
+        if (r, c) == b:
+            return True
+        for nr, nc in ((r + 1, c), (r - 1, c), (r, c + 1), (r, c - 1)):
+            if 0 <= nr < free.shape[0] and 0 <= nc < free.shape[1] and free[nr, nc] and not seen[nr, nc]:
+                seen[nr, nc] = True
+                todo.append((nr, nc))
+    return False
+
+
+def _probe(obstacle: dict) -> np.ndarray:
+    """Boundary points of a footprint, (n, 2): 32 around a circle; a polygon's vertices and edge midpoints."""
+    if "circle" in obstacle:
+        t = np.linspace(0.0, 2 * np.pi, 32, endpoint=False)
+        c, r = np.asarray(obstacle["circle"]["center"]), obstacle["circle"]["radius"]
+        return np.ascontiguousarray(c + r * np.stack([np.cos(t), np.sin(t)], axis=1))
+    v = np.asarray(obstacle["polygon"], dtype=float)
+    return np.ascontiguousarray(np.concatenate([v, 0.5 * (v + np.roll(v, -1, axis=0))]))
+
+
+def _field(obstacles: list, robot_radius: float):
+    from riskplan import _core
+
+    core = [_core.Obstacle(_core.Circle(np.asarray(o["circle"]["center"]), o["circle"]["radius"]), o["sigma"])
+            if "circle" in o else _core.Obstacle(_core.ConvexPolygon([np.asarray(v) for v in o["polygon"]]), o["sigma"])
+            for o in obstacles]
+    return _core.ObstacleField(core, robot_radius)
+
+
+def generate_scenario(seed: int, options: GeneratorOptions = GeneratorOptions()) -> dict:
+    """A scenario document (the file format, see riskplan.scenario.loader) from ``seed``."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise RiskplanError(f"scenario generator: seed must be an integer >= 0, got {seed!r}")
+    o = options
+    rng = np.random.default_rng(int(seed))
+    width, height = map(float, o.workspace)
+    r = o.robot_radius
+    start = np.array([max(0.5, r + 0.05), height / 2])
+    goal = np.array([width - max(0.5, r + 0.05), height / 2])
+    sigmas = np.array([s for s, _ in o.sigma_mix], dtype=float)
+    weights = np.array([w for _, w in o.sigma_mix], dtype=float)
+    cell = o.grid_m
+
+    def cell_of(p):
+        return (min(int(p[1] / cell), int(height / cell) - 1), min(int(p[0] / cell), int(width / cell) - 1))
+
+    obstacles, probes, covered, attempts = [], [], 0.0, 0
+    target = o.density * width * height
+    while covered < target and attempts < o.max_attempts:
+        attempts += 1
+        size = rng.uniform(*o.size)
+        centre = rng.uniform([size, size], [width - size, height - size])
+        sigma = float(rng.choice(sigmas, p=weights / weights.sum()))
+        if rng.uniform() < o.circle_fraction:
+            candidate = {"circle": {"center": [round(float(c), 4) for c in centre], "radius": round(float(size), 4)},
+                         "sigma": sigma}
+            area = math.pi * size ** 2
+        else:
+            poly = _polygon(rng, centre, size)
+            candidate = {"polygon": poly.tolist(), "sigma": sigma}
+            area = _area(poly)
+        try:
+            trial = _field([candidate], r)
+        except ValueError:  # a degenerate polygon (nearly collinear vertices): draw another
+            continue
+        ends = np.ascontiguousarray(np.stack([start, goal]))
+        if np.min(np.asarray(trial.min_clearance(ends))) < o.keep_out_m:
+            continue
+        probe = _probe(candidate)
+        if obstacles and (np.min(np.asarray(_field(obstacles, 1e-9).min_clearance(probe))) <= 0.0 or np.min(
+                np.asarray(_field([candidate], 1e-9).min_clearance(np.concatenate(probes)))) <= 0.0):
+            continue  # footprints overlap: one's boundary (or a vertex) lies in the other
+        _, _, clear = _clearance_grid(_field(obstacles + [candidate], r), width, height, cell)
+        if not _connected(clear >= o.passage_m, cell_of(start), cell_of(goal)):
+            continue
+        obstacles.append(candidate)
+        probes.append(probe)
+        covered += area
+    doc = {
+        "name": f"generated-{int(seed)}",
+        "description": (f"generated (seed {int(seed)}): {len(obstacles)} obstacles covering "
+                        f"{covered / (width * height):.3f} of the workspace (asked {o.density:g}); "
+                        f"sigma mix {', '.join(f'{s:g} m x {w:g}' for s, w in o.sigma_mix)}"),
+        "workspace": [width, height],
+        "robot": {"radius": r},
+        "start": [float(start[0]), float(start[1]), 0.0, 0.0, 0.0],
+        "goal": [float(goal[0]), float(goal[1]), 0.0, 0.0, 0.0],
+        "goal_tolerance": {"position": o.goal_tolerance_m},
+        "obstacles": obstacles,
+    }
+    return doc
+
+
+def generator_metadata(seed: int, options: GeneratorOptions, doc: dict) -> dict:
+    """What produced a generated map, for the file's header comment."""
+    return {"seed": int(seed), "options": {k: (list(v) if isinstance(v, tuple) else v)
+                                           for k, v in asdict(options).items()},
+            "obstacles": len(doc["obstacles"])}
