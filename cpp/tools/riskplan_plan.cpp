@@ -105,7 +105,7 @@ int main(int argc, char** argv) {
                                       io::readConformalGrid(conformal));
     planning::AoRrtPlanner planner(problem, options);
     const planning::PlanResult r = planner.plan();
-    io::writeFileAtomic(out, io::trajectoryJson(s.name, *problem.field, r, options).dump(1) + "\n");
+    io::writeFileAtomic(out, io::trajectoryJson(s.name, problem, r, options).dump(1) + "\n");
     std::cout << s.name << ": " << planning::toString(r.status);
     if (r.has_solution) std::cout << ", cost " << r.cost << ", " << r.controls.rows() << " edges";
     std::cout << ", " << r.stats.iterations << " iterations in " << r.timings.total_s << " s -> " << out << "\n";

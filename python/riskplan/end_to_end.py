@@ -18,8 +18,10 @@ CLI's ``riskplan plan`` is this function.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 from types import MappingProxyType
+from typing import TYPE_CHECKING
+
+import numpy as np
 
 from riskplan.dynamics import ConformalSet, RoverModelFile, load_conformal, load_model
 from riskplan.errors import RiskplanError
@@ -123,6 +125,20 @@ def accept_refined(scenario: Scenario, refiner: str, result, options: "ScpOption
     return ""
 
 
+def _common_cvar_scale(scenario: Scenario, stage, first: AoRrtPlan, model, conformal) -> None:
+    """Score a refined stage's closed-loop CVaR (``metrics["cvar_sum"]``) at the AO-RRT planner's alpha and gains,
+    so every stage of one plan is on the scale its first stage reports (``metrics["cvar_alpha"]``)."""
+    from riskplan import _core
+    from riskplan.planning import aorrt_options, build_problem
+
+    keys = ("alpha", "k_x", "k_y", "k_theta")
+    scoring = aorrt_options(**{k: first.options[k] for k in keys})
+    score = _core.score_path(build_problem(scenario, model, conformal), scoring, np.asarray(stage.controls),
+                             np.asarray(stage.substeps, dtype=np.int32))
+    stage.metrics["cvar_sum"] = float(score.cvar_sum)
+    stage.metrics["cvar_alpha"] = float(scoring.alpha)
+
+
 def plan(scenario: Scenario, refiner: str = "scp", model: RoverModelFile | None = None,
          conformal: ConformalSet | None = None, aorrt: dict | None = None,
          scp: ScpOptions | dict | None = None) -> PlanResult:
@@ -147,4 +163,5 @@ def plan(scenario: Scenario, refiner: str = "scp", model: RoverModelFile | None 
     if refined is None:
         return PlanResult(scenario.name, "fallback_aorrt", "aorrt", MappingProxyType(stages), refiner, note, options)
     stages[refiner] = refined
+    _common_cvar_scale(scenario, refined, first, model, conformal)
     return PlanResult(scenario.name, f"refined_{refiner}", refiner, MappingProxyType(stages), refiner, options=options)

@@ -166,3 +166,24 @@ def test_scenario_checks_cpp_and_python_name_the_same_key_and_problem(paper_dict
         key = py_msg.split(": ")[1]
         assert cpp_msg.startswith(f"s.json: {key}"), (cpp_msg, py_msg)
     assert _core.check_scenario_json(json.dumps(paper_dict), "paper.json")[1] == len(paper_dict["obstacles"])
+
+
+def test_one_cvar_scale_for_every_stage():
+    """cvar_sum is the closed-loop CVaR of the tracked ensemble (score_path) at one recorded alpha and the
+    planner's gains, for a risk-neutral AO-RRT plan too, and for the refined stage of riskplan.plan."""
+    from riskplan.planning import aorrt_options, build_problem
+
+    s = riskplan.load_scenario("paper")
+    problem = build_problem(s)
+    neutral = riskplan.plan_aorrt(s, max_iterations=2000, time_limit=300.0, seed=1, risk_weight=0.0)
+    score = _core.score_path(problem, aorrt_options(), neutral.controls, neutral.substeps)
+    assert neutral.metrics["cvar_sum"] == score.cvar_sum > 0 and neutral.metrics["cvar_alpha"] == 0.1
+    aware = riskplan.plan_aorrt(s, max_iterations=2000, time_limit=300.0, seed=1, risk_weight=50.0, alpha=0.01)
+    score = _core.score_path(problem, aorrt_options(alpha=0.01), aware.controls, aware.substeps)
+    assert aware.metrics["cvar_sum"] == pytest.approx(score.cvar_sum, rel=1e-12, abs=1e-15)
+    result = riskplan.plan(s, refiner="scp", aorrt={"risk_weight": 50.0, "alpha": 0.01, "max_iterations": 2000,
+                                                    "time_limit": 300.0, "seed": 1}, scp={"progress": False})
+    refined = result.stages["scp"]
+    assert refined.metrics["cvar_alpha"] == result.stages["aorrt"].metrics["cvar_alpha"] == 0.01
+    rescored = _core.score_path(problem, aorrt_options(alpha=0.01), refined.controls, refined.substeps)
+    assert refined.metrics["cvar_sum"] == rescored.cvar_sum

@@ -16,6 +16,7 @@
 #include <unistd.h>
 #endif
 
+#include "riskplan/planning/path_score.hpp"
 #include "riskplan/planning/trajectory_metrics.hpp"
 
 namespace riskplan::io {
@@ -220,8 +221,9 @@ ConformalData parseConformal(const nlohmann::json& d, const std::string& src) {
 
 planning::Disturbances readConformalGrid(const std::string& path) { return parseConformal(readJsonFile(path), path).grid; }
 
-nlohmann::json trajectoryMetrics(const risk::ObstacleField& field, const planning::PlanResult& r,
+nlohmann::json trajectoryMetrics(const planning::PlanningProblem& problem, const planning::PlanResult& r,
                                  const planning::AoRrtOptions& o) {
+  const risk::ObstacleField& field = *problem.field;
   const planning::TrajectoryMetrics t =
       planning::trajectoryMetrics(field, r.states, r.controls, r.durations, r.dense, o.control());
   nlohmann::json m;
@@ -231,12 +233,17 @@ nlohmann::json trajectoryMetrics(const risk::ObstacleField& field, const plannin
   m["plan_time_s"] = r.timings.total_s;
   m["duration_s"] = t.duration_s;
   m["knots"] = t.knots;
-  m["cvar_sum"] = r.edge_cvar.sum();
+  // one CVaR scale for every plan: the closed-loop CVaR of the tracked ensemble at the options' alpha and
+  // gains; a risk-neutral search skips the ensemble, so its plan is scored after the fact (scorePath)
+  m["cvar_sum"] =
+      o.risk_weight > 0.0 ? r.edge_cvar.sum() : planning::scorePath(problem, o, r.controls, r.substeps).cvar_sum;
+  m["cvar_alpha"] = o.alpha;
   m["cost"] = r.cost;
   return m;
 }
 
-nlohmann::json trajectoryJson(const std::string& name, const risk::ObstacleField& field, const planning::PlanResult& r,
+nlohmann::json trajectoryJson(const std::string& name, const planning::PlanningProblem& problem,
+                              const planning::PlanResult& r,
                               const planning::AoRrtOptions& o) {
   auto rows = [](const auto& M) {
     nlohmann::json out = nlohmann::json::array();
@@ -257,7 +264,7 @@ nlohmann::json trajectoryJson(const std::string& name, const risk::ObstacleField
   doc["substeps"] = std::vector<int>(r.substeps.data(), r.substeps.data() + r.substeps.size());
   doc["dense"] = rows(r.dense);
   doc["edge_cvar"] = std::vector<double>(r.edge_cvar.data(), r.edge_cvar.data() + r.edge_cvar.size());
-  nlohmann::json metrics = r.has_solution ? trajectoryMetrics(field, r, o) : nlohmann::json::object();
+  nlohmann::json metrics = r.has_solution ? trajectoryMetrics(problem, r, o) : nlohmann::json::object();
   doc["metrics"] = metrics;
   doc["stages"]["aorrt"]["metrics"] = metrics;
   doc["stages"]["aorrt"]["status"] = planning::toString(r.status);

@@ -99,7 +99,11 @@ def plan_aorrt(scenario: Scenario, model: RoverModelFile | None = None, conforma
     if r.has_solution:
         metrics = trajectory_metrics(scenario, r.states, r.controls, r.durations, r.dense, r.timings["total_s"],
                                      opts.control())
-        metrics["cvar_sum"] = float(np.sum(r.edge_cvar))
+        # one CVaR scale for every plan: the tracked ensemble's closed-loop CVaR at these options' alpha and gains;
+        # a risk-neutral search skips the ensemble, so its plan is scored after the fact (score_path)
+        metrics["cvar_sum"] = (float(np.sum(r.edge_cvar)) if opts.risk_weight > 0 else
+                               float(_core.score_path(problem, opts, r.controls, r.substeps).cvar_sum))
+        metrics["cvar_alpha"] = float(opts.alpha)
         metrics["cost"] = float(r.cost)
     plan = AoRrtPlan(
         status=r.status, has_solution=r.has_solution, cost=float(r.cost), states=frozen(r.states),

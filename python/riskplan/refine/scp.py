@@ -278,6 +278,7 @@ def finish(prob: "ScpProblem", scenario, model, xbar, ubar, status, cost, initia
     scoring = aorrt_options(alpha=options.alpha, k_x=options.k_x, k_y=options.k_y, k_theta=options.k_theta)
     score = _core.score_path(build_problem(scenario, model, prob.conformal), scoring, ubar, prob.n.astype(np.int32))
     metrics["cvar_sum"] = float(score.cvar_sum)
+    metrics["cvar_alpha"] = float(options.alpha)  # riskplan.plan rescores at the AO-RRT planner's alpha
     metrics["max_defect"] = max_defect
     metrics["resim_deviation"] = resim_deviation
     metrics["min_knot_sdf"] = float(np.min(ev.h))

@@ -50,11 +50,13 @@ nlohmann::json readJsonFile(const std::string& path);
 /// and std::invalid_argument names the path and the system's reason.
 void writeFileAtomic(const std::string& path, const std::string& content);
 
-/// Metrics of the paper, same definitions as python/riskplan/planning/metrics.py.
-nlohmann::json trajectoryMetrics(const risk::ObstacleField& field, const planning::PlanResult& plan,
+/// The plan's metrics as JSON: planning::trajectoryMetrics (the one definition Python calls too), the plan time,
+/// the search cost, and cvar_sum, the closed-loop CVaR of the tracked ensemble at cvar_alpha (the options'
+/// alpha and gains; a risk-neutral plan is scored by planning::scorePath).
+nlohmann::json trajectoryMetrics(const planning::PlanningProblem& problem, const planning::PlanResult& plan,
                                  const planning::AoRrtOptions& options);
 /// The trajectory document (format riskplan.trajectory/1) of an AO-RRT plan.
-nlohmann::json trajectoryJson(const std::string& scenario_name, const risk::ObstacleField& field,
+nlohmann::json trajectoryJson(const std::string& scenario_name, const planning::PlanningProblem& problem,
                               const planning::PlanResult& plan, const planning::AoRrtOptions& options);
 
 }  // namespace riskplan::io
