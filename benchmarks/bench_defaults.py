@@ -1,0 +1,111 @@
+"""Are the defaults risk-aware on maps nobody tuned for? (issue #15)
+
+On a suite of generated maps (riskplan scenarios generate, seeds 1..N, the
+generator's defaults) plus the bundled scenarios, plan every map end to end
+(AO-RRT, then SCP with its defaults) with
+
+- the defaults a user gets with no flags (AO-RRT w_risk and alpha as
+  AoRrtOptions documents them), and
+- a grid of (w_risk, alpha) for AO-RRT,
+
+all with the same iteration budget and seed, and report per map the default's
+refined R_traj against the best of the grid, and the fraction of maps where
+the default is within max(2 x best, best + 0.01) (the issue's goal: >= 90%).
+
+    .venv/bin/python benchmarks/bench_defaults.py [--maps 20] [--iterations 12000] [--seed 1] \
+        [--out benchmarks/results_defaults.json] | tee benchmarks/results_defaults.txt
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import riskplan
+from riskplan.experiments.case import PlanCase, run_case
+from riskplan.experiments.executors import run_tasks
+from riskplan.planning import aorrt_options
+from riskplan.scenario.generate import generate_scenario
+
+GRID_WEIGHTS = (0.0, 5.0, 20.0, 50.0, 100.0)
+GRID_ALPHAS = (0.1, 0.03, 0.01)
+
+
+def suite(n_maps: int) -> dict:
+    maps = {f"generated-{s}": generate_scenario(s) for s in range(1, n_maps + 1)}
+    for name, path in sorted(riskplan.bundled_scenarios().items()):
+        maps[name] = riskplan.load_scenario(path).to_dict()
+    return maps
+
+
+def configs() -> dict:
+    d = aorrt_options()
+    out = {"default": {}}
+    for w in GRID_WEIGHTS:
+        for a in (GRID_ALPHAS if w > 0 else (d.alpha,)):
+            if (w, a) != (d.risk_weight, d.alpha):  # the default itself is not a grid point
+                out[f"w{w:g}_a{a:g}"] = {"risk_weight": w, "alpha": a}
+    return out
+
+
+def final_risk(record) -> float:
+    if record is None or not record["final_stage"]:
+        return float("inf")
+    return float(record["stages"][record["final_stage"]]["metrics"]["joint_collision_risk"])
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--maps", type=int, default=20)
+    ap.add_argument("--iterations", type=int, default=12000)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--out", type=Path, default=None, help="also write every map's numbers as JSON")
+    args = ap.parse_args()
+    maps, grid = suite(args.maps), configs()
+    budget = {"max_iterations": args.iterations, "time_limit": 300.0, "seed": args.seed}
+    cases = [PlanCase(label=c, seed=args.seed, scenario=doc, aorrt={**budget, **over}, refiner="scp",
+                      scp={"progress": False}, mc_runs=0, tag={"map": m, "config": c})
+             for m, doc in maps.items() for c, over in grid.items()]
+    t0 = time.perf_counter()
+    run = run_tasks(run_case, cases, workers=args.workers, progress=False, desc="defaults")
+    elapsed = time.perf_counter() - t0
+    risk = {}
+    for case, record in zip(cases, run.results):
+        risk.setdefault(case.tag["map"], {})[case.tag["config"]] = final_risk(record)
+    d = aorrt_options()
+    print(f"defaults suite: {len(maps)} maps ({args.maps} generated + {len(maps) - args.maps} bundled), "
+          f"{len(grid)} AO-RRT settings each, {args.iterations} iterations, seed {args.seed}, then SCP (defaults); "
+          f"{elapsed:.0f} s on {args.workers or 'default'} workers; {len(run.errors)} errors")
+    print(f"default: w_risk {d.risk_weight:g}, alpha {d.alpha:g}; grid w_risk {GRID_WEIGHTS} x alpha {GRID_ALPHAS}")
+    head = f"{'map':14s} {'default':>10s} {'best':>10s} {'best setting':>14s} {'ok':>3s}"
+    print(head)
+    print("-" * len(head))
+    ok_count, rows = 0, []
+    for m, by in risk.items():
+        best_cfg = min((c for c in by if c != "default"), key=lambda c: by[c])
+        best, dflt = by[best_cfg], by["default"]
+        ok = bool(dflt < float("inf") and dflt <= max(2 * best, best + 0.01))
+        ok_count += ok
+        rows.append({"map": m, "default": dflt, "best": best, "best_setting": best_cfg, "ok": ok, "all": by})
+        print(f"{m:14s} {dflt:10.3g} {best:10.3g} {best_cfg:>14s} {'yes' if ok else 'NO':>3s}"
+              + ("  (no plan within the budget)" if dflt == float("inf") else ""))
+    frac = ok_count / len(risk)
+    print(f"default within max(2 x best, best + 0.01) on {ok_count} of {len(risk)} maps ({frac:.0%}); goal >= 90%")
+    per_cfg = {c: statistics.median(by[c] for by in risk.values()) for c in grid}
+    print("maps each setting is within the goal's bound of the best: " + ", ".join(
+        f"{c} {sum(by[c] <= max(2 * min(v for k, v in by.items()), min(by.values()) + 0.01) for by in risk.values())}"
+        for c in grid))
+    print("median refined R_traj per setting: " + ", ".join(f"{c} {v:.3g}" for c, v in per_cfg.items()))
+    if args.out:
+        args.out.write_text(json.dumps({"rows": rows, "fraction_ok": frac, "iterations": args.iterations,
+                                        "seed": args.seed, "grid": list(grid)}, indent=1))
+    return 0 if not run.errors else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
