@@ -14,6 +14,9 @@ the default is within max(2 x best, best + 0.01) (the issue's goal: >= 90%).
 
     .venv/bin/python benchmarks/bench_defaults.py [--maps 20] [--iterations 12000] [--seed 1] \
         [--out benchmarks/results_defaults.json] | tee benchmarks/results_defaults.txt
+    # held-out maps, to check a setting chosen on the first suite:
+    .venv/bin/python benchmarks/bench_defaults.py --first-map 21 --no-bundled \
+        --out benchmarks/results_defaults_heldout.json | tee benchmarks/results_defaults_heldout.txt
 """
 
 from __future__ import annotations
@@ -35,9 +38,9 @@ GRID_WEIGHTS = (0.0, 5.0, 20.0, 50.0, 100.0)
 GRID_ALPHAS = (0.1, 0.03, 0.01)
 
 
-def suite(n_maps: int) -> dict:
-    maps = {f"generated-{s}": generate_scenario(s) for s in range(1, n_maps + 1)}
-    for name, path in sorted(riskplan.bundled_scenarios().items()):
+def suite(n_maps: int, first: int = 1, bundled: bool = True) -> dict:
+    maps = {f"generated-{s}": generate_scenario(s) for s in range(first, first + n_maps)}
+    for name, path in (sorted(riskplan.bundled_scenarios().items()) if bundled else ()):
         maps[name] = riskplan.load_scenario(path).to_dict()
     return maps
 
@@ -61,12 +64,15 @@ def final_risk(record) -> float:
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--maps", type=int, default=20)
+    ap.add_argument("--first-map", type=int, default=1,
+                    help="generator seed of the first map (21 for the held-out suite of seeds 21..40)")
+    ap.add_argument("--no-bundled", action="store_true", help="generated maps only")
     ap.add_argument("--iterations", type=int, default=12000)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--out", type=Path, default=None, help="also write every map's numbers as JSON")
     args = ap.parse_args()
-    maps, grid = suite(args.maps), configs()
+    maps, grid = suite(args.maps, args.first_map, not args.no_bundled), configs()
     budget = {"max_iterations": args.iterations, "time_limit": 300.0, "seed": args.seed}
     cases = [PlanCase(label=c, seed=args.seed, scenario=doc, aorrt={**budget, **over}, refiner="scp",
                       scp={"progress": False}, mc_runs=0, tag={"map": m, "config": c})
@@ -78,7 +84,8 @@ def main():
     for case, record in zip(cases, run.results):
         risk.setdefault(case.tag["map"], {})[case.tag["config"]] = final_risk(record)
     d = aorrt_options()
-    print(f"defaults suite: {len(maps)} maps ({args.maps} generated + {len(maps) - args.maps} bundled), "
+    print(f"defaults suite: {len(maps)} maps ({args.maps} generated from seed {args.first_map} + "
+          f"{len(maps) - args.maps} bundled), "
           f"{len(grid)} AO-RRT settings each, {args.iterations} iterations, seed {args.seed}, then SCP (defaults); "
           f"{elapsed:.0f} s on {args.workers or 'default'} workers; {len(run.errors)} errors")
     print(f"default: w_risk {d.risk_weight:g}, alpha {d.alpha:g}; grid w_risk {GRID_WEIGHTS} x alpha {GRID_ALPHAS}")
