@@ -16,6 +16,7 @@ from riskplan.perception.cloud_io import CloudError
 from riskplan.perception.footprints import Footprint, cluster_points, fit_footprint
 from riskplan.perception.ground import GroundPlane, fit_ground
 from riskplan.perception.uncertainty import SigmaRule
+from riskplan.scenario.outline import polygon_area
 
 
 @dataclass(frozen=True)
@@ -120,7 +121,7 @@ def perceive(points: np.ndarray, origin, options: PerceptionOptions = Perception
         fp = fit_footprint(cpts, options.circle_tol, options.max_vertices, options.min_edge_m)
         if fp is None:
             continue
-        area = np.pi * fp.radius ** 2 if fp.kind == "circle" else _area(fp.vertices)
+        area = np.pi * fp.radius ** 2 if fp.kind == "circle" else polygon_area(fp.vertices)
         density = len(cpts) / max(area, 1e-4)
         rng_m = float(np.min(np.linalg.norm(origins[:, :2] - fp.center, axis=1)))
         cov = rule.coverage(cpts[:, :2], fp.center)
@@ -128,10 +129,6 @@ def perceive(points: np.ndarray, origin, options: PerceptionOptions = Perception
         found.append(PerceivedObstacle(fp, sigma, rng_m, float(density), cov))
     return PerceptionResult(tuple(found), ground, n_input, len(pts), dropped_nonfinite, len(obst), voxel,
                             np.array([pts[:, :2].min(axis=0), pts[:, :2].max(axis=0)]))
-
-
-def _area(v):
-    return 0.5 * abs(float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])))
 
 
 def to_scenario_dict(result: PerceptionResult, name: str, start, goal, robot_radius: float = 0.2,

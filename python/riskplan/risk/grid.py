@@ -35,11 +35,17 @@ def risk_grid(scenario: Scenario, resolution: float = 0.02):
     return xs, ys, risk
 
 
-def risk_cells(scenario: Scenario, resolution: float) -> np.ndarray:
-    """RiskMap at cell centres: (ny, nx) with nx = ceil(width / h), ny = ceil(height / h); cell (j, i) is centred at
-    ((i + 1/2) h, (j + 1/2) h) m, so row 0 is the bottom row (y = h/2)."""
+def cell_centres(scenario: Scenario, resolution: float) -> np.ndarray:
+    """(ny, nx, 2) centres of the square cells of side h covering the workspace from (0, 0): nx = ceil(width / h),
+    ny = ceil(height / h); cell (j, i) is centred at ((i + 1/2) h, (j + 1/2) h) m, so row 0 is the bottom row."""
     _check(resolution)
     width, height = scenario.workspace
     nx, ny = max(1, math.ceil(width / resolution - 1e-9)), max(1, math.ceil(height / resolution - 1e-9))
     X, Y = np.meshgrid((np.arange(nx) + 0.5) * resolution, (np.arange(ny) + 0.5) * resolution)
-    return scenario.risk_map(np.stack([X.ravel(), Y.ravel()], axis=1)).reshape(ny, nx)
+    return np.stack([X, Y], axis=-1)
+
+
+def risk_cells(scenario: Scenario, resolution: float) -> np.ndarray:
+    """RiskMap at the cell centres of :func:`cell_centres`, (ny, nx), row 0 at the bottom."""
+    c = cell_centres(scenario, resolution)
+    return scenario.risk_map(c.reshape(-1, 2)).reshape(c.shape[:2])

@@ -33,7 +33,7 @@ import numpy as np
 
 from riskplan.errors import RiskplanError
 from riskplan.files import write_files_atomic
-from riskplan.risk.grid import risk_cells
+from riskplan.risk.grid import cell_centres, risk_cells
 from riskplan.scenario.model import Scenario
 
 
@@ -59,9 +59,8 @@ def map_cells(scenario: Scenario, resolution: float, interior: str = "occupied")
         raise RiskplanError(f"interior: expected one of {', '.join(INTERIORS)}, got {interior!r}")
     cells = risk_cells(scenario, resolution)
     if interior == "occupied" and scenario.obstacles:
-        ny, nx = cells.shape
-        X, Y = np.meshgrid((np.arange(nx) + 0.5) * resolution, (np.arange(ny) + 0.5) * resolution)
-        inside = scenario.sdf(np.stack([X.ravel(), Y.ravel()], axis=1)).reshape(ny, nx) < 0.0
+        centres = cell_centres(scenario, resolution)
+        inside = scenario.sdf(centres.reshape(-1, 2)).reshape(cells.shape) < 0.0
         cells = np.where(inside, 1.0, cells)
     return cells
 

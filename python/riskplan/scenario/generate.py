@@ -32,6 +32,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from riskplan.errors import RiskplanError
+from riskplan.scenario.outline import polygon_area
 
 
 @dataclass(frozen=True)
@@ -83,10 +84,6 @@ def _polygon(rng, centre, radius):
     from scipy.spatial import ConvexHull
 
     return pts[ConvexHull(pts).vertices]  # the jitter can dent the ring: keep its hull (counter-clockwise in 2-D)
-
-
-def _area(v):
-    return 0.5 * abs(float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])))
 
 
 def _clearance_grid(field, width: float, height: float, cell: float):
@@ -166,7 +163,7 @@ def generate_scenario(seed: int, options: GeneratorOptions = GeneratorOptions())
         else:
             poly = _polygon(rng, centre, size)
             candidate = {"polygon": poly.tolist(), "sigma": sigma}
-            area = _area(poly)
+            area = polygon_area(poly)
         try:
             trial = _field([candidate], r)
         except ValueError:  # a degenerate polygon (nearly collinear vertices): draw another

@@ -43,3 +43,9 @@ def obstacle_outline(obstacle, offset: float, n: int = 200) -> np.ndarray:
             out.append(np.linalg.solve(A, b))
         out = np.array(out)
     return np.vstack([out, out[:1]])
+
+
+def polygon_area(vertices) -> float:
+    """Area (m^2) of a simple polygon (n, 2), either orientation (the shoelace formula)."""
+    v = np.asarray(vertices, dtype=float)
+    return 0.5 * abs(float(np.sum(v[:, 0] * np.roll(v[:, 1], -1) - np.roll(v[:, 0], -1) * v[:, 1])))
