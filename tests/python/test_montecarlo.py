@@ -51,6 +51,23 @@ def test_squeezing_past_uncertain_obstacles_collides_more():
     assert 0.0 <= ra.collision_rate <= rn.collision_rate <= 1.0
 
 
+def test_reversing_is_tracked_as_stably_as_driving_forward():
+    """A 20 s reverse, then a 20 s forward run, each the learned model's own rollout of a held command: the
+    ground-truth plant tracks both within a few centimetres. (With v_r in Kanayama's heading term instead of
+    |v_r|, the reverse run's error grows to tens of centimetres.)"""
+    from riskplan.dynamics import load_model
+
+    s, model = _open(), load_model()
+    rover = model.rover_model()
+    worst = {}
+    for name, x0, u in [("reverse", [6.5, 2.0, 0.0, -0.15, 0.0], [-0.15, 0.05]),
+                        ("forward", [1.5, 2.0, 0.0, 0.15, 0.0], [0.15, 0.05])]:
+        x = np.asarray(rover.rollout(np.array(x0), np.array(u), 400, np.zeros(2)))
+        dense = np.column_stack([0.05 * np.arange(len(x)), x])
+        worst[name] = monte_carlo(s, dense, runs=50, seed=2).max_tracking_error_m
+    assert worst["reverse"] < 0.08 and worst["forward"] < 0.08, worst
+
+
 def test_bad_input():
     with pytest.raises(ValueError, match="expected dense"):
         monte_carlo(_open(), np.zeros((5, 3)))

@@ -5,7 +5,10 @@ Error in the robot frame: [e_x, e_y, e_th] = R(theta)^T [x_r - x, y_r - y, theta
 (e_th wrapped to (-pi, pi]). Commands, for feed-forward (v_r, omega_r):
 
     v_cmd     = v_r cos(e_th) + k_x e_x
-    omega_cmd = omega_r + v_r (k_y e_y + k_theta sin(e_th))
+    omega_cmd = omega_r + v_r k_y e_y + |v_r| k_theta sin(e_th)
+
+(the heading term takes |v_r| so that reversing is stable too; the C++
+header explains why).
 
 Its C++ twin is ``riskplan::planning::kanayamaCommand``
 (cpp/include/riskplan/planning/tracking_controller.hpp);
@@ -46,4 +49,5 @@ def kanayama_command(g: TrackingGains, pose, ref, u_ff, xp=np):
     ey = -s * dx + c * dy
     eth = wrap_angle(ref[..., 2] - pose[..., 2], xp)
     v_r, w_r = u_ff[..., 0], u_ff[..., 1]
-    return xp.stack([v_r * xp.cos(eth) + g.k_x * ex, w_r + v_r * (g.k_y * ey + g.k_theta * xp.sin(eth))], axis=-1)
+    return xp.stack([v_r * xp.cos(eth) + g.k_x * ex, w_r + v_r * g.k_y * ey + xp.abs(v_r) * g.k_theta * xp.sin(eth)],
+                    axis=-1)

@@ -4,8 +4,15 @@
 // Error in the robot frame: [e_x, e_y, e_th] = R(theta)^T [x_r - x, y_r - y, theta_r - theta]
 // (e_th wrapped to (-pi, pi]). Commands:
 //   v_cmd     = v_r cos(e_th) + k_x e_x
-//   omega_cmd = omega_r + v_r (k_y e_y + k_theta sin(e_th))
-// with (v_r, omega_r) the reference's feed-forward command. With zero error
+//   omega_cmd = omega_r + v_r k_y e_y + |v_r| k_theta sin(e_th)
+// with (v_r, omega_r) the reference's feed-forward command. The heading term
+// takes |v_r|: Kanayama's law is stated for v_r > 0, and with v_r it would
+// turn the heading error the wrong way when reversing (the tracking error
+// then grows, e-folding in a few seconds: 0.7 m over a 15 s reverse on the
+// ground-truth plant). With |v_r| the linearised error dynamics
+// (e_y' = v_r e_th, e_th' = -(v_r k_y e_y + |v_r| k_theta e_th)) have the
+// characteristic polynomial s^2 + |v_r| k_theta s + v_r^2 k_y in both
+// directions: stable, and critically damped at k_theta = 2 sqrt(k_y). With zero error
 // the controller returns the reference command exactly, so the tracked
 // rollout under zero disturbance is the reference itself.
 //
@@ -37,7 +44,7 @@ inline Eigen::Vector2d kanayamaCommand(const TrackingGains& g, double x, double 
   const double eth = wrapAngle(thr - theta);
   double sin_eth, cos_eth;
   dynamics::sinCosKernel(eth, &sin_eth, &cos_eth);
-  return {v_r * cos_eth + g.k_x * ex, omega_r + v_r * (g.k_y * ey + g.k_theta * sin_eth)};
+  return {v_r * cos_eth + g.k_x * ex, omega_r + v_r * g.k_y * ey + std::abs(v_r) * g.k_theta * sin_eth};
 }
 
 }  // namespace riskplan::planning
