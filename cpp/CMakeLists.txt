@@ -15,6 +15,7 @@ add_library(riskplan_core STATIC
   src/planning/aorrt.cpp
   src/planning/path_score.cpp
   src/planning/trajectory_metrics.cpp
+  src/planning/collision_probability.cpp
   src/io/json_io.cpp
 )
 add_library(riskplan::core ALIAS riskplan_core)
@@ -65,6 +66,7 @@ if(RISKPLAN_BUILD_PYTHON)
     bindings/dynamics_py.cpp
     bindings/control_py.cpp
     bindings/planning_py.cpp
+    bindings/collision_probability_py.cpp
     bindings/ompl_py.cpp
     bindings/io_py.cpp
   )

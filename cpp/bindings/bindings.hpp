@@ -11,6 +11,7 @@ void bind_collision(pybind11::module_& m);
 void bind_dynamics(pybind11::module_& m);
 void bind_control(pybind11::module_& m);
 void bind_planning(pybind11::module_& m);
+void bind_collision_probability(pybind11::module_& m);
 void bind_ompl(pybind11::module_& m);
 void bind_io(pybind11::module_& m);
 }  // namespace riskplan::bindings

@@ -37,12 +37,27 @@ void bind_io(py::module_& m) {
         out["resolution"] = py::make_tuple(c.n_linear, c.n_angular);
         out["n_calibration"] = c.n_calibration;
         out["grid"] = Eigen::MatrixX2d(c.grid.transpose());
+        if (c.sustained) {
+          py::dict sv;
+          sv["window_s"] = c.sustained->window_s;
+          sv["n_windows"] = c.sustained->n_windows;
+          sv["linear"] = py::make_tuple(c.sustained->linear[0], c.sustained->linear[1]);
+          sv["angular"] = py::make_tuple(c.sustained->angular[0], c.sustained->angular[1]);
+          out["sustained"] = sv;
+        }
         return out;
       },
       py::arg("text"), py::arg("source"),
       "Validate a conformal-set document (JSON text) with the C++ reader's rules: format, confidence in (0, 1), "
       "finite ordered bounds, a grid of n_l * n_e points inside its box. Returns its fields (grid (M, 2)); "
       "raises ValueError naming the source and the key.");
+  m.def(
+      "tracking_spread_json",
+      [](const std::string& text, const std::string& source) {
+        return io::trackingSpread(io::parseConformal(parseText(text, source), source));
+      },
+      py::arg("text"), py::arg("source"),
+      "The TrackingSpread of a conformal-set document (JSON text): its sustained set, else M's box (io::trackingSpread).");
   m.def(
       "check_scenario_json",
       [](const std::string& text, const std::string& source) {

@@ -99,13 +99,14 @@ int main(int argc, char** argv) {
     if (!risk_weight.empty()) options.risk_weight = parseNumber("--risk-weight", risk_weight);
     options.validate();
     const io::ScenarioData s = io::readScenarioJson(scenario);
+    const io::ConformalData m = io::parseConformal(io::readJsonFile(conformal), conformal);
     planning::PlanningProblem problem(dynamics::RoverModel(dynamics::loadModelFile(model)),
                                       risk::ObstacleField(s.obstacles, s.robot_radius), s.workspace, s.start, s.goal,
-                                      s.goal_tolerance_position, s.goal_tolerance_heading,
-                                      io::readConformalGrid(conformal));
+                                      s.goal_tolerance_position, s.goal_tolerance_heading, m.grid);
     planning::AoRrtPlanner planner(problem, options);
     const planning::PlanResult r = planner.plan();
-    io::writeFileAtomic(out, io::trajectoryJson(s.name, problem, r, options).dump(1) + "\n");
+    const planning::TrackingSpread spread = io::trackingSpread(m);
+    io::writeFileAtomic(out, io::trajectoryJson(s.name, problem, r, options, &spread).dump(1) + "\n");
     std::cout << s.name << ": " << planning::toString(r.status);
     if (r.has_solution) std::cout << ", cost " << r.cost << ", " << r.controls.rows() << " edges";
     std::cout << ", " << r.stats.iterations << " iterations in " << r.timings.total_s << " s -> " << out << "\n";

@@ -15,6 +15,8 @@ target_compile_definitions(test_dynamics PRIVATE RISKPLAN_SOURCE_DIR="${PROJECT_
 riskplan_test(test_tanh_kernel)
 riskplan_test(test_planning)
 target_compile_definitions(test_planning PRIVATE RISKPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+riskplan_test(test_collision_probability)
+target_compile_definitions(test_collision_probability PRIVATE RISKPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 riskplan_test(test_nearest)
 riskplan_test(test_trig_kernel)
 if(TARGET riskplan_ompl)

@@ -85,7 +85,11 @@ def test_onboard_tool_plans_from_json_without_python(tmp_path):
                    capture_output=True)
     py = plan_aorrt(s, max_iterations=1500, time_limit=60.0, seed=9)
     assert py.has_solution
-    np.testing.assert_array_equal(np.array(read_trajectory(out)["states"]), py.states)
+    onboard = read_trajectory(out)
+    np.testing.assert_array_equal(np.array(onboard["states"]), py.states)
+    # the on-board tool reads the conformal file's sustained set itself: the same collision probability
+    for key in ("collision_probability", "collision_probability_worst"):
+        assert onboard["metrics"][key] == pytest.approx(py.metrics[key], abs=1e-12)
 
 
 def test_onboard_tool_reports_bad_input(tmp_path):

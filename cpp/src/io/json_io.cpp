@@ -180,7 +180,7 @@ Eigen::Vector2d interval(const nlohmann::json& j, const std::string& src, const 
 
 ConformalData parseConformal(const nlohmann::json& d, const std::string& src) {
   onlyKeys(d, src, "", {"format", "confidence", "linear", "angular", "grid", "n_calibration"},
-           {"center", "resolution", "coverage"});
+           {"center", "resolution", "coverage", "sustained"});
   if (!d["format"].is_string() || d["format"].get<std::string>() != "riskplan.conformal/1")
     fail(src, "format", "expected \"riskplan.conformal/1\"");
   ConformalData c;
@@ -216,13 +216,36 @@ ConformalData parseConformal(const nlohmann::json& d, const std::string& src) {
       fail(src, key, "outside the box linear x angular");
     c.grid.col(static_cast<Eigen::Index>(i)) = w;
   }
+  if (d.contains("sustained")) {
+    const auto& sv = d["sustained"];
+    onlyKeys(sv, src, "sustained", {"window_s", "n_windows", "linear", "angular"});
+    ConformalData::Sustained s;
+    s.window_s = number(sv["window_s"], src, "sustained.window_s");
+    if (!(s.window_s > 0.0)) fail(src, "sustained.window_s", "must be > 0 s");
+    s.n_windows = integer(sv["n_windows"], src, "sustained.n_windows", 1, 1L << 40);
+    s.linear = interval(sv["linear"], src, "sustained.linear");
+    s.angular = interval(sv["angular"], src, "sustained.angular");
+    c.sustained = s;
+  }
   return c;
+}
+
+planning::TrackingSpread trackingSpread(const ConformalData& c) {
+  planning::TrackingSpread t;
+  t.center = c.center;
+  t.confidence = c.confidence;
+  t.n_linear = c.n_linear;
+  t.n_angular = c.n_angular;
+  t.linear = c.sustained ? c.sustained->linear : c.linear;
+  t.angular = c.sustained ? c.sustained->angular : c.angular;
+  t.window_s = c.sustained ? c.sustained->window_s : 0.0;
+  return t;
 }
 
 planning::Disturbances readConformalGrid(const std::string& path) { return parseConformal(readJsonFile(path), path).grid; }
 
 nlohmann::json trajectoryMetrics(const planning::PlanningProblem& problem, const planning::PlanResult& r,
-                                 const planning::AoRrtOptions& o) {
+                                 const planning::AoRrtOptions& o, const planning::TrackingSpread* spread) {
   const risk::ObstacleField& field = *problem.field;
   const planning::TrajectoryMetrics t =
       planning::trajectoryMetrics(field, r.states, r.controls, r.durations, r.dense, o.control());
@@ -239,12 +262,17 @@ nlohmann::json trajectoryMetrics(const planning::PlanningProblem& problem, const
       o.risk_weight > 0.0 ? r.edge_cvar.sum() : planning::scorePath(problem, o, r.controls, r.substeps).cvar_sum;
   m["cvar_alpha"] = o.alpha;
   m["cost"] = r.cost;
+  if (spread != nullptr) {
+    const planning::CollisionProbability p = planning::collisionProbability(problem, o.control().gains(), r.dense, *spread);
+    m["collision_probability"] = p.probability;
+    m["collision_probability_worst"] = p.worst;
+  }
   return m;
 }
 
 nlohmann::json trajectoryJson(const std::string& name, const planning::PlanningProblem& problem,
                               const planning::PlanResult& r,
-                              const planning::AoRrtOptions& o) {
+                              const planning::AoRrtOptions& o, const planning::TrackingSpread* spread) {
   auto rows = [](const auto& M) {
     nlohmann::json out = nlohmann::json::array();
     for (Eigen::Index i = 0; i < M.rows(); ++i) {
@@ -264,7 +292,7 @@ nlohmann::json trajectoryJson(const std::string& name, const planning::PlanningP
   doc["substeps"] = std::vector<int>(r.substeps.data(), r.substeps.data() + r.substeps.size());
   doc["dense"] = rows(r.dense);
   doc["edge_cvar"] = std::vector<double>(r.edge_cvar.data(), r.edge_cvar.data() + r.edge_cvar.size());
-  nlohmann::json metrics = r.has_solution ? trajectoryMetrics(problem, r, o) : nlohmann::json::object();
+  nlohmann::json metrics = r.has_solution ? trajectoryMetrics(problem, r, o, spread) : nlohmann::json::object();
   doc["metrics"] = metrics;
   doc["stages"]["aorrt"]["metrics"] = metrics;
   doc["stages"]["aorrt"]["status"] = planning::toString(r.status);

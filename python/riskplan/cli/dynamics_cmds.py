@@ -33,6 +33,9 @@ def register(sub) -> None:
     p.add_argument("--resolution", type=int, nargs=2, default=[3, 3], metavar=("N_L", "N_E"),
                    help="grid points per axis; default 3 3 (M = 9)")
     p.add_argument("--seed", type=int, default=1, help="seed of the calibration/test split")
+    p.add_argument("--sustained-window", type=float, default=None, metavar="S",
+                   help="window (s) of the sustained set, the error means the tracking spread is taken from; "
+                        "default 1.0 (docs/validation.md)")
     p.set_defaults(run=_calibrate)
 
     p = model.add_parser("build-default", help="rebuild the bundled model and conformal set from fixed seeds")
@@ -77,7 +80,9 @@ def _calibrate(args) -> int:
     from riskplan.dynamics.pipeline import calibrate_from_csv, conformal_lines
 
     out = writable_file(args.out)
-    cset = calibrate_from_csv(args.log, load_model(args.model), args.confidence, tuple(args.resolution), args.seed)
+    window = {} if args.sustained_window is None else {"window_s": args.sustained_window}
+    cset = calibrate_from_csv(args.log, load_model(args.model), args.confidence, tuple(args.resolution), args.seed,
+                              **window)
     cset.save(out)
     print("\n".join(conformal_lines(cset)))
     print(f"wrote {out}")

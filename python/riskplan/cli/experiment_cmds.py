@@ -70,6 +70,13 @@ def register(sub) -> None:
     _executor_args(s)
     s.set_defaults(run=_sweep)
 
+    r = sub.add_parser("reliability",
+                       help="predicted risk (R_traj, collision_probability) against Monte Carlo collision rates over "
+                            "experiment and sweep results")
+    r.add_argument("results", nargs="+", help="results.json of `riskplan experiment`, sweep.json of `riskplan sweep`")
+    r.add_argument("--out", required=True, help="output folder: reliability.json, reliability.md, reliability.png")
+    r.set_defaults(run=_reliability)
+
 
 def _common(args) -> dict:
     if args.mc_runs < 0:
@@ -127,3 +134,21 @@ def _sweep(args) -> int:
         print(f"interrupted: kept {len(result.points)} finished plans", file=sys.stderr)
         return 130
     return 1 if result.errors else 0
+
+
+def _reliability(args) -> int:
+    from riskplan.evaluation.reliability import reliability_markdown, reliability_points, reliability_summary
+    from riskplan.files import dumps_json, write_text_atomic
+    from riskplan.viz.reliability_plot import save_reliability_figure
+
+    out = writable_dir(args.out)
+    points = reliability_points(args.results)
+    summary = reliability_summary(points)
+    doc = {"format": "riskplan.reliability/1", "sources": list(args.results), "summary": summary,
+           "points": [vars(p) for p in points]}
+    files = [write_text_atomic(out / "reliability.json", dumps_json(doc) + "\n"),
+             write_text_atomic(out / "reliability.md", reliability_markdown(summary, list(args.results))),
+             save_reliability_figure(points, summary, out / "reliability.png")]
+    print(files[1].read_text())
+    print("wrote " + ", ".join(str(f) for f in files))
+    return 0

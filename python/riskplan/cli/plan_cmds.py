@@ -54,13 +54,15 @@ def register(sub) -> None:
 
 
 def summary_table(stages: dict) -> str:
-    head = f"{'stage':8s} {'status':12s} {'R_traj':>10s} {'effort':>8s} {'min clear (m)':>14s} {'CVaR (m s)':>10s} {'time (s)':>9s}"
+    head = (f"{'stage':8s} {'status':12s} {'R_traj':>10s} {'P(collide)':>10s} {'effort':>8s} {'min clear (m)':>14s} "
+            f"{'CVaR (m s)':>10s} {'time (s)':>9s}")
     lines = [head, "-" * len(head)]
     for name, (status, m) in stages.items():
         if not m:
             lines.append(f"{name:8s} {status:12s}")
             continue
-        lines.append(f"{name:8s} {status:12s} {m['joint_collision_risk']:10.4g} {m['control_cost']:8.3f} "
+        lines.append(f"{name:8s} {status:12s} {m['joint_collision_risk']:10.4g} "
+                     f"{m.get('collision_probability', float('nan')):10.4g} {m['control_cost']:8.3f} "
                      f"{m['min_clearance']:14.3f} {m.get('cvar_sum', float('nan')):10.4f} {m['plan_time_s']:9.2f}")
     return "\n".join(lines)
 
@@ -113,7 +115,8 @@ def _plan(args) -> int:
         v = doc["validation"]
         print(f"validation ({result.final_stage}, {v['runs']} runs on the ground-truth simulator, seed {v['seed']}): "
               f"collision rate {v['collision_rate']:.3f} [{v['ci95'][0]:.3f}, {v['ci95'][1]:.3f}] (95%), "
-              f"RMS tracking error {v['rms_tracking_error_m']:.3f} m")
+              f"RMS tracking error {v['rms_tracking_error_m']:.3f} m; predicted collision_probability "
+              f"{result.final.metrics['collision_probability']:.3f}")
     traj = write_trajectory(out / "trajectory.json", doc)
     fig = save_plan_figure(scenario, dict(result.stages), out / "plan.png")
     print(f"status: {status}\nwrote {traj} and {fig}")

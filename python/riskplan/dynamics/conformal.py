@@ -13,6 +13,16 @@ for a fresh exchangeable sample, P(|e - c| <= q) >= 1 - delta per axis, and
 
 gridded at ``resolution`` = (n_l, n_e) points per axis (default 3 x 3: the
 corners, edge midpoints and centre of the box, M = 9).
+
+The sustained set: M bounds one sample's error, most of which is noise that
+the closed loop averages out. What moves a tracked rover off its plan is the
+error that persists. So the same split conformal is also run on the means of
+the errors over windows of ``window_s`` seconds (default 1 s, the settling
+scale of the tracking loop: 1/k_x = 0.5 s along track, about 1.6 s across
+it at 0.25 m/s), whole windows inside contiguous calibration runs only:
+``sustained = {"window_s", "n_windows", "linear", "angular"}``, the same
+centre, the same confidence. riskplan.evaluation.collision_probability
+takes its tracking spread from it.
 """
 
 from __future__ import annotations
@@ -29,6 +39,7 @@ from riskplan.files import dumps_json, read_json, write_json_atomic
 
 FORMAT = "riskplan.conformal/1"
 DEFAULT_RESOLUTION = (3, 3)
+DEFAULT_SUSTAINED_WINDOW_S = 1.0
 
 
 def default_conformal_path() -> Path:
@@ -81,10 +92,12 @@ class ConformalSet:
     resolution: tuple = DEFAULT_RESOLUTION
     coverage: dict = field(default_factory=dict, compare=False)
     source: str = field(default="<memory>", compare=False)
+    sustained: dict = field(default_factory=dict)  # {"window_s", "n_windows", "linear", "angular"}; {} if not calibrated
 
     def with_resolution(self, resolution) -> "ConformalSet":
         return ConformalSet(self.confidence, self.linear, self.angular, make_grid(self.linear, self.angular, resolution),
-                            self.n_calibration, self.center, tuple(resolution), self.coverage, self.source)
+                            self.n_calibration, self.center, tuple(resolution), self.coverage, self.source,
+                            self.sustained)
 
     def to_document(self) -> dict:
         return {
@@ -97,16 +110,59 @@ class ConformalSet:
             "n_calibration": self.n_calibration,
             "center": list(self.center),
             "coverage": self.coverage,
+            **({"sustained": dict(self.sustained)} if self.sustained else {}),
         }
+
+    def tracking_spread(self) -> "_core.TrackingSpread":
+        """The spread riskplan.evaluation.collision_probability integrates over: the sustained set, or M's whole box
+        for a file without one (C++ io::trackingSpread, the one rule)."""
+        from riskplan import _core
+
+        return _core.tracking_spread_json(dumps_json(self.to_document(), indent=None), self.source)
 
     def save(self, path) -> Path:
         """Write the conformal-set file atomically (riskplan.files)."""
         return write_json_atomic(path, self.to_document())
 
 
+def _window_means(errors: np.ndarray, t: np.ndarray, window_s: float) -> np.ndarray:
+    """(n_windows, 2) means of errors (n, 2) sampled at times t (n,) s over whole windows of window_s: the samples are
+    cut into runs at gaps over 1.5 sample periods, each run into consecutive windows; a run's tail is dropped."""
+    if len(t) < 2:
+        return np.zeros((0, 2))
+    dt = float(np.median(np.diff(t)))
+    per = int(round(window_s / dt)) if dt > 0 else 0
+    if per < 1:
+        raise RiskplanError(f"sustained window {window_s:g} s is shorter than the sample period {dt:g} s")
+    cuts = np.flatnonzero(np.diff(t) > 1.5 * dt) + 1
+    means = []
+    for run in np.split(np.arange(len(t)), cuts):
+        whole = len(run) // per
+        if whole:
+            means.append(errors[run[:whole * per]].reshape(whole, per, 2).mean(axis=1))
+    return np.concatenate(means) if means else np.zeros((0, 2))
+
+
+def sustained_bounds(errors_cal: np.ndarray, t_cal: np.ndarray, confidence: float, center,
+                     window_s: float = DEFAULT_SUSTAINED_WINDOW_S) -> dict:
+    """The sustained set (module docstring) from calibration errors (n, 2) at times t_cal (n,) s; {} when there are
+    too few whole windows for the confidence (the document then has no "sustained" key)."""
+    if not (np.isfinite(window_s) and window_s > 0):
+        raise RiskplanError(f"sustained window must be > 0 s, got {window_s}")
+    c = np.asarray(center, dtype=float)
+    means = _window_means(np.asarray(errors_cal, dtype=float), np.asarray(t_cal, dtype=float), window_s)
+    if len(means) < min_calibration_size(confidence):
+        return {}
+    q = [conformal_quantile(np.abs(means[:, j] - c[j]), confidence) for j in range(2)]
+    return {"window_s": float(window_s), "n_windows": int(len(means)),
+            "linear": [float(c[0] - q[0]), float(c[0] + q[0])], "angular": [float(c[1] - q[1]), float(c[1] + q[1])]}
+
+
 def calibrate(errors_cal: np.ndarray, errors_test: np.ndarray | None, confidence: float = 0.95,
-              center=(0.0, 0.0), resolution=DEFAULT_RESOLUTION) -> ConformalSet:
-    """Per-axis split-conformal bounds from calibration errors (n, 2); coverage on test errors (m, 2)."""
+              center=(0.0, 0.0), resolution=DEFAULT_RESOLUTION, t_cal: np.ndarray | None = None,
+              window_s: float = DEFAULT_SUSTAINED_WINDOW_S) -> ConformalSet:
+    """Per-axis split-conformal bounds from calibration errors (n, 2); coverage on test errors (m, 2); with the
+    calibration samples' times t_cal (n,) s, also the sustained set over windows of window_s."""
     errors_cal = np.asarray(errors_cal, dtype=float)
     c = np.asarray(center, dtype=float)
     q = np.array([conformal_quantile(np.abs(errors_cal[:, j] - c[j]), confidence) for j in range(2)])
@@ -116,9 +172,10 @@ def calibrate(errors_cal: np.ndarray, errors_test: np.ndarray | None, confidence
         inside = np.abs(np.asarray(errors_test) - c) <= q
         coverage = {"n_test": int(len(errors_test)), "linear": float(inside[:, 0].mean()),
                     "angular": float(inside[:, 1].mean()), "joint": float(inside.all(axis=1).mean())}
+    sustained = sustained_bounds(errors_cal, t_cal, confidence, c, window_s) if t_cal is not None else {}
     return ConformalSet(float(confidence), tuple(map(float, linear)), tuple(map(float, angular)),
                         make_grid(linear, angular, resolution), int(len(errors_cal)), tuple(map(float, c)),
-                        tuple(int(r) for r in resolution), coverage)
+                        tuple(int(r) for r in resolution), coverage, sustained=sustained)
 
 
 def parse_conformal(doc, source: str = "<memory>") -> ConformalSet:
@@ -134,7 +191,15 @@ def parse_conformal(doc, source: str = "<memory>") -> ConformalSet:
     coverage = doc.get("coverage", {})
     return ConformalSet(float(c["confidence"]), tuple(c["linear"]), tuple(c["angular"]), np.asarray(c["grid"]),
                         int(c["n_calibration"]), tuple(c["center"]), tuple(int(r) for r in c["resolution"]),
-                        dict(coverage) if isinstance(coverage, dict) else {}, source)
+                        dict(coverage) if isinstance(coverage, dict) else {}, source, _sustained(c.get("sustained")))
+
+
+def _sustained(sv) -> dict:
+    """The reader's sustained set in the form calibrate() writes (lists), so a saved set loads back equal."""
+    if not sv:
+        return {}
+    return {"window_s": float(sv["window_s"]), "n_windows": int(sv["n_windows"]),
+            "linear": [float(v) for v in sv["linear"]], "angular": [float(v) for v in sv["angular"]]}
 
 
 def load_conformal(path=None) -> ConformalSet:

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from riskplan import _core
-from riskplan.dynamics.conformal import DEFAULT_RESOLUTION, ConformalSet, calibrate, min_calibration_size
+from riskplan.dynamics.conformal import DEFAULT_RESOLUTION, DEFAULT_SUSTAINED_WINDOW_S, ConformalSet, calibrate, min_calibration_size
 from riskplan.dynamics.logs import LogError, read_log, write_log
 from riskplan.dynamics.model_file import RoverModelFile
 from riskplan.dynamics.simulator import SlipTerrain, simulate_logs
@@ -42,12 +42,14 @@ def train_from_csv(log_path, options: TrainOptions = TrainOptions(), rover=None)
 
 
 def calibrate_from_csv(log_path, model: RoverModelFile, confidence: float = 0.95,
-                       resolution=DEFAULT_RESOLUTION, seed: int = 1) -> ConformalSet:
+                       resolution=DEFAULT_RESOLUTION, seed: int = 1,
+                       window_s: float = DEFAULT_SUSTAINED_WINDOW_S) -> ConformalSet:
     """Split conformal on data disjoint from training.
 
     If ``log_path`` is the very log the model was trained on (same SHA-256),
     only its hold-out blocks are used; otherwise the whole log is. The
     chosen rows are split by time blocks into calibration (60%) and test (40%).
+    The sustained set (riskplan.dynamics.conformal) uses windows of ``window_s`` s of the calibration rows.
     """
     log = read_log(log_path, min_rows=2)
     data = residual_targets(log, model.rover)
@@ -66,7 +68,8 @@ def calibrate_from_csv(log_path, model: RoverModelFile, confidence: float = 0.95
                        f"{len(i_cal)} samples, at least {need} are needed")
     errors = model_errors(model, sub)
     center = model.metadata.get("error_center", (0.0, 0.0))
-    return calibrate(errors[i_cal], errors[i_test], confidence, center, resolution)
+    return calibrate(errors[i_cal], errors[i_test], confidence, center, resolution, t_cal=sub.t[i_cal],
+                     window_s=window_s)
 
 
 def build_default(out_dir, duration_s: float = DEFAULT_BUILD["duration_s"], seed: int = DEFAULT_BUILD["seed"],
@@ -116,6 +119,13 @@ def conformal_lines(c: ConformalSet) -> list[str]:
         cv = c.coverage
         lines.append(f"test coverage ({cv['n_test']} samples): linear {cv['linear']:.3f}, angular {cv['angular']:.3f}, "
                      f"joint {cv['joint']:.3f}")
+    if c.sustained:
+        sv = c.sustained
+        lines.append(f"sustained ({sv['window_s']:g} s means, {sv['n_windows']} windows): "
+                     f"linear [{sv['linear'][0]:+.4f}, {sv['linear'][1]:+.4f}] m/s^2, "
+                     f"angular [{sv['angular'][0]:+.4f}, {sv['angular'][1]:+.4f}] rad/s^2")
+    else:
+        lines.append("sustained set: none (collision_probability then takes its tracking spread from M)")
     return lines
 
 

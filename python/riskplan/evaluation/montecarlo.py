@@ -77,14 +77,12 @@ def slip_adjusted_feedforward(model, dense) -> np.ndarray:
     v = u + tau Phi(v) u, so u_ff = v_r / g(v_r) is the command that holds the velocity v_r the plan moves at,
     slip included. This is what the paper's rover does (slip-adjusted feed-forward velocities); the planner's
     own held command is not used, since the plan's reference velocity already carries its response to it.
+    One definition, in C++ (``riskplan::planning::slipAdjustedFeedforward``), which the collision probability
+    (riskplan.evaluation.collision_probability) uses too.
     """
-    p = model.rover
-    net = model.core().residual
-    gain = np.ones((len(dense), 2))
-    for i in range(len(dense)):
-        ph = net.phi(dense[i, 4:6])
-        gain[i] = 1.0 + np.array([p.tau_v * ph[0, 0], p.tau_omega * ph[1, 1]])
-    return dense[:, 4:6] / np.clip(gain, 0.3, 3.0)
+    from riskplan import _core
+
+    return np.asarray(_core.slip_adjusted_feedforward(model.rover_model(), np.ascontiguousarray(dense, dtype=float)))
 
 
 def _plant_rk4(terrain: SlipTerrain, x, u, noise, h: float):

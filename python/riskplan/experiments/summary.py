@@ -10,6 +10,7 @@ import numpy as np
 # (key in the row, header, where it comes from in a stage record, format)
 COLUMNS = (
     ("joint_collision_risk", "R_traj", ("metrics", "joint_collision_risk"), ".3g"),
+    ("collision_probability", "P(collision)", ("metrics", "collision_probability"), ".3g"),
     ("control_cost", "control cost", ("metrics", "control_cost"), ".3f"),
     ("min_clearance", "min clearance (m)", ("metrics", "min_clearance"), ".3f"),
     ("mc_collision_rate", "MC collision rate", ("montecarlo", "collision_rate"), ".3f"),

@@ -81,6 +81,7 @@ def pareto_points(records: list) -> list:
         pts.append({"risk_weight": r["tag"]["risk_weight"], "seed": r["seed"], "stage": r["final_stage"],
                     "control_cost": s["metrics"]["control_cost"],
                     "joint_collision_risk": s["metrics"]["joint_collision_risk"],
+                    "collision_probability": s["metrics"].get("collision_probability"),
                     "min_clearance": s["metrics"]["min_clearance"],
                     "mc_collision_rate": mc["collision_rate"] if mc else None,
                     "mc_ci95": mc["ci95"] if mc else None})
@@ -93,7 +94,8 @@ def _rows(points: list, weights) -> list:
         mine = [p for p in points if p["risk_weight"] == float(w)]
         out.append({"risk_weight": float(w), "plans": len(mine),
                     **{k: summary.stat(p[k] for p in mine)
-                       for k in ("control_cost", "joint_collision_risk", "min_clearance", "mc_collision_rate")}})
+                       for k in ("control_cost", "joint_collision_risk", "collision_probability", "min_clearance",
+                                 "mc_collision_rate")}})
     return out
 
 
@@ -103,11 +105,12 @@ def _markdown(scenario_name: str, config: SweepConfig, rows: list, interrupted: 
              "median [min, max] over seeds of the final stage.", ""]
     if interrupted:
         lines += ["**Interrupted**: only the plans finished before Ctrl-C are here.", ""]
-    lines += ["| w_risk | plans | control cost | R_traj | min clearance (m) | MC collision rate |",
-              "|---|---|---|---|---|---|"]
+    lines += ["| w_risk | plans | control cost | R_traj | P(collision) | min clearance (m) | MC collision rate |",
+              "|---|---|---|---|---|---|---|"]
     for r in rows:
         cells = [summary.cell(r[k], f) for k, f in (("control_cost", ".3f"), ("joint_collision_risk", ".3g"),
-                                                     ("min_clearance", ".3f"), ("mc_collision_rate", ".3f"))]
+                                                     ("collision_probability", ".3g"), ("min_clearance", ".3f"),
+                                                     ("mc_collision_rate", ".3f"))]
         lines.append(f"| {r['risk_weight']:g} | {r['plans']} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 

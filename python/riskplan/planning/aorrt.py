@@ -16,6 +16,7 @@ from riskplan import _core
 from riskplan.arrays import frozen
 from riskplan.dynamics import ConformalSet, RoverModelFile, load_conformal, load_model
 from riskplan.errors import RiskplanError
+from riskplan.planning.collision_probability import collision_metrics
 from riskplan.planning.metrics import trajectory_metrics
 from riskplan.planning.problem import build_problem
 from riskplan.scenario.model import Scenario
@@ -105,6 +106,7 @@ def plan_aorrt(scenario: Scenario, model: RoverModelFile | None = None, conforma
                                float(_core.score_path(problem, opts, r.controls, r.substeps).cvar_sum))
         metrics["cvar_alpha"] = float(opts.alpha)
         metrics["cost"] = float(r.cost)
+        metrics.update(collision_metrics(scenario, r.dense, model, conformal, opts.control(), problem))
     plan = AoRrtPlan(
         status=r.status, has_solution=r.has_solution, cost=float(r.cost), states=frozen(r.states),
         controls=frozen(r.controls), durations=frozen(r.durations), substeps=frozen(r.substeps, int),

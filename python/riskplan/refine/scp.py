@@ -275,8 +275,10 @@ def finish(prob: "ScpProblem", scenario, model, xbar, ubar, status, cost, initia
     metrics["riskmap_cvar_sum"] = float(np.sum(prob.cvar(ev.R)))  # sum_k CVaR_alpha(R_k), the SCP risk (eq. 6)
     # the AO-RRT edge CVaR (RiskSDF violation of the tracked ensemble), so stages compare on one scale
     from riskplan.planning import aorrt_options, build_problem
+    from riskplan.planning.collision_probability import collision_metrics
     scoring = aorrt_options(alpha=options.alpha, k_x=options.k_x, k_y=options.k_y, k_theta=options.k_theta)
-    score = _core.score_path(build_problem(scenario, model, prob.conformal), scoring, ubar, prob.n.astype(np.int32))
+    problem = build_problem(scenario, model, prob.conformal)
+    score = _core.score_path(problem, scoring, ubar, prob.n.astype(np.int32))
     metrics["cvar_sum"] = float(score.cvar_sum)
     metrics["cvar_alpha"] = float(options.alpha)  # riskplan.plan rescores at the AO-RRT planner's alpha
     metrics["max_defect"] = max_defect
@@ -284,6 +286,7 @@ def finish(prob: "ScpProblem", scenario, model, xbar, ubar, status, cost, initia
     metrics["min_knot_sdf"] = float(np.min(ev.h))
     metrics["iterations"] = len(log)
     metrics["objective"] = float(cost)
+    metrics.update(collision_metrics(scenario, dense, model, prob.conformal, control_options(options), problem))
     timings = {**totals, "total_s": elapsed}
     return ScpResult(
         status=status, converged=status == "converged", states=frozen(knots), controls=frozen(ubar),

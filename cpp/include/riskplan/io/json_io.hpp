@@ -8,10 +8,12 @@
 
 #include <Eigen/Core>
 #include <nlohmann/json_fwd.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "riskplan/planning/aorrt.hpp"
+#include "riskplan/planning/collision_probability.hpp"
 #include "riskplan/risk/risk_fields.hpp"
 
 namespace riskplan::io {
@@ -35,10 +37,20 @@ struct ConformalData {
   int n_linear = 0, n_angular = 0;             ///< grid resolution per axis
   long n_calibration = 0;
   planning::Disturbances grid;                 ///< (2, n_linear * n_angular), every point inside the box
+  /// The sustained set (riskplan.dynamics.conformal): bounds on the means of the errors over window_s seconds.
+  struct Sustained {
+    double window_s = 0.0;                     ///< s
+    long n_windows = 0;
+    Eigen::Vector2d linear, angular;           ///< [min, max], m/s^2 and rad/s^2
+  };
+  std::optional<Sustained> sustained;          ///< absent in files calibrated before it existed
 };
 inline constexpr int kMaxConformalResolution = 64;  ///< per axis: M <= 4096 tracked rollouts per edge
 
 ConformalData parseConformal(const nlohmann::json& doc, const std::string& source);
+/// The tracking spread of planning::collisionProbability from a conformal set: its sustained set when it has one,
+/// else (older files) the whole box of M, which overstates the spread. The quadrature grid is M's resolution.
+planning::TrackingSpread trackingSpread(const ConformalData& conformal);
 
 ScenarioData readScenarioJson(const std::string& path);
 ScenarioData parseScenario(const nlohmann::json& doc, const std::string& source);
@@ -52,11 +64,14 @@ void writeFileAtomic(const std::string& path, const std::string& content);
 
 /// The plan's metrics as JSON: planning::trajectoryMetrics (the one definition Python calls too), the plan time,
 /// the search cost, and cvar_sum, the closed-loop CVaR of the tracked ensemble at cvar_alpha (the options'
-/// alpha and gains; a risk-neutral plan is scored by planning::scorePath).
+/// alpha and gains; a risk-neutral plan is scored by planning::scorePath). With a tracking spread, also
+/// collision_probability and collision_probability_worst (planning::collisionProbability at the options' gains).
 nlohmann::json trajectoryMetrics(const planning::PlanningProblem& problem, const planning::PlanResult& plan,
-                                 const planning::AoRrtOptions& options);
+                                 const planning::AoRrtOptions& options,
+                                 const planning::TrackingSpread* spread = nullptr);
 /// The trajectory document (format riskplan.trajectory/1) of an AO-RRT plan.
 nlohmann::json trajectoryJson(const std::string& scenario_name, const planning::PlanningProblem& problem,
-                              const planning::PlanResult& plan, const planning::AoRrtOptions& options);
+                              const planning::PlanResult& plan, const planning::AoRrtOptions& options,
+                              const planning::TrackingSpread* spread = nullptr);
 
 }  // namespace riskplan::io
