@@ -71,12 +71,13 @@ void bindEdgeEvaluator(py::module_& m) {
       .def_readonly("tracked", &EnsembleResult::tracked);
 
   py::class_<EdgeEvaluator>(m, "EdgeEvaluator", "One edge: nominal reference and closed-loop tracking under M.")
-      .def(py::init([](const PlanningProblem& p, double k_x, double k_y, double k_theta, double alpha) {
-             return EdgeEvaluator(p, TrackingGains{k_x, k_y, k_theta}, alpha);
+      .def(py::init([](const PlanningProblem& p, double k_x, double k_y, double k_theta, double alpha,
+                       double clearance_margin) {
+             return EdgeEvaluator(p, TrackingGains{k_x, k_y, k_theta}, alpha, clearance_margin);
            }),
            py::arg("problem"), py::arg("k_x") = defaults.k_x, py::arg("k_y") = defaults.k_y,
-           py::arg("k_theta") = defaults.k_theta,
-           py::arg("alpha") = 0.1, py::keep_alive<1, 2>())
+           py::arg("k_theta") = defaults.k_theta, py::arg("alpha") = 0.1, py::arg("clearance_margin") = 0.0,
+           py::keep_alive<1, 2>())
       .def(
           "reference",
           [](const EdgeEvaluator& e, const State& x0, const Control& u, int n) {
@@ -180,6 +181,7 @@ void bindPathScore(py::module_& m) {
 }  // namespace
 
 void bind_planning(py::module_& m) {
+  m.attr("DEFAULT_CLEARANCE_MARGIN") = kDefaultClearanceMargin;
   bindOptions(m);
   bindProblem(m);
   bindEdgeEvaluator(m);

@@ -113,6 +113,48 @@ TEST(AoRrt, SolvesAndKeepsImproving) {
   EXPECT_NEAR(r.edge_cost.sum(), r.cost, 1e-9);
 }
 
+double minDenseClearance(const planning::PlanningProblem& p, const planning::PlanResult& r) {
+  double c = INFINITY;
+  for (Eigen::Index i = 0; i < r.dense.rows(); ++i) c = std::min(c, p.field->minClearance(r.dense.row(i).segment<2>(1).transpose()));
+  return c;
+}
+
+TEST(AoRrt, KeepsItsClearanceMarginFromEveryNominalBoundary) {
+  // a gap 0.5 m wider than the rover: the margin-free search brushes the rocks on some seed, the default never
+  auto problem = makeProblem({{Circle({3.0, 2.75}, 0.5), 0.05}, {Circle({3.0, 1.25}, 0.5), 0.05}});
+  double closest_free = INFINITY;
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    planning::AoRrtOptions o;
+    o.max_iterations = 3000;
+    o.time_limit = 600.0;
+    o.seed = seed;
+    o.risk_weight = 0.0;
+    const auto r = planning::AoRrtPlanner(problem, o).plan();
+    ASSERT_TRUE(r.has_solution);
+    EXPECT_GE(minDenseClearance(problem, r), o.clearance_margin - 1e-12);
+    o.clearance_margin = 0.0;
+    const auto free = planning::AoRrtPlanner(problem, o).plan();
+    ASSERT_TRUE(free.has_solution);
+    closest_free = std::min(closest_free, minDenseClearance(problem, free));
+  }
+  EXPECT_DOUBLE_EQ(planning::AoRrtOptions{}.clearance_margin, planning::kDefaultClearanceMargin);
+  EXPECT_LT(closest_free, planning::kDefaultClearanceMargin);  // so the margin is what held the plans off
+}
+
+TEST(AoRrt, StartingInsideTheMarginStillPlansAndNeverComesCloser) {
+  // the start is 0.02 m from a rock, inside the 0.05 m margin: the rover may leave, never approach further
+  auto problem = makeProblem({{Circle({0.5, 2.52}, 0.3), 0.05}});
+  const double start_clearance = problem.field->minClearance(problem.start.head<2>());
+  ASSERT_NEAR(start_clearance, 0.02, 1e-12);
+  EXPECT_DOUBLE_EQ(problem.holdableMargin(0.05), start_clearance);
+  planning::AoRrtOptions o;
+  o.max_iterations = 3000;
+  o.time_limit = 600.0;
+  const auto r = planning::AoRrtPlanner(problem, o).plan();
+  ASSERT_TRUE(r.has_solution);
+  EXPECT_GE(minDenseClearance(problem, r), start_clearance - 1e-12);
+}
+
 TEST(AoRrt, WalledOffGoalReportsNoSolutionWithinBudget) {
   auto problem = makeProblem({{ConvexPolygon({{4.5, 0.0}, {4.7, 0.0}, {4.7, 4.0}, {4.5, 4.0}}), 0.05}});
   planning::AoRrtOptions o;

@@ -306,7 +306,7 @@ def test_compilation_cache_is_on_by_default_owner_only_and_has_one_switch(tmp_pa
 
 def test_plan_without_refiner_does_not_import_jax(tmp_path):
     code = ("import runpy, sys\n"
-            f"sys.argv = ['riskplan', 'plan', 'corridor', '--refiner', 'none', '--max-iterations', '300', "
+            f"sys.argv = ['riskplan', 'plan', 'corridor', '--refiner', 'none', '--max-iterations', '1000', "
             f"'--out', {str(tmp_path)!r}]\n"
             "try:\n    runpy.run_module('riskplan.cli.main', run_name='__main__')\nexcept SystemExit as e:\n"
             "    assert not e.code, e.code\n"

@@ -279,9 +279,10 @@ OmplProblem makeOmplProblem(const PlanningProblem& problem, const planning::AoRr
 
   auto si = std::make_shared<oc::SpaceInformation>(space, cspace);
   si->setStatePropagator(std::make_shared<Propagator>(si, problem, options));
-  si->setStateValidityChecker([&problem](const ob::State* s) {
+  const double margin = problem.holdableMargin(options.clearance_margin);  // AO-RRT's hard check, the same rule
+  si->setStateValidityChecker([&problem, margin](const ob::State* s) {
     const State x = toState(s);
-    return problem.checker->isValid(x.head<2>());
+    return problem.isValid(x.head<2>(), margin);
   });
   si->setPropagationStepSize(params.dt);
   si->setMinMaxControlDuration(options.min_substeps, options.max_substeps);

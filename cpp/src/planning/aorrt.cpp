@@ -40,8 +40,8 @@ void AoRrtPlanner::setOptions(const AoRrtOptions& options) {
                                options.velocity_weight != options_.velocity_weight ||
                                options.yaw_rate_weight != options_.yaw_rate_weight;
   options_ = options;
-  evaluator_ = std::make_unique<EdgeEvaluator>(
-      problem_, options_.control().gains(), options_.alpha);
+  evaluator_ = std::make_unique<EdgeEvaluator>(problem_, options_.control().gains(), options_.alpha,
+                                               problem_.holdableMargin(options_.clearance_margin));
   if (!started_ || weights_changed) clear();  // the index is built for one distance
 }
 

@@ -57,6 +57,8 @@ void AoRrtOptions::validate() const {
     bad("extension_candidates", "must be in [1, " + std::to_string(kMaxExtensionCandidates) + "]");
   if (!(goal_bias >= 0.0 && goal_bias <= 1.0)) bad("goal_bias", "must be in [0, 1]");
   if (!(speed_bound_factor >= 1.0)) bad("speed_bound_factor", "must be >= 1");
+  if (!(std::isfinite(clearance_margin) && clearance_margin >= 0.0 && clearance_margin <= 10.0))
+    bad("clearance_margin", "must be in [0, 10] m");
   if (max_nodes < 2 || max_nodes > kMaxNodes) bad("max_nodes", "must be in [2, " + std::to_string(kMaxNodes) + "]");
 }
 

@@ -9,8 +9,9 @@
 
 namespace riskplan::planning {
 
-EdgeEvaluator::EdgeEvaluator(const PlanningProblem& problem, const TrackingGains& gains, double alpha)
-    : problem_(problem), gains_(gains), alpha_(alpha), kappa_(risk::cvarKappa(alpha)) {
+EdgeEvaluator::EdgeEvaluator(const PlanningProblem& problem, const TrackingGains& gains, double alpha,
+                             double clearance_margin)
+    : problem_(problem), gains_(gains), alpha_(alpha), kappa_(risk::cvarKappa(alpha)), margin_(clearance_margin) {
   const Eigen::Index M = problem.disturbances.cols();
   phi_.resize(4, M);
   for (auto* m : {&S_, &K1_, &K2_, &K3_, &K4_, &T_}) m->resize(5, M);
@@ -27,7 +28,7 @@ bool EdgeEvaluator::reference(const State& x0, const Control& u, int n, Trajecto
   for (int i = 1; i <= n; ++i) {
     x = problem_.model.step(x, u, zero);
     out.row(i) = x.transpose();
-    if (!problem_.checker->isValid(x.head<2>())) {
+    if (!problem_.isValid(x.head<2>(), margin_)) {
       out.conservativeResize(i + 1, 5);
       return false;
     }

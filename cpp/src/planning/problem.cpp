@@ -1,5 +1,6 @@
 #include "riskplan/planning/problem.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -31,6 +32,10 @@ PlanningProblem::PlanningProblem(dynamics::RoverModel model_, risk::ObstacleFiel
 bool PlanningProblem::inGoal(const State& x) const {
   if (goalDistance(x) > goal_tolerance_position) return false;
   return goal_tolerance_heading <= 0.0 || std::abs(wrapAngle(x[2] - goal[2])) <= goal_tolerance_heading;
+}
+
+double PlanningProblem::holdableMargin(double requested) const {
+  return std::min(requested, field->minClearance(start.head<2>()));
 }
 
 double PlanningProblem::goalDistance(const State& x) const { return (x.head<2>() - goal.head<2>()).norm(); }

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
+from riskplan import _core
 from riskplan.planning.control import DEFAULT_CONTROL
 
 
@@ -27,7 +28,8 @@ class ScpOptions:
     effort_weight_omega: float = DEFAULT_CONTROL.effort_weight_omega  # R_omega, s/rad^2
     alpha: float = 0.1               # CVaR tail probability
     beta: float = 50.0               # log-sum-exp sharpness of R_{k,m} (eq. 6)
-    d_safe: float = 0.05             # required clearance of the rover disc on the true SDF, m
+    d_safe: float = _core.DEFAULT_CLEARANCE_MARGIN  # required clearance of the rover disc on the true SDF, m
+                                     # (AO-RRT's hard clearance_margin too: one definition)
     trust_x: tuple = (0.3, 0.3, 0.3, 0.1, 0.3)  # state trust radius at trust scale 1 (m, m, rad, m/s, rad/s)
     trust_u: tuple = (0.1, 0.3)      # control trust radius at trust scale 1 (m/s, rad/s)
     trust_scale_initial: float = 1.0  # the trust region's scale at the first iteration

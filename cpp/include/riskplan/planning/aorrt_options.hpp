@@ -7,6 +7,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "riskplan/planning/control_options.hpp"
+#include "riskplan/planning/problem.hpp"
 
 namespace riskplan::planning {
 
@@ -43,6 +44,9 @@ inline constexpr int kMaxNodes = 50'000'000;
   X(double, k_x, ControlOptions{}.k_x, "1/s", "Kanayama along-track gain")                                      \
   X(double, k_y, ControlOptions{}.k_y, "1/m^2", "Kanayama cross-track gain")                                    \
   X(double, k_theta, ControlOptions{}.k_theta, "1/m", "Kanayama heading gain")                                  \
+  X(double, clearance_margin, kDefaultClearanceMargin, "m",                                                    \
+    "hard check: every nominal substep keeps at least this rover-disc clearance to the nominal obstacles "     \
+    "(less only if the start is closer: then the start's clearance); 0 = contact only")                       \
   X(int, max_nodes, 200000, "-", "tree size limit (memory guard); planning stops when reached")
 
 struct AoRrtOptions {

@@ -2,8 +2,9 @@
 // model, and its closed-loop tracking under every disturbance of M.
 //
 // Reference: the held control u for n substeps of RK4 (step dt) from x0 with
-// w = 0. Valid when every reference substep is inside the workspace and
-// collision-free (FCL).
+// w = 0. Valid when every reference substep is inside the workspace,
+// collision-free (FCL) and, with a clearance margin > 0, at least that far
+// from every nominal obstacle (PlanningProblem::isValid).
 //
 // Ensemble: for each disturbance w_m of M, the rover starts at x0 and, at
 // each substep i, the Kanayama controller compares its state with reference
@@ -36,7 +37,9 @@ struct EnsembleResult {
 
 class EdgeEvaluator {
  public:
-  EdgeEvaluator(const PlanningProblem& problem, const TrackingGains& gains, double alpha);
+  /// `clearance_margin` (m): the margin reference() holds; 0 (scoring a given path) checks contact only.
+  EdgeEvaluator(const PlanningProblem& problem, const TrackingGains& gains, double alpha,
+                double clearance_margin = 0.0);
 
   /// The open-loop reference into `out` ((n + 1) x 5). Returns false, with
   /// `out` holding the valid prefix, at the first invalid substep.
@@ -46,6 +49,7 @@ class EdgeEvaluator {
   void track(const Trajectory& ref, const Control& u, EnsembleResult& out, bool keep_states = false);
 
   double alpha() const { return alpha_; }
+  double clearanceMargin() const { return margin_; }
   double kappa() const { return kappa_; }
   Eigen::Index ensembleSize() const { return problem_.disturbances.cols(); }
 
@@ -57,6 +61,7 @@ class EdgeEvaluator {
   TrackingGains gains_;
   double alpha_;
   double kappa_;
+  double margin_;
   // workspace (sized once)
   Eigen::Matrix<double, 4, Eigen::Dynamic> phi_;
   Eigen::Matrix<double, 5, Eigen::Dynamic> S_, K1_, K2_, K3_, K4_, T_;

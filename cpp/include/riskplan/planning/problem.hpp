@@ -16,6 +16,10 @@ using dynamics::Control;
 using dynamics::State;
 using Disturbances = Eigen::Matrix<double, 2, Eigen::Dynamic>;  ///< (2, M): (l, e) per column, m/s^2 and rad/s^2
 
+/// The clearance (m) every planner keeps between the rover disc and a nominal obstacle boundary: AO-RRT's and the
+/// OMPL peers' hard check (AoRrtOptions::clearance_margin) and the SCP's d_safe default, one definition.
+inline constexpr double kDefaultClearanceMargin = 0.05;
+
 struct PlanningProblem {
   /// Validates sizes and domains (std::invalid_argument) and builds the FCL checker.
   PlanningProblem(dynamics::RoverModel model, risk::ObstacleField field, const Eigen::Vector2d& workspace,
@@ -36,6 +40,14 @@ struct PlanningProblem {
   bool inGoal(const State& x) const;
   /// Distance from the position of x to the goal position (m).
   double goalDistance(const State& x) const;
+  /// The margin a planner can hold from this start: min(requested, the start's clearance), so that a rover that
+  /// starts closer to an obstacle than the margin may still drive away (m; <= 0 means the FCL check alone).
+  double holdableMargin(double requested) const;
+  /// Hard validity of a rover position with a clearance margin (m): inside the workspace, FCL collision-free, and,
+  /// for margin > 0, a rover-disc clearance of at least `margin` to every nominal obstacle.
+  bool isValid(const Eigen::Vector2d& p, double margin) const {
+    return checker->isValid(p) && (margin <= 0.0 || field->minClearance(p) >= margin);
+  }
 };
 
 }  // namespace riskplan::planning
