@@ -129,3 +129,50 @@ def test_every_stage_reports_it(tmp_path):
         assert 0.0 <= m["collision_probability"] <= m["collision_probability_worst"] <= 1.0
     doc = r.trajectory_document()
     assert doc["metrics"]["collision_probability"] == r.final.metrics["collision_probability"]
+
+
+def _sweep_doc(points):
+    return {"format": "riskplan.sweep/1", "config": {"mc_runs": 1000},
+            "points": [{"risk_weight": w, "seed": s, "stage": "aorrt", "joint_collision_risk": r,
+                        "collision_probability": p, "mc_collision_rate": mc} for w, s, r, p, mc in points]}
+
+
+def test_reliability_summary_counts_what_the_goal_asks():
+    from riskplan.evaluation.reliability import reliability_points, reliability_summary  # noqa: F401
+    from riskplan.evaluation.reliability import ReliabilityPoint, within_goal
+
+    assert list(within_goal([0.0, 0.5, 0.5, 0.03], [0.019, 0.41, 0.39, 0.0])) == [True, True, False, False]
+    rows = [(0.9, 0.30, 0.31), (0.5, 0.12, 0.10), (0.2, 0.05, 0.2), (0.02, 0.005, 0.06), (0.001, 0.0001, 0.0)]
+    pts = [ReliabilityPoint("f", f"p{i}", "aorrt", r, p, mc, 1000) for i, (r, p, mc) in enumerate(rows)]
+    s = reliability_summary(pts)
+    cp, rt = s["predictors"]["collision_probability"], s["predictors"]["R_traj"]
+    assert s["plans"] == 5 and cp["within_goal"] == pytest.approx(3 / 5) and rt["within_goal"] == pytest.approx(2 / 5)
+    assert cp["unsafe_low"] == ["f: p3 (aorrt)"] and rt["unsafe_low"] == []
+    assert rt["spearman"] == pytest.approx(0.9) and cp["spearman"] == pytest.approx(0.9)
+    assert sum(b["plans"] for b in cp["bins"]) == 5
+    with pytest.raises(RiskplanError, match="at least 3"):
+        reliability_summary(pts[:2])
+
+
+def test_cli_reliability_writes_table_json_and_diagram(tmp_path):
+    import subprocess
+    import sys
+
+    good = tmp_path / "sweep.json"
+    good.write_text(json.dumps(_sweep_doc([(0, 1, 0.9, 0.2, 0.21), (5, 1, 0.1, 0.01, 0.012), (50, 1, 0.01, 0.0, 0.0),
+                                           (50, 2, 0.02, 0.001, 0.0)])))
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps({**_sweep_doc([]), "points": [{"risk_weight": 0, "seed": 1, "stage": "aorrt",
+                                                             "joint_collision_risk": 0.5, "mc_collision_rate": 0.1}]}))
+    run = lambda *a: subprocess.run([sys.executable, "-m", "riskplan.cli.main", "reliability", *map(str, a)],  # noqa: E731
+                                    capture_output=True, text=True)
+    proc = run(good, "--out", tmp_path / "r")
+    assert proc.returncode == 0, proc.stderr
+    line = next(l for l in proc.stdout.splitlines() if l.startswith("| collision_probability |"))
+    assert "| 100% | 0 |" in line and "| R_traj |" in proc.stdout
+    doc = json.loads((tmp_path / "r" / "reliability.json").read_text())
+    assert doc["format"] == "riskplan.reliability/1" and len(doc["points"]) == 4
+    assert (tmp_path / "r" / "reliability.png").stat().st_size > 10_000
+    bad = run(old, "--out", tmp_path / "r2")
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+    assert "old.json: no plan has both a Monte Carlo rate and a collision_probability" in bad.stderr

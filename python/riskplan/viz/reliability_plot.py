@@ -22,7 +22,8 @@ def save_reliability_figure(points: list, summary: dict, out) -> Path:
     """points: ReliabilityPoint list; summary: reliability_summary(points). One panel per predictor, log-log."""
     observed = np.array([p.mc_collision_rate for p in points])
     sources = sorted({p.source for p in points})
-    markers = dict(zip(sources, "osD^v<>"))
+    colors = {src: plt.cm.tab10(i % 10) for i, src in enumerate(sources)}
+    stage_marker = {"aorrt": "o", "scp": "s", "ipopt": "D"}
     fig, axes = plt.subplots(1, len(PREDICTORS), figsize=(6.2 * len(PREDICTORS), 5.8), squeeze=False)
     grid = np.logspace(np.log10(FLOOR), 0, 200)
     for ax, (key, label) in zip(axes[0], PREDICTORS):
@@ -30,10 +31,12 @@ def save_reliability_figure(points: list, summary: dict, out) -> Path:
         band = np.maximum(ABS_TOLERANCE, REL_TOLERANCE * grid)
         ax.fill_betweenx(grid, np.maximum(grid - band, FLOOR), grid + band, color="0.9", label="goal: max(0.02, 25%)")
         ax.plot(grid, grid, color="0.4", lw=1, label="predicted = observed")
-        for src in sources:
-            sel = np.array([p.source == src for p in points])
-            ax.scatter(np.maximum(predicted[sel], FLOOR), np.maximum(observed[sel], FLOOR), s=22, alpha=0.75,
-                       marker=markers[src], label=Path(src).parent.name or src)
+        for src in sources:  # colour: the results file; marker: the stage (o AO-RRT, s SCP)
+            for stage in sorted({p.stage for p in points if p.source == src}):
+                sel = np.array([p.source == src and p.stage == stage for p in points])
+                ax.scatter(np.maximum(predicted[sel], FLOOR), np.maximum(observed[sel], FLOOR), s=22, alpha=0.75,
+                           color=colors[src], marker=stage_marker.get(stage, "^"),
+                           label=f"{Path(src).parent.name or src} ({stage})")
         bins = summary["predictors"][label]["bins"]
         ax.plot([max(b["mean_predicted"], FLOOR) for b in bins], [max(b["mean_observed"], FLOOR) for b in bins],
                 "k--", lw=1.2, marker="x", label="mean per bin")
