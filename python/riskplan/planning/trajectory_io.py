@@ -13,7 +13,10 @@ Required keys::
     stages     {"aorrt": {"metrics": {...}}, "scp": {...}, ...}
 
 ``metrics.joint_collision_risk`` is the paper's R_traj over knots 1..K of
-``states``. Extra keys: ``status``, ``substeps``, ``edge_cvar``.
+``states``; ``metrics.collision_probability`` (and ``_worst``) the predicted
+probability that the tracked plan collides (riskplan.planning.collision_probability);
+``validation`` (with ``--validate``) the Monte Carlo rate it predicts.
+Extra keys: ``status``, ``substeps``, ``edge_cvar``.
 """
 
 from __future__ import annotations

@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from riskplan.experiments.case import stage_view  # noqa: E402
+from riskplan.viz.figure_file import save_figure  # noqa: E402
 from riskplan.viz.plan_plot import STAGE_STYLE, draw_ensemble, draw_trajectory  # noqa: E402
 from riskplan.viz.risk_plot import draw_scenario  # noqa: E402
 
@@ -22,10 +23,7 @@ RISK_FLOOR = 1e-6  # plotted in place of a zero risk on log axes
 
 
 def _save(fig, out) -> Path:
-    out = Path(out)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out)
 
 
 def save_trajectories_figure(scenario, panels: list, out, stages=("aorrt", "scp")) -> Path:

@@ -13,6 +13,7 @@ import numpy as np  # noqa: E402
 
 from riskplan.scenario.model import CircleObstacle, PolygonObstacle  # noqa: E402
 from riskplan.scenario.outline import obstacle_outline  # noqa: E402
+from riskplan.viz.figure_file import save_figure  # noqa: E402
 
 
 def save_perception_figure(points, result, out, truth=None, origins=None, max_points: int = 200_000) -> Path:
@@ -43,7 +44,4 @@ def save_perception_figure(points, result, out, truth=None, origins=None, max_po
     ax.set_ylabel("y (m)")
     ax.set_title(f"{len(result.obstacles)} obstacles (red: footprint and ±σ)" + (", white: truth" if truth else ""))
     fig.tight_layout()
-    out = Path(out)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out)

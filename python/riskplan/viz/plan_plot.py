@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from riskplan.viz.risk_plot import draw_scenario  # noqa: E402
+from riskplan.viz.figure_file import save_figure  # noqa: E402
 
 STAGE_STYLE = {
     "aorrt": dict(color="tab:cyan", lw=1.6, ls="--", label="AO-RRT"),
@@ -50,7 +51,4 @@ def save_plan_figure(scenario, stages: dict, out, title: str = "", ensembles=Non
     ax.legend(loc="lower right", fontsize=8, framealpha=0.85)
     ax.set_title(title or f"{scenario.name}: planned trajectories over the RiskMap")
     fig.tight_layout()
-    out = Path(out)
-    fig.savefig(out, dpi=130)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out, dpi=130)

@@ -14,6 +14,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from riskplan.evaluation.reliability import ABS_TOLERANCE, PREDICTORS, REL_TOLERANCE  # noqa: E402
+from riskplan.viz.figure_file import save_figure  # noqa: E402
 
 FLOOR = 1e-4  # zero rates and risks are drawn here on the log axes
 
@@ -49,7 +50,4 @@ def save_reliability_figure(points: list, summary: dict, out) -> Path:
     axes[0][0].legend(loc="upper left", fontsize=8)
     fig.suptitle(f"Predicted risk against Monte Carlo collisions, {len(points)} plans (zeros drawn at {FLOOR:g})")
     fig.tight_layout()
-    out = Path(out)
-    fig.savefig(out, dpi=120)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out)

@@ -14,6 +14,7 @@ import numpy as np  # noqa: E402
 from riskplan.risk.grid import risk_grid  # noqa: E402
 from riskplan.scenario.outline import obstacle_outline  # noqa: E402
 from riskplan.scenario.model import Scenario  # noqa: E402
+from riskplan.viz.figure_file import save_figure  # noqa: E402
 
 
 def draw_scenario(ax, scenario: Scenario, resolution: float = 0.02, risk_alpha: float = 1.0, colorbar: bool = True):
@@ -54,7 +55,4 @@ def save_risk_map(scenario: Scenario, out: Path, resolution: float = 0.02) -> Pa
     draw_scenario(ax, scenario, resolution)
     ax.set_title(f"{scenario.name}: RiskMap, nominal obstacles and ±σ bands")
     fig.tight_layout()
-    out = Path(out)
-    fig.savefig(out, dpi=130)
-    plt.close(fig)
-    return out
+    return save_figure(fig, out, dpi=130)

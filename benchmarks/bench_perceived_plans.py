@@ -1,0 +1,99 @@
+"""Is a plan made on a perceived map as safe on the true map as one made on the true map? (issue #15)
+
+For each scene (the bundled ones and generated maps), a simulated stereo cloud from two captures (start and
+goal, 0.6 m up) is perceived into a scenario; both the perceived and the true scenario are planned end to end
+with the same AO-RRT settings and seeds, and both plans are validated by Monte Carlo on the *true* scenario
+(its obstacles, its sigma). The goal: the perceived plan's collision rate <= 2x the true plan's, within
+Monte Carlo error (the comparison uses the upper end of the perceived rate's interval against
+2x the true rate, and the lower end of it, to say met / not met / undecided).
+
+    .venv/bin/python benchmarks/bench_perceived_plans.py --out benchmarks/results_perceived_plans.json \
+        | tee benchmarks/results_perceived_plans.txt
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+import riskplan
+from riskplan.evaluation import monte_carlo
+from riskplan.perception.pipeline import perceive, to_scenario_dict
+from riskplan.perception.simulate import simulate_cloud
+from riskplan.scenario import scenario_from_dict
+from riskplan.scenario.generate import generate_scenario
+
+SETTINGS = {"risk_weight": 50.0, "alpha": 0.01, "max_iterations": 12000, "time_limit": 300.0}
+
+
+def scenes(generated):
+    for name in ("paper", "corridor", "boulders"):
+        yield name, riskplan.load_scenario(name)
+    for s in generated:
+        yield f"generated-{s}", scenario_from_dict(generate_scenario(s), source=f"generated-{s}")
+
+
+def plan_and_validate(plan_on, truth, seed, runs):
+    r = riskplan.plan(plan_on, aorrt=dict(SETTINGS, seed=seed), scp={"progress": False})
+    if not r.has_solution:
+        return {"status": r.status}
+    mc = monte_carlo(truth, r.final.dense, runs=runs, seed=seed)
+    return {"status": r.status, "collision_rate": mc.collision_rate, "ci95": list(mc.ci95),
+            "predicted_on_plan_map": r.final.metrics["collision_probability"],
+            "min_true_clearance": float(truth.sdf(r.final.dense[:, 1:3]).min())}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--generated", type=int, nargs="*", default=[41, 42, 43])
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--mc-runs", type=int, default=1000)
+    ap.add_argument("--out", type=Path, default=None)
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    rows = []
+    print(f"settings {SETTINGS}, seeds 1-{args.seeds}, {args.mc_runs} Monte Carlo runs on the true map per plan")
+    print(f"{'scene':14s} {'seed':>4s} {'obst true/seen':>14s} {'true plan MC':>13s} {'perceived plan MC':>18s} "
+          f"{'clear (m)':>9s}  verdict")
+    for name, truth in scenes(args.generated):
+        s, g = truth.start, truth.goal
+        origins = np.array([[s[0], s[1], 0.6], [g[0], g[1], 0.6]])
+        cloud = simulate_cloud(truth, seed=1, origins=origins)
+        seen = perceive(cloud, origins)
+        doc = to_scenario_dict(seen, f"{name}-perceived", s, g, robot_radius=truth.robot_radius,
+                               workspace=list(truth.workspace), goal_tolerance=truth.goal_tolerance_position)
+        try:
+            perceived = scenario_from_dict(doc, source=f"{name} perceived")
+        except riskplan.RiskplanError as e:  # e.g. a perceived footprint over the start
+            print(f"{name:14s} perceived map unusable: {e}")
+            rows.append({"scene": name, "error": str(e), "verdict": "n/a"})
+            continue
+        for seed in range(1, args.seeds + 1):
+            a = plan_and_validate(truth, truth, seed, args.mc_runs)
+            b = plan_and_validate(perceived, truth, seed, args.mc_runs)
+            verdict = "n/a"
+            if "collision_rate" in a and "collision_rate" in b:
+                bound = max(2 * a["collision_rate"], a["ci95"][1])  # 2x, or the true plan's MC error
+                verdict = "met" if b["ci95"][0] <= bound and b["collision_rate"] <= bound else \
+                    ("NOT met" if b["ci95"][0] > bound else "undecided")
+            rows.append({"scene": name, "seed": seed, "obstacles_true": len(truth.obstacles),
+                         "obstacles_seen": len(seen.obstacles), "true_plan": a, "perceived_plan": b, "verdict": verdict})
+            fa = f"{a['collision_rate']:.3f}" if "collision_rate" in a else a["status"]
+            fb = (f"{b['collision_rate']:.3f} [{b['ci95'][0]:.3f},{b['ci95'][1]:.3f}]" if "collision_rate" in b
+                  else b["status"])
+            clear = f"{b['min_true_clearance']:9.3f}" if "min_true_clearance" in b else " " * 9
+            print(f"{name:14s} {seed:4d} {len(truth.obstacles):7d}/{len(seen.obstacles):<6d} {fa:>13s} {fb:>18s} "
+                  f"{clear}  {verdict}", flush=True)
+    met = sum(r["verdict"] == "met" for r in rows)
+    print(f"perceived plan within 2x the true plan's collision rate (within MC error): {met} of {len(rows)}; "
+          f"{time.perf_counter() - t0:.0f} s")
+    if args.out:
+        args.out.write_text(json.dumps({"settings": SETTINGS, "rows": rows}, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
