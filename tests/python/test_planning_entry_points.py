@@ -44,6 +44,14 @@ def test_cli_plan_refiner_none_writes_trajectory_and_figure(tmp_path):
     assert set(doc["metrics"]) >= {"joint_collision_risk", "control_cost", "min_clearance", "plan_time_s"}
     assert doc["stages"]["aorrt"]["metrics"] == doc["metrics"]
     assert (tmp_path / "plan.png").read_bytes()[:4] == b"\x89PNG"
+    assert doc["metrics"]["min_clearance"] >= 0.05 - 1e-12  # the default clearance margin
+    wide = _cli("plan", "corridor", "--refiner", "none", "--max-iterations", "3000", "--seed", "2",
+                "--clearance-margin", "0.15", "--out", tmp_path / "wide")
+    assert wide.returncode == 0, wide.stderr
+    doc = read_trajectory(tmp_path / "wide" / "trajectory.json")
+    assert doc["metrics"]["min_clearance"] >= 0.15 - 1e-12 and doc["stages"]["aorrt"]["options"]["clearance_margin"] == 0.15
+    bad = _cli("plan", "corridor", "--clearance-margin", "-1", "--out", tmp_path / "bad")
+    assert bad.returncode == 2 and "--clearance-margin: expected 0 to 10 m" in bad.stderr and "Traceback" not in bad.stderr
 
 
 def test_cli_plan_walled_off_exits_3_without_traceback(tmp_path, write_yaml):

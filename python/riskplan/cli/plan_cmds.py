@@ -34,6 +34,9 @@ def register(sub) -> None:
     p.add_argument("--max-iterations", type=int, default=None,
                    help="AO-RRT iteration budget: the same plan on any machine (the time limit becomes 300 s "
                         "unless given)")
+    p.add_argument("--clearance-margin", type=float, default=None, metavar="M",
+                   help="clearance (m) every planner keeps from a nominal obstacle boundary: AO-RRT's hard check "
+                        "and the SCP's d_safe (default 0.05)")
     p.add_argument("--model", default=None, help="model file (default: bundled)")
     p.add_argument("--conformal", default=None, help="conformal set (default: the bundled model's)")
     p.add_argument("--refiner", default="scp", choices=REFINERS, help="refinement after AO-RRT (default scp)")
@@ -78,6 +81,8 @@ def _plan(args) -> int:
         raise RiskplanError(f"--validate: expected 0 to {MAX_VALIDATION_RUNS} runs, got {args.validate}")
     if args.validate_seed < 0:
         raise RiskplanError(f"--validate-seed: must be >= 0, got {args.validate_seed}")
+    if args.clearance_margin is not None and not 0.0 <= args.clearance_margin <= 10.0:
+        raise RiskplanError(f"--clearance-margin: expected 0 to 10 m, got {args.clearance_margin}")
     out = writable_dir(args.out)
     bag = None
     if args.bag:
@@ -90,8 +95,11 @@ def _plan(args) -> int:
     if args.max_iterations is not None and time_limit is None:
         time_limit = 300.0
     aorrt = {k: v for k, v in (("risk_weight", args.risk_weight), ("alpha", args.alpha), ("seed", args.seed),
-                               ("time_limit", time_limit), ("max_iterations", args.max_iterations)) if v is not None}
+                               ("time_limit", time_limit), ("max_iterations", args.max_iterations),
+                               ("clearance_margin", args.clearance_margin)) if v is not None}
     scp = {"progress": not args.no_progress}
+    if args.clearance_margin is not None:
+        scp["d_safe"] = args.clearance_margin
     if args.scp_risk_weight is not None:
         scp["w_risk"] = args.scp_risk_weight
     if args.scp_alpha is not None:
