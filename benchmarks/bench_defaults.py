@@ -17,6 +17,14 @@ the default is within max(2 x best, best + 0.01) (the issue's goal: >= 90%).
     # held-out maps, to check a setting chosen on the first suite:
     .venv/bin/python benchmarks/bench_defaults.py --first-map 21 --no-bundled \
         --out benchmarks/results_defaults_heldout.json | tee benchmarks/results_defaults_heldout.txt
+
+A full run plans 13 settings per map (about an hour per suite on 2 cores).
+``--reuse FILE`` takes the plans of settings already in an earlier run's JSON
+(matched by their (w_risk, alpha), with the same iteration budget, seed and
+maps) and plans only the settings it lacks: after a change of the defaults,
+only the new default is planned. The header says which settings were reused
+and from which file; reuse is only valid while the planning code is
+otherwise unchanged, so a code change needs a full run.
 """
 
 from __future__ import annotations
@@ -46,12 +54,50 @@ def suite(n_maps: int, first: int = 1, bundled: bool = True) -> dict:
 
 
 def configs() -> dict:
+    """{name: AO-RRT overrides}: "default" (no overrides) and the grid points other than the default.
+    alpha does not change a risk-neutral plan, so w_risk 0 has one point."""
     d = aorrt_options()
     out = {"default": {}}
     for w in GRID_WEIGHTS:
-        for a in (GRID_ALPHAS if w > 0 else (d.alpha,)):
+        for a in (GRID_ALPHAS if w > 0 else GRID_ALPHAS[:1]):
             if (w, a) != (d.risk_weight, d.alpha):  # the default itself is not a grid point
                 out[f"w{w:g}_a{a:g}"] = {"risk_weight": w, "alpha": a}
+    return out
+
+
+def settings_of(grid: dict) -> dict:
+    """{name: [w_risk, alpha]} of every configuration, the default's included."""
+    d = aorrt_options()
+    return {c: [float(over.get("risk_weight", d.risk_weight)), float(over.get("alpha", d.alpha))]
+            for c, over in grid.items()}
+
+
+def stored_commit(path: Path) -> str:
+    """The last commit that changed ``path`` (short hash), or "uncommitted"."""
+    import subprocess
+    out = subprocess.run(["git", "log", "-1", "--format=%h", "--", str(path)], capture_output=True, text=True,
+                         cwd=Path(__file__).parent)
+    return out.stdout.strip() or "uncommitted"
+
+
+def reusable(path: Path, maps: dict, grid: dict, iterations: int, seed: int) -> dict:
+    """{config name: {map: refined R_traj}} of this run's configurations that the earlier run ``path`` planned
+    with the same (w_risk, alpha), iteration budget and seed, on the same maps."""
+    stored = json.loads(path.read_text())
+    if stored.get("iterations") != iterations or stored.get("seed") != seed:
+        raise SystemExit(f"{path}: planned with {stored.get('iterations')} iterations and seed {stored.get('seed')}, "
+                         f"this run uses {iterations} and {seed}: nothing to reuse")
+    if "settings" not in stored:
+        raise SystemExit(f"{path}: no 'settings' field (written before --reuse existed): run in full")
+    by_setting = {tuple(v): name for name, v in stored["settings"].items()}
+    rows = {r["map"]: r["all"] for r in stored["rows"]}
+    if set(rows) != set(maps):
+        raise SystemExit(f"{path}: its maps differ from this suite's ({sorted(set(rows) ^ set(maps))})")
+    out = {}
+    for c, setting in settings_of(grid).items():
+        old = by_setting.get(tuple(setting))
+        if old is not None:
+            out[c] = {m: rows[m][old] for m in maps}
     return out
 
 
@@ -71,23 +117,34 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--out", type=Path, default=None, help="also write every map's numbers as JSON")
+    ap.add_argument("--reuse", type=Path, default=None,
+                    help="an earlier run's JSON: its settings' plans are reused, only the others are planned")
     args = ap.parse_args()
     maps, grid = suite(args.maps, args.first_map, not args.no_bundled), configs()
+    reused = reusable(args.reuse, maps, grid, args.iterations, args.seed) if args.reuse else {}
     budget = {"max_iterations": args.iterations, "time_limit": 300.0, "seed": args.seed}
     cases = [PlanCase(label=c, seed=args.seed, scenario=doc, aorrt={**budget, **over}, refiner="scp",
                       scp={"progress": False}, mc_runs=0, tag={"map": m, "config": c})
-             for m, doc in maps.items() for c, over in grid.items()]
+             for m, doc in maps.items() for c, over in grid.items() if c not in reused]
     t0 = time.perf_counter()
     run = run_tasks(run_case, cases, workers=args.workers, progress=False, desc="defaults")
     elapsed = time.perf_counter() - t0
-    risk = {}
+    risk = {m: {} for m in maps}
     for case, record in zip(cases, run.results):
-        risk.setdefault(case.tag["map"], {})[case.tag["config"]] = final_risk(record)
+        risk[case.tag["map"]][case.tag["config"]] = final_risk(record)
+    for c, by_map in reused.items():
+        for m, value in by_map.items():
+            risk[m][c] = value
+    risk = {m: {c: by[c] for c in grid} for m, by in risk.items()}  # the grid's order
     d = aorrt_options()
     print(f"defaults suite: {len(maps)} maps ({args.maps} generated from seed {args.first_map} + "
           f"{len(maps) - args.maps} bundled), "
           f"{len(grid)} AO-RRT settings each, {args.iterations} iterations, seed {args.seed}, then SCP (defaults); "
-          f"{elapsed:.0f} s on {args.workers or 'default'} workers; {len(run.errors)} errors")
+          f"{len(cases)} plans in {elapsed:.0f} s on {args.workers or 'default'} workers; {len(run.errors)} errors")
+    if reused:
+        print(f"reused from {args.reuse.name} as it was at commit {stored_commit(args.reuse)} (same settings, budget "
+              f"and seed; planning code otherwise unchanged): "
+              f"{', '.join(reused)}; planned now: {', '.join(c for c in grid if c not in reused)}")
     print(f"default: w_risk {d.risk_weight:g}, alpha {d.alpha:g}; grid w_risk {GRID_WEIGHTS} x alpha {GRID_ALPHAS}")
     head = f"{'map':14s} {'default':>10s} {'best':>10s} {'best setting':>14s} {'ok':>3s}"
     print(head)
@@ -110,7 +167,8 @@ def main():
     print("median refined R_traj per setting: " + ", ".join(f"{c} {v:.3g}" for c, v in per_cfg.items()))
     if args.out:
         args.out.write_text(json.dumps({"rows": rows, "fraction_ok": frac, "iterations": args.iterations,
-                                        "seed": args.seed, "grid": list(grid)}, indent=1))
+                                        "seed": args.seed, "grid": list(grid), "settings": settings_of(grid),
+                                        "reused_from": str(args.reuse.name) if args.reuse else None}, indent=1))
     return 0 if not run.errors else 1
 
 
