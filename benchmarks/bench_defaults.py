@@ -75,14 +75,16 @@ def settings_of(grid: dict) -> dict:
 def stored_commit(path: Path) -> str:
     """The last commit that changed ``path`` (short hash), or "uncommitted"."""
     import subprocess
-    out = subprocess.run(["git", "log", "-1", "--format=%h", "--", str(path)], capture_output=True, text=True,
-                         cwd=Path(__file__).parent)
+    out = subprocess.run(["git", "log", "-1", "--format=%h", "--", str(path.resolve())], capture_output=True,
+                         text=True, cwd=Path(__file__).parent)
     return out.stdout.strip() or "uncommitted"
 
 
 def reusable(path: Path, maps: dict, grid: dict, iterations: int, seed: int) -> dict:
-    """{config name: {map: refined R_traj}} of this run's configurations that the earlier run ``path`` planned
-    with the same (w_risk, alpha), iteration budget and seed, on the same maps."""
+    """{config name: {map: refined R_traj}} of this run's grid points that the earlier run ``path`` planned
+    with the same (w_risk, alpha), iteration budget and seed, on the same maps. The default is always planned
+    afresh (it is what the benchmark measures); where the earlier run has its setting too, that run's plans
+    come back under "stored default", to check that they reproduce."""
     stored = json.loads(path.read_text())
     if stored.get("iterations") != iterations or stored.get("seed") != seed:
         raise SystemExit(f"{path}: planned with {stored.get('iterations')} iterations and seed {stored.get('seed')}, "
@@ -97,7 +99,7 @@ def reusable(path: Path, maps: dict, grid: dict, iterations: int, seed: int) -> 
     for c, setting in settings_of(grid).items():
         old = by_setting.get(tuple(setting))
         if old is not None:
-            out[c] = {m: rows[m][old] for m in maps}
+            out["stored default" if c == "default" else c] = {m: rows[m][old] for m in maps}
     return out
 
 
@@ -126,6 +128,7 @@ def main():
     cases = [PlanCase(label=c, seed=args.seed, scenario=doc, aorrt={**budget, **over}, refiner="scp",
                       scp={"progress": False}, mc_runs=0, tag={"map": m, "config": c})
              for m, doc in maps.items() for c, over in grid.items() if c not in reused]
+    stored_default = reused.pop("stored default", None)
     t0 = time.perf_counter()
     run = run_tasks(run_case, cases, workers=args.workers, progress=False, desc="defaults")
     elapsed = time.perf_counter() - t0
@@ -145,6 +148,10 @@ def main():
         print(f"reused from {args.reuse.name} as it was at commit {stored_commit(args.reuse)} (same settings, budget "
               f"and seed; planning code otherwise unchanged): "
               f"{', '.join(reused)}; planned now: {', '.join(c for c in grid if c not in reused)}")
+    if stored_default is not None:
+        same = sum(abs(risk[m]["default"] - v) <= 1e-9 * max(1.0, abs(v)) for m, v in stored_default.items())
+        print(f"the default's setting was in the reused run too: its refined R_traj reproduces there on {same} of "
+              f"{len(stored_default)} maps")
     print(f"default: w_risk {d.risk_weight:g}, alpha {d.alpha:g}; grid w_risk {GRID_WEIGHTS} x alpha {GRID_ALPHAS}")
     head = f"{'map':14s} {'default':>10s} {'best':>10s} {'best setting':>14s} {'ok':>3s}"
     print(head)
