@@ -77,7 +77,11 @@ def stored_commit(path: Path) -> str:
     import subprocess
     out = subprocess.run(["git", "log", "-1", "--format=%h", "--", str(path.resolve())], capture_output=True,
                          text=True, cwd=Path(__file__).parent)
-    return out.stdout.strip() or "uncommitted"
+    commit = out.stdout.strip()
+    if not commit:
+        return "uncommitted"
+    dirty = subprocess.run(["git", "diff", "--quiet", "--", str(path.resolve())], cwd=Path(__file__).parent).returncode
+    return commit + (" plus uncommitted changes" if dirty else "")
 
 
 def reusable(path: Path, maps: dict, grid: dict, iterations: int, seed: int) -> dict:
@@ -103,6 +107,11 @@ def reusable(path: Path, maps: dict, grid: dict, iterations: int, seed: int) -> 
     return out
 
 
+def within(value: float, best: float) -> bool:
+    """The issue's bar: value <= max(2 best, best + 0.01); a map without a plan (inf) never is."""
+    return value < float("inf") and value <= max(2 * best, best + 0.01)
+
+
 def final_risk(record) -> float:
     if record is None or not record["final_stage"]:
         return float("inf")
@@ -119,10 +128,19 @@ def main():
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--out", type=Path, default=None, help="also write every map's numbers as JSON")
+    ap.add_argument("--settings", default=None,
+                    help="comma-separated configuration names to plan (e.g. default,w5_a0.1): a cheaper check at "
+                         "other seeds; 'best' is then the best of these only")
     ap.add_argument("--reuse", type=Path, default=None,
                     help="an earlier run's JSON: its settings' plans are reused, only the others are planned")
     args = ap.parse_args()
     maps, grid = suite(args.maps, args.first_map, not args.no_bundled), configs()
+    if args.settings:
+        wanted = args.settings.split(",")
+        unknown = sorted(set(wanted) - set(grid))
+        if unknown or "default" not in wanted:
+            raise SystemExit(f"--settings: unknown {unknown} or no 'default'; the names are {', '.join(grid)}")
+        grid = {c: grid[c] for c in wanted}
     reused = reusable(args.reuse, maps, grid, args.iterations, args.seed) if args.reuse else {}
     budget = {"max_iterations": args.iterations, "time_limit": 300.0, "seed": args.seed}
     cases = [PlanCase(label=c, seed=args.seed, scenario=doc, aorrt={**budget, **over}, refiner="scp",
@@ -149,28 +167,38 @@ def main():
               f"and seed; planning code otherwise unchanged): "
               f"{', '.join(reused)}; planned now: {', '.join(c for c in grid if c not in reused)}")
     if stored_default is not None:
-        same = sum(abs(risk[m]["default"] - v) <= 1e-9 * max(1.0, abs(v)) for m, v in stored_default.items())
+        same = sum(risk[m]["default"] == v or abs(risk[m]["default"] - v) <= 1e-9 * max(1.0, abs(v))
+                   for m, v in stored_default.items())
         print(f"the default's setting was in the reused run too: its refined R_traj reproduces there on {same} of "
               f"{len(stored_default)} maps")
-    print(f"default: w_risk {d.risk_weight:g}, alpha {d.alpha:g}; grid w_risk {GRID_WEIGHTS} x alpha {GRID_ALPHAS}")
+    print(f"default: w_risk {d.risk_weight:g}, alpha {d.alpha:g}; "
+          + (f"only the settings {', '.join(grid)} ('best' is the best of these)" if args.settings else
+             f"grid w_risk {GRID_WEIGHTS} x alpha {GRID_ALPHAS}"))
     head = f"{'map':14s} {'default':>10s} {'best':>10s} {'best setting':>14s} {'ok':>3s}"
     print(head)
     print("-" * len(head))
     ok_count, rows = 0, []
+    inf = float("inf")
+    unplanned = [m for m, by in risk.items() if min(by.values()) == inf]  # no setting planned: nothing to compare
     for m, by in risk.items():
         best_cfg = min((c for c in by if c != "default"), key=lambda c: by[c])
         best, dflt = by[best_cfg], by["default"]
-        ok = bool(dflt < float("inf") and dflt <= max(2 * best, best + 0.01))
+        ok = bool(m not in unplanned and within(dflt, best))
         ok_count += ok
-        rows.append({"map": m, "default": dflt, "best": best, "best_setting": best_cfg, "ok": ok, "all": by})
-        print(f"{m:14s} {dflt:10.3g} {best:10.3g} {best_cfg:>14s} {'yes' if ok else 'NO':>3s}"
-              + ("  (no plan within the budget)" if dflt == float("inf") else ""))
-    frac = ok_count / len(risk)
-    print(f"default within max(2 x best, best + 0.01) on {ok_count} of {len(risk)} maps ({frac:.0%}); goal >= 90%")
+        rows.append({"map": m, "default": dflt, "best": best, "best_setting": best_cfg,
+                     "ok": None if m in unplanned else ok, "all": by})
+        note = ("  (no setting planned within the budget: not counted)" if m in unplanned else
+                "  (no plan within the budget)" if dflt == inf else "")
+        print(f"{m:14s} {dflt:10.3g} {best:10.3g} {best_cfg:>14s} {'-' if m in unplanned else 'yes' if ok else 'NO':>3s}"
+              + note)
+    compared = len(risk) - len(unplanned)
+    frac = ok_count / compared
+    print(f"default within max(2 x best, best + 0.01) on {ok_count} of {compared} maps ({frac:.0%}); goal >= 90%"
+          + (f"; {len(unplanned)} map(s) where no setting found a plan are not counted ({', '.join(unplanned)})"
+             if unplanned else ""))
     per_cfg = {c: statistics.median(by[c] for by in risk.values()) for c in grid}
-    print("maps each setting is within the goal's bound of the best: " + ", ".join(
-        f"{c} {sum(by[c] <= max(2 * min(v for k, v in by.items()), min(by.values()) + 0.01) for by in risk.values())}"
-        for c in grid))
+    print(f"maps (of {compared}) where each setting is within the goal's bound of the best of all: " + ", ".join(
+        f"{c} {sum(within(by[c], min(by.values())) for m, by in risk.items() if m not in unplanned)}" for c in grid))
     print("median refined R_traj per setting: " + ", ".join(f"{c} {v:.3g}" for c, v in per_cfg.items()))
     if args.out:
         args.out.write_text(json.dumps({"rows": rows, "fraction_ok": frac, "iterations": args.iterations,

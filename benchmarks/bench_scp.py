@@ -47,6 +47,7 @@ from riskplan.refine import ScpOptions, refine_scp  # noqa: E402
 
 CASES = (("paper", 0.0), ("paper", 5.0), ("corridor", 5.0), ("boulders", 5.0))
 AORRT_ITERATIONS = 6000
+START_ALPHA = 0.1  # AO-RRT alpha of the starts: its default before w_risk 100 / alpha 0.01, kept so the cases stay the same
 
 _FRESH = """
 import time, numpy as np, riskplan
@@ -98,7 +99,8 @@ def main():
     for name, risk_weight in CASES:
         scenario = riskplan.load_scenario(name)
         for seed in range(1, args.seeds + 1):
-            start = plan_aorrt(scenario, max_iterations=AORRT_ITERATIONS, risk_weight=risk_weight, seed=seed)
+            start = plan_aorrt(scenario, max_iterations=AORRT_ITERATIONS, risk_weight=risk_weight, alpha=START_ALPHA,
+                               seed=seed)
             if not start.has_solution:
                 print(f"{name}/w{risk_weight:g}/s{seed}: AO-RRT found no solution, skipped")
                 continue

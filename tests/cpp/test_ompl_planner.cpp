@@ -10,6 +10,8 @@
 #include <ompl/base/PlannerTerminationCondition.h>
 #include <ompl/control/PathControl.h>
 
+#include <string>
+
 #include "riskplan/ompl_bridge/aorrt_ompl_planner.hpp"
 #include "riskplan/ompl_bridge/ompl_problem.hpp"
 
@@ -47,7 +49,7 @@ TEST(AoRrtOmplPlanner, DeclaresItsParametersWithRanges) {
   }
   EXPECT_TRUE(planner.params().setParam("risk_weight", "12.5"));
   EXPECT_DOUBLE_EQ(planner.options().risk_weight, 12.5);
-  EXPECT_EQ(planner.params()["alpha"].getValue(), std::to_string(o.alpha).substr(0, 3));
+  EXPECT_NEAR(std::stod(planner.params()["alpha"].getValue()), o.alpha, 1e-12);  // the options' value, as text
   EXPECT_FALSE(planner.params().setParam("alpha", "2.0"));  // validated: out of (0, 1)
   EXPECT_NEAR(planner.options().alpha, o.alpha, 1e-15);
 }

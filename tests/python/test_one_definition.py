@@ -177,13 +177,14 @@ def test_one_cvar_scale_for_every_stage():
     problem = build_problem(s)
     neutral = riskplan.plan_aorrt(s, max_iterations=2000, time_limit=300.0, seed=1, risk_weight=0.0)
     score = _core.score_path(problem, aorrt_options(), neutral.controls, neutral.substeps)
-    assert neutral.metrics["cvar_sum"] == score.cvar_sum > 0 and neutral.metrics["cvar_alpha"] == 0.1
-    aware = riskplan.plan_aorrt(s, max_iterations=2000, time_limit=300.0, seed=1, risk_weight=50.0, alpha=0.01)
-    score = _core.score_path(problem, aorrt_options(alpha=0.01), aware.controls, aware.substeps)
+    assert neutral.metrics["cvar_sum"] == score.cvar_sum > 0
+    assert neutral.metrics["cvar_alpha"] == aorrt_options().alpha  # the planner's own alpha, though w_risk is 0
+    aware = riskplan.plan_aorrt(s, max_iterations=2000, time_limit=300.0, seed=1, risk_weight=50.0, alpha=0.03)
+    score = _core.score_path(problem, aorrt_options(alpha=0.03), aware.controls, aware.substeps)
     assert aware.metrics["cvar_sum"] == pytest.approx(score.cvar_sum, rel=1e-12, abs=1e-15)
-    result = riskplan.plan(s, refiner="scp", aorrt={"risk_weight": 50.0, "alpha": 0.01, "max_iterations": 2000,
+    result = riskplan.plan(s, refiner="scp", aorrt={"risk_weight": 50.0, "alpha": 0.03, "max_iterations": 2000,
                                                     "time_limit": 300.0, "seed": 1}, scp={"progress": False})
-    refined = result.stages["scp"]
-    assert refined.metrics["cvar_alpha"] == result.stages["aorrt"].metrics["cvar_alpha"] == 0.01
-    rescored = _core.score_path(problem, aorrt_options(alpha=0.01), refined.controls, refined.substeps)
+    refined = result.stages["scp"]  # SCP's own alpha is 0.1: the refined stage is rescored at the planner's 0.03
+    assert refined.metrics["cvar_alpha"] == result.stages["aorrt"].metrics["cvar_alpha"] == 0.03
+    rescored = _core.score_path(problem, aorrt_options(alpha=0.03), refined.controls, refined.substeps)
     assert refined.metrics["cvar_sum"] == rescored.cvar_sum

@@ -24,11 +24,17 @@ def validate(scenario, stage, model, runs: int, seed: int, progress: bool = Fals
 
 
 def register(sub) -> None:
+    from riskplan import _core
+
+    d = _core.AoRrtOptions()  # the one definition of the defaults
     p = sub.add_parser("plan", help="plan a trajectory with risk-aware AO-RRT")
     p.add_argument("scenario", help="scenario YAML file or bundled scenario name")
-    p.add_argument("--risk-weight", type=float, default=None, help="w_risk of the AO-RRT edge cost (0 = risk-neutral)")
+    p.add_argument("--risk-weight", type=float, default=None,
+                   help=f"w_risk of the AO-RRT edge cost, 1/(m s) (default {d.risk_weight:g}, measured on 43 maps: "
+                        f"docs/aorrt.md; 0 = risk-neutral)")
     p.add_argument("--alpha", type=float, default=None,
-                   help="AO-RRT's CVaR tail probability (edge CVaR over M and RiskSDF's kappa(alpha) margin)")
+                   help=f"AO-RRT's CVaR tail probability (edge CVaR over M and RiskSDF's kappa(alpha) margin; "
+                        f"default {d.alpha:g})")
     p.add_argument("--seed", type=int, default=None, help="planner seed")
     p.add_argument("--time-limit", type=float, default=None, help="AO-RRT budget (s)")
     p.add_argument("--max-iterations", type=int, default=None,
@@ -36,7 +42,7 @@ def register(sub) -> None:
                         "unless given)")
     p.add_argument("--clearance-margin", type=float, default=None, metavar="M",
                    help="clearance (m) every planner keeps from a nominal obstacle boundary: AO-RRT's hard check "
-                        "and the SCP's d_safe (default 0.05)")
+                        f"and the SCP's d_safe (default {d.clearance_margin:g})")
     p.add_argument("--model", default=None, help="model file (default: bundled)")
     p.add_argument("--conformal", default=None, help="conformal set (default: the bundled model's)")
     p.add_argument("--refiner", default="scp", choices=REFINERS, help="refinement after AO-RRT (default scp)")

@@ -24,8 +24,10 @@ inline constexpr int kMaxNodes = 50'000'000;
   X(double, time_limit, 1.0, "s", "wall-clock budget; planning stops at the first iteration past it")            \
   X(std::int64_t, max_iterations, 0, "-", "iteration budget; 0 = no limit (then time_limit decides)")            \
   X(std::uint64_t, seed, 1, "-", "seed of the planner's own random generator (no global state)")                \
-  X(double, risk_weight, 5.0, "1/(m s)", "w_risk: weight of the edge CVaR in the edge cost; 0 = risk-neutral")   \
-  X(double, alpha, 0.1, "-", "CVaR tail probability, for both the edge CVaR over M and RiskSDF's kappa(alpha)")  \
+  X(double, risk_weight, 100.0, "1/(m s)",                                                                      \
+    "w_risk: weight of the edge CVaR in the edge cost; 0 = risk-neutral (default chosen on 23 maps, checked on 20 "  \
+    "held-out ones: docs/aorrt.md)")                                                                             \
+  X(double, alpha, 0.01, "-", "CVaR tail probability, for both the edge CVaR over M and RiskSDF's kappa(alpha)") \
   X(double, effort_weight_v, ControlOptions{}.effort_weight_v, "s/m^2",                                          \
     "R_v: effort weight of v_cmd^2 per second")                                                                 \
   X(double, effort_weight_omega, ControlOptions{}.effort_weight_omega, "s/rad^2",                                  \
