@@ -151,7 +151,8 @@ def nn_scaling(sizes):
     top = max(sizes)
     window = {n: (10000 if n >= 100000 else 1000) for n in sizes}
     for label, kw in (("walled-off goal, goal_bias 0, risk-neutral", {"risk_weight": 0.0}),
-                      ("walled-off goal, goal_bias 0, w_risk 5 (ensemble every edge)", {})):
+                      (f"walled-off goal, goal_bias 0, default w_risk {aorrt_options().risk_weight:g} "
+                       "(ensemble every edge)", {})):
         t0 = time.perf_counter()
         p = plan_aorrt(s, time_limit=3600.0, max_nodes=top + window[top] + 1, seed=1, goal_bias=0.0, **kw)
         g = np.asarray(p.growth)
