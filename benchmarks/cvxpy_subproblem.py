@@ -1,7 +1,8 @@
 """The SCP subproblem written in CVXPY, for the benchmark only (CVXPY is a
 test/benchmark dependency): rebuilt from scratch every iteration, or built
 once with Parameters (DPP) and re-solved with new parameter values. Both
-call Clarabel underneath, like riskplan's own assembly."""
+call Clarabel underneath with riskplan's own Clarabel settings, like
+riskplan's own assembly."""
 
 from __future__ import annotations
 
@@ -61,6 +62,14 @@ def _solution(pr, vars_, t_build, t_solve):
                               setup_time_s=t_build, iterations=0)
 
 
+def clarabel_settings(prob) -> dict:
+    """riskplan's own Clarabel settings (tolerances, iterative refinement), so that both loops solve alike and
+    the comparison measures the modelling layer."""
+    st = prob.sub.settings
+    return {k: getattr(st, k) for k in ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_ktratio",
+                                        "iterative_refinement_enable", "direct_solve_method")}
+
+
 def rebuilt():
     """A subproblem callable that builds the CVXPY problem anew each iteration."""
     def solve(prob, lin, xbar, ubar, goal, trust_scale):
@@ -68,7 +77,7 @@ def rebuilt():
         pr, P, vars_ = _build(prob, param=False)
         _fill(P, prob, lin, xbar, ubar, goal, trust_scale)
         t1 = time.perf_counter()
-        pr.solve(solver=cp.CLARABEL)
+        pr.solve(solver=cp.CLARABEL, **clarabel_settings(prob))
         t2 = time.perf_counter()
         return _solution(pr, vars_, t1 - t0 + (t2 - t1 - pr.solver_stats.solve_time), pr.solver_stats.solve_time)
     return solve
@@ -84,7 +93,7 @@ def parametrised():
             cache["pr"], cache["P"], cache["vars"] = _build(prob, param=True)
         _fill(cache["P"], prob, lin, xbar, ubar, goal, trust_scale)
         t1 = time.perf_counter()
-        cache["pr"].solve(solver=cp.CLARABEL)
+        cache["pr"].solve(solver=cp.CLARABEL, **clarabel_settings(prob))
         t2 = time.perf_counter()
         st = cache["pr"].solver_stats.solve_time
         return _solution(cache["pr"], cache["vars"], t1 - t0 + (t2 - t1 - st), st)

@@ -135,6 +135,36 @@ def test_subproblem_matches_cvxpy_over_several_iterations(small, initial):
         xbar, ubar = ours.x, ours.u  # next iterate of a real run
 
 
+def test_a_subproblem_that_fails_without_refinement_is_solved_again_with_it(small, initial):
+    """Clarabel runs without iterative refinement (ScpOptions.solver_refinement); a solve that does not succeed
+    that way is repeated with it, and gives the same solution as a solver that refines from the start."""
+    xbar, ubar = np.array(initial.states), np.array(initial.controls)
+    plain = ScpProblem(small, load_model(), load_conformal(), initial.substeps, ScpOptions(progress=False))
+    assert not plain.sub.settings.iterative_refinement_enable
+    goal = plain.goal_for(xbar[-1])
+    lin = plain.fns.linearize(xbar, ubar, plain.n, plain.disturbances)
+    A, b = plain.sub.assemble(lin, xbar, ubar, np.asarray(small.start), goal, 0.5)
+
+    class Failing:  # stands in for the cheap solver: one solve that ends without a solution
+        def solve(self):
+            class Sol:
+                status, x, iterations = "InsufficientProgress", np.zeros(plain.sub.L.n), 0
+            return Sol()
+
+        def update(self, **data):
+            pass
+
+    plain.sub._solver = Failing()
+    retried = plain.sub.solve(A, b)
+    assert retried.solved and plain.sub.refinement_retries == 1
+    refined = ScpProblem(small, load_model(), load_conformal(), initial.substeps,
+                         ScpOptions(progress=False, solver_refinement=True))
+    assert refined.sub.settings.iterative_refinement_enable
+    direct = refined.sub.solve(A, b)
+    assert retried.objective == pytest.approx(direct.objective, rel=1e-9)
+    assert refined.sub.refinement_retries == 0
+
+
 def test_accepted_steps_never_increase_the_penalised_cost(refined):
     costs = [e.cost for e in refined.log]
     assert all(b <= a + 1e-9 for a, b in zip([refined.initial_cost] + costs, costs))

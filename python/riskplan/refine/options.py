@@ -50,6 +50,9 @@ class ScpOptions:
     solver_method: str = "qdldl"     # Clarabel direct_solve_method
     solver_tolerance: float = 1e-6   # Clarabel tol_gap_abs/rel and tol_feas (its default 1e-8 costs 2-3 more
                                      # interior-point iterations; J moves by < 1e-6 relative, benchmarks/README.md)
+    solver_refinement: bool = False  # Clarabel's iterative refinement of each KKT solve: off takes 35-42% off the
+                                     # solve at the same interior-point iterations, objective within 3e-7 relative
+                                     # (benchmarks/README.md); a subproblem that fails without it is solved again with it
     accept_deviation: float = 0.02  # riskplan.plan keeps a refined plan only if its re-simulated knots stay this
                                     # close to the optimised ones (inf-norm over x, y (m), theta (rad), v (m/s),
                                     # omega (rad/s)); a larger drift means the optimised plan was not dynamic

@@ -285,6 +285,7 @@ def finish(prob: "ScpProblem", scenario, model, xbar, ubar, status, cost, initia
     metrics["resim_deviation"] = resim_deviation
     metrics["min_knot_sdf"] = float(np.min(ev.h))
     metrics["iterations"] = len(log)
+    metrics["solver_refinement_retries"] = int(prob.sub.refinement_retries)  # subproblems re-solved with refinement
     metrics["objective"] = float(cost)
     metrics.update(collision_metrics(scenario, dense, model, prob.conformal, control_options(options), problem))
     timings = {**totals, "total_s": elapsed}

@@ -23,8 +23,9 @@ intersection (the same feasible set with 8K + 4 fewer rows).
 The sparsity pattern (row, column of every entry) is built once per problem
 size; each iteration only fills the values, so P, A keep one CSC structure,
 and one Clarabel solver is updated in place (no new symbolic factorisation).
-Clarabel's tolerance (``ScpOptions.solver_tolerance``) was chosen by measurement, see
-benchmarks/README.md.
+Clarabel's tolerance (``ScpOptions.solver_tolerance``) and iterative refinement
+(``ScpOptions.solver_refinement``, off; a failed solve is repeated with it on)
+were chosen by measurement, see benchmarks/README.md.
 """
 
 from __future__ import annotations
@@ -122,6 +123,7 @@ class ConvexSubproblem:
         self.cones = [clarabel.ZeroConeT(self.n_eq), clarabel.NonnegativeConeT(self.m - self.n_eq)]
         self.settings = self._solver_settings()
         self._solver = None
+        self.refinement_retries = 0  # subproblems solved again with iterative refinement (see solve)
         self.P_triu = sparse.triu(self.P).tocsc()
         self.P_full = (self.P_triu + sparse.triu(self.P_triu, k=1).T).tocsc()
 
@@ -224,6 +226,7 @@ class ConvexSubproblem:
         for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
             setattr(settings, name, o.solver_tolerance)
         settings.tol_ktratio = 10 * o.solver_tolerance
+        settings.iterative_refinement_enable = bool(o.solver_refinement)
         return settings
 
     # ------------------------------------------------------------------
@@ -270,8 +273,15 @@ class ConvexSubproblem:
             self._solver.update(A=A.data, b=b)
         t1 = time.perf_counter()
         sol = self._solver.solve()
-        t2 = time.perf_counter()
         status = str(sol.status)
+        if status not in ("Solved", "AlmostSolved") and not self.settings.iterative_refinement_enable:
+            # the cheap settings failed on this one: solve it again with iterative refinement
+            settings = self._solver_settings()
+            settings.iterative_refinement_enable = True
+            sol = clarabel.DefaultSolver(self.P_triu, self.q, A, b, self.cones, settings).solve()
+            status = str(sol.status)
+            self.refinement_retries += 1
+        t2 = time.perf_counter()
         z = np.asarray(sol.x)
         solved = status in ("Solved", "AlmostSolved")
         obj = self.objective(z) if solved else float("nan")
