@@ -54,7 +54,7 @@ import time, numpy as np, riskplan
 from riskplan.planning import plan_aorrt
 from riskplan.refine import ScpOptions, refine_scp
 s = riskplan.load_scenario("paper")
-p = plan_aorrt(s, max_iterations=%d, risk_weight=0.0, seed=1)
+p = plan_aorrt(s, max_iterations=%d, time_limit=300.0, risk_weight=0.0, seed=1)
 t = time.perf_counter()
 refine_scp(s, p.states, p.controls, p.substeps, options=ScpOptions(progress=False, max_iterations=1))
 print(time.perf_counter() - t)
@@ -99,8 +99,8 @@ def main():
     for name, risk_weight in CASES:
         scenario = riskplan.load_scenario(name)
         for seed in range(1, args.seeds + 1):
-            start = plan_aorrt(scenario, max_iterations=AORRT_ITERATIONS, risk_weight=risk_weight, alpha=START_ALPHA,
-                               seed=seed)
+            start = plan_aorrt(scenario, max_iterations=AORRT_ITERATIONS, time_limit=300.0, risk_weight=risk_weight,
+                               alpha=START_ALPHA, seed=seed)  # the iteration budget decides, not the 1 s default
             if not start.has_solution:
                 print(f"{name}/w{risk_weight:g}/s{seed}: AO-RRT found no solution, skipped")
                 continue
