@@ -39,6 +39,8 @@ from scipy import sparse
 
 from riskplan.planning.control import effort_coefficients
 
+SOLVED = ("Solved", "AlmostSolved")  # Clarabel statuses whose solution the SCP uses
+
 
 @dataclass(frozen=True)
 class SubproblemSolution:
@@ -274,7 +276,7 @@ class ConvexSubproblem:
         t1 = time.perf_counter()
         sol = self._solver.solve()
         status = str(sol.status)
-        if status not in ("Solved", "AlmostSolved") and not self.settings.iterative_refinement_enable:
+        if status not in SOLVED and not self.settings.iterative_refinement_enable:
             # the cheap settings failed on this one: solve it again with iterative refinement
             settings = self._solver_settings()
             settings.iterative_refinement_enable = True
@@ -283,7 +285,7 @@ class ConvexSubproblem:
             self.refinement_retries += 1
         t2 = time.perf_counter()
         z = np.asarray(sol.x)
-        solved = status in ("Solved", "AlmostSolved")
+        solved = status in SOLVED
         obj = self.objective(z) if solved else float("nan")
         return SubproblemSolution(
             status=status, solved=solved,
