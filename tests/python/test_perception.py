@@ -112,7 +112,9 @@ def test_cloud_to_scenario_to_plan(tmp_path):
                            "--figure", str(tmp_path / "p.png"), "--truth", "paper"], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     perceived = riskplan.load_scenario(out)
-    assert len(perceived.obstacles) == len(s.obstacles)
+    assert f"{len(s.obstacles)} obstacles from" in proc.stdout      # every rock detected, ...
+    assert len(perceived.obstacles) > len(s.obstacles)              # ... then the unknown space after them
+    assert "unknown space: obstacles[7:]" in proc.stdout
     from riskplan.planning import plan_aorrt
     plan = plan_aorrt(perceived, max_iterations=4000, time_limit=300.0, seed=1)
     assert plan.has_solution

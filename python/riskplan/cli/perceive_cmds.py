@@ -27,6 +27,12 @@ def register(sub) -> None:
     p.add_argument("--start", type=float, nargs="+", help="start x y [theta] (default: the first origin)")
     p.add_argument("--goal", type=float, nargs="+", help="goal x y [theta] (required unless simulating)")
     p.add_argument("--name", default="perceived")
+    p.add_argument("--workspace", type=float, nargs=2, metavar=("W", "H"),
+                   help="workspace of the scenario, width and height from (0, 0) in metres (default: the cloud's "
+                        "extent); the figure shows this area")
+    p.add_argument("--no-unknown", action="store_true",
+                   help="list only the detected obstacles; by default the space no capture saw (shadows, beyond "
+                        "range) is added as obstacles, so that no plan drives where the sensor did not look")
     p.add_argument("--figure", help="top view of the cloud and the recovered obstacles (png)")
     p.add_argument("--truth", help="scenario with the true obstacles, drawn in the figure")
     p.add_argument("--seed", type=int, default=0)
@@ -57,7 +63,11 @@ def _run(args) -> int:
     origins, pts, dropped = _read_input(args)
     if dropped:
         print(f"note: dropped {dropped} non-finite points", file=sys.stderr)
-    result = perceive(pts, origins, dropped_nonfinite=dropped)
+    from riskplan.perception import PerceptionOptions
+    from riskplan.perception.visibility import UnknownSpaceOptions
+
+    options = PerceptionOptions(unknown=UnknownSpaceOptions(enabled=not args.no_unknown))
+    result = perceive(pts, origins, options, dropped_nonfinite=dropped)
     if result.voxel_m:
         print(f"note: {result.n_input} points voxel-downsampled to {result.n_used} ({result.voxel_m:.3g} m voxels)",
               file=sys.stderr)
@@ -65,7 +75,10 @@ def _run(args) -> int:
     goal = _state(args.goal, "goal")
     if goal is None:
         raise RiskplanError("--goal x y [theta] is required")
-    doc = to_scenario_dict(result, args.name, start, goal)
+    if args.workspace is not None and not all(np.isfinite(w) and w > 0 for w in args.workspace):
+        raise RiskplanError(f"--workspace: expected a width and a height > 0 (m), got {args.workspace}")
+    doc = to_scenario_dict(result, args.name, start, goal, workspace=args.workspace)
+    unknown = doc["obstacles"][len(result.obstacles):]
     out = writable_file(args.out)
     scenario_from_dict(doc, source=str(out))  # the written file must load as is
     write_text_atomic(out, yaml.safe_dump(doc, sort_keys=False))
@@ -74,11 +87,19 @@ def _run(args) -> int:
         f = o.footprint
         print(f"  [{i}] {f.kind:7s} centre ({f.center[0]:.2f}, {f.center[1]:.2f}) m, size {f.radius:.2f} m, "
               f"sigma {o.sigma:.3f} m (range {o.range_m:.1f} m, coverage {o.coverage:.2f})")
+    if unknown:
+        print(f"unknown space: obstacles[{len(result.obstacles)}:], {len(unknown)} convex polygons over what no "
+              f"capture saw (sigma {result.unknown_options.sigma_m:g} m; --no-unknown leaves them out)")
+    elif not args.no_unknown:
+        print("unknown space: none (every part of the workspace was seen)")
     print(f"wrote {out}")
     if args.figure:
         from riskplan.viz.perception_plot import save_perception_figure
         truth = load_scenario(args.truth) if args.truth else None
-        print(f"wrote {save_perception_figure(pts, result, writable_file(args.figure, '--figure'), truth, origins)}")
+        regions = result.unknown_regions(doc["workspace"], start, goal, doc["robot"]["radius"])
+        figure = save_perception_figure(pts, result, writable_file(args.figure, "--figure"), truth, origins,
+                                        unknown=regions, workspace=args.workspace)
+        print(f"wrote {figure}")
     return 0
 
 

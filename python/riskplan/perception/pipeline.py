@@ -1,5 +1,7 @@
 """The perception pipeline: cloud -> ground plane -> obstacle points ->
-clusters -> footprints -> sigma -> a scenario in the foundation's format.
+clusters -> footprints -> sigma, and the space no capture saw -> a scenario
+in the foundation's format (detected obstacles first, then the unknown-space
+polygons of :mod:`riskplan.perception.visibility`).
 
 Large clouds are voxel-downsampled first (documented): above ``max_points``
 points, one point per ``voxel_m`` cube is kept (the first in each), the voxel
@@ -16,6 +18,8 @@ from riskplan.perception.cloud_io import CloudError
 from riskplan.perception.footprints import Footprint, cluster_points, fit_footprint
 from riskplan.perception.ground import GroundPlane, fit_ground
 from riskplan.perception.uncertainty import SigmaRule
+from riskplan.perception.visibility import (UnknownSpaceOptions, Visibility, compute_visibility,
+                                            unknown_regions)
 from riskplan.scenario.outline import polygon_area
 
 
@@ -35,6 +39,7 @@ class PerceptionOptions:
     max_points: int = 2_000_000        # voxel-downsample above this
     voxel_m: float = 0.02
     sigma_rule: SigmaRule = field(default_factory=SigmaRule)
+    unknown: UnknownSpaceOptions = field(default_factory=UnknownSpaceOptions)  # unseen space as obstacles
     seed: int = 0
 
 
@@ -65,6 +70,17 @@ class PerceptionResult:
     n_obstacle_points: int
     voxel_m: float               # 0 when no downsampling was needed
     extent: np.ndarray           # (2, 2): xy min, xy max of the cloud (m)
+    visibility: Visibility | None = None   # what each origin saw; None when unknown space is off
+    unknown_options: UnknownSpaceOptions = UnknownSpaceOptions()
+
+    def unknown_regions(self, workspace, start, goal, robot_radius: float) -> tuple:
+        """Convex polygons (:class:`UnknownRegion`) covering what no capture saw in the workspace (width,
+        height) m, clear of the rover disc at start and goal by ``keep_clear_m``; () when unknown space is off."""
+        if self.visibility is None:
+            return ()
+        r = robot_radius + self.unknown_options.keep_clear_m
+        keep_out = [(np.asarray(start, dtype=float)[:2], r), (np.asarray(goal, dtype=float)[:2], r)]
+        return unknown_regions(self.visibility, workspace, keep_out, self.unknown_options)
 
 
 def voxel_downsample(pts: np.ndarray, max_points: int, voxel: float):
@@ -127,25 +143,42 @@ def perceive(points: np.ndarray, origin, options: PerceptionOptions = Perception
         cov = rule.coverage(cpts[:, :2], fp.center)
         sigma = rule.sigma(rng_m, density, fp.fit_residual, cov, fp.radius)
         found.append(PerceivedObstacle(fp, sigma, rng_m, float(density), cov))
+    visibility = None
+    if options.unknown.enabled:
+        below = h < options.max_height_m
+        visibility = compute_visibility(pts[below, :2], origins[:, :2], [o.footprint for o in found], options.unknown,
+                                        on_obstacle=h[below] > options.min_height_m)
     return PerceptionResult(tuple(found), ground, n_input, len(pts), dropped_nonfinite, len(obst), voxel,
-                            np.array([pts[:, :2].min(axis=0), pts[:, :2].max(axis=0)]))
+                            np.array([pts[:, :2].min(axis=0), pts[:, :2].max(axis=0)]), visibility, options.unknown)
 
 
 def to_scenario_dict(result: PerceptionResult, name: str, start, goal, robot_radius: float = 0.2,
-                     workspace=None, goal_tolerance: float = 0.25) -> dict:
-    """A scenario in the foundation's format. The workspace defaults to the cloud's xy extent from (0, 0)."""
+                     workspace=None, goal_tolerance: float = 0.25, unknown=None) -> dict:
+    """A scenario in the foundation's format: the detected obstacles, then the unknown-space polygons
+    (``unknown``: precomputed :meth:`PerceptionResult.unknown_regions`, or None to compute them here).
+    The workspace defaults to the cloud's xy extent from (0, 0)."""
     if workspace is None:
         hi = result.extent[1]
         workspace = [round(float(max(hi[0], start[0] + robot_radius, goal[0] + robot_radius)), 3),
                      round(float(max(hi[1], start[1] + robot_radius, goal[1] + robot_radius)), 3)]
+    if unknown is None:
+        unknown = result.unknown_regions(workspace, start, goal, robot_radius)
+    sigma_u = round(result.unknown_options.sigma_m, 4)
+    described = f"perceived from a point cloud: {len(result.obstacles)} obstacles, {result.n_used} points" \
+        + (f" (voxel {result.voxel_m:.3g} m)" if result.voxel_m else "")
+    if unknown:
+        n = len(result.obstacles)
+        described += (f"; obstacles[{n}:] are {len(unknown)} polygons of unknown space "
+                      f"({sum(u.unknown_m2 for u in unknown):.2f} m^2 no capture saw)")
     return {
         "name": name,
-        "description": f"perceived from a point cloud: {len(result.obstacles)} obstacles, {result.n_used} points"
-                       + (f" (voxel {result.voxel_m:.3g} m)" if result.voxel_m else ""),
+        "description": described,
         "workspace": list(workspace),
         "robot": {"radius": robot_radius},
         "start": [float(v) for v in start],
         "goal": [float(v) for v in goal],
         "goal_tolerance": {"position": goal_tolerance},
-        "obstacles": [o.to_dict() for o in result.obstacles],
+        "obstacles": [o.to_dict() for o in result.obstacles]
+        + [{"polygon": [[round(float(a), 4), round(float(b), 4)] for a, b in u.vertices], "sigma": sigma_u}
+           for u in unknown],
     }

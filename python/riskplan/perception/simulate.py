@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from riskplan.perception.rays import ray_circle, ray_polygon
 from riskplan.scenario.model import CircleObstacle
 
 
@@ -30,30 +31,6 @@ class StereoSensor:
     ground_slope: tuple = (0.02, -0.01)  # dz/dx, dz/dy of the ground plane
     ground_roughness: float = 0.005      # m, std of the ground height
     obstacle_height: float = 0.5         # m
-
-
-def _ray_circle(o, d, c, r):
-    """Distance along unit 2-D directions d (N, 2) from o to circle (c, r); inf if missed."""
-    oc = o - c
-    b = d @ oc
-    disc = b * b - (oc @ oc - r * r)
-    t = -b - np.sqrt(np.maximum(disc, 0.0))
-    return np.where((disc >= 0) & (t > 0), t, np.inf)
-
-
-def _ray_polygon(o, d, v):
-    t_best = np.full(len(d), np.inf)
-    for i in range(len(v)):
-        a, b = v[i], v[(i + 1) % len(v)]
-        e = b - a
-        den = d[:, 0] * (-e[1]) - d[:, 1] * (-e[0])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            rhs = a - o
-            t = (rhs[0] * (-e[1]) - rhs[1] * (-e[0])) / den
-            s = (d[:, 0] * rhs[1] - d[:, 1] * rhs[0]) / den
-        hit = (np.abs(den) > 1e-12) & (t > 0) & (s >= 0) & (s <= 1)
-        t_best = np.where(hit & (t < t_best), t, t_best)
-    return t_best
 
 
 def simulate_cloud(scenario, sensor: StereoSensor = StereoSensor(), seed: int = 0, origins=None) -> np.ndarray:
@@ -83,9 +60,9 @@ def simulate_cloud(scenario, sensor: StereoSensor = StereoSensor(), seed: int = 
     t_obs = np.full(len(dirs), np.inf)
     for ob in scenario.obstacles:
         if isinstance(ob, CircleObstacle):
-            s = _ray_circle(o[:2], d2, np.asarray(ob.center), ob.radius)
+            s = ray_circle(o[:2], d2, np.asarray(ob.center), ob.radius)
         else:
-            s = _ray_polygon(o[:2], d2, np.asarray(ob.vertices))
+            s = ray_polygon(o[:2], d2, np.asarray(ob.vertices))
         t = s / np.maximum(horiz, 1e-12)
         with np.errstate(invalid="ignore"):
             p = o + np.where(np.isfinite(t), t, 0.0)[:, None] * dirs

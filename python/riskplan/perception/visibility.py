@@ -1,0 +1,291 @@
+"""What the sensor saw, and the space it did not: unknown space as obstacles.
+
+A perceived map that lists only the obstacles found in the cloud calls every
+other place free, including the shadow behind each obstacle and everything
+past the sensor's range. On a cluttered field two captures leave whole rocks
+in such shadows, and a plan on the perceived map drives through them. So the
+pipeline also marks the space no capture saw, and the perceived scenario
+carries it as obstacles (the "unknown is occupied" rule of occupancy-grid
+navigation).
+
+**Seen space.** A return (a cloud point below the obstacle band's top) at
+distance d and bearing b from a sensor origin shows that the ray from that
+origin was free up to d. The cloud does not say which capture each point came
+from, so a point counts for an origin only if no detected footprint lies on
+the way: d <= (the distance to the first detected footprint along b) +
+``surface_tol_m``. (The first thing a ray meets is visible from its origin,
+so an occluder is a detected obstacle unless it gave too few points.) Per
+origin and per bearing bin (``bearing_bins`` over 360 degrees), the farthest
+such return, cut at the first detected footprint along its own bearing, is
+one seen ray; every grid cell (``cell_m``) a seen ray crosses is seen,
+except a cell that holds a return from the obstacle band: occupied evidence
+wins over free, as in an occupancy grid. So the cells of an obstacle's seen
+surface stay unknown, and a footprint that underfits its points (a circle
+through a half-seen triangle, one circle over two merged rocks) is covered
+there too.
+
+**Unknown regions.** The cells of the workspace that were not seen (the
+inside of a detected obstacle included: a polygon may overlap a footprint,
+which costs nothing and keeps the polygons few), in connected groups of at
+least ``min_region_m2``, minus the cells within the rover radius plus
+``keep_clear_m`` of the start and the goal (the rover stands on the start,
+and the goal must be reachable), become convex polygons. A group whose
+convex hull reaches no further than ``max_overreach_m`` into seen space is
+one polygon; otherwise it is split in two across its longer side,
+recursively. Where that takes more than ``max_regions`` polygons (a ragged
+edge of the sensor's range, say), the overreach allowed grows by one cell at
+a time, up to ``overreach_limit_m``: fewer, larger polygons that cover more
+seen space, never less unknown space. Each polygon covers its cells (its
+vertices are reduced to ``max_vertices`` by extending edges, never by cutting
+corners) and gets ``sigma_m``: the uncertainty of where seen space ends (the
+grid and the range noise), not of where an obstacle is.
+
+Units: metres, square metres; bearings in radians from +x.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage
+from scipy.spatial import ConvexHull, QhullError
+
+from riskplan.perception.rays import ray_circle, ray_polygon
+
+
+@dataclass(frozen=True)
+class UnknownSpaceOptions:
+    enabled: bool = True            # False: the perceived map lists the detected obstacles only
+    cell_m: float = 0.1             # grid cell of the seen / unknown map (m)
+    bearing_bins: int = 3600        # seen rays per sensor origin (one per 0.1 degree)
+    surface_tol_m: float = 0.15     # a return this far past the first detected footprint still counts (m)
+    min_region_m2: float = 0.05     # smaller unknown groups are gaps between rays, not hidden space (m^2)
+    max_overreach_m: float = 0.15   # how far a polygon may reach into seen space (m)
+    max_regions: int = 48           # above this many polygons the overreach grows (each obstacle costs planning time)
+    overreach_limit_m: float = 0.5  # ... up to this (m)
+    max_vertices: int = 8           # per polygon
+    sigma_m: float = 0.05           # boundary uncertainty given to each unknown polygon (m)
+    keep_clear_m: float = 0.2       # cleared around start and goal beyond the rover radius (m)
+
+    def __post_init__(self):
+        problems = []
+        for name in ("cell_m", "sigma_m", "min_region_m2"):
+            if not getattr(self, name) > 0:
+                problems.append(f"{name} must be > 0, got {getattr(self, name)}")
+        for name in ("surface_tol_m", "keep_clear_m", "max_overreach_m"):
+            if not getattr(self, name) >= 0:
+                problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
+        if not self.overreach_limit_m >= self.max_overreach_m:
+            problems.append(f"overreach_limit_m ({self.overreach_limit_m}) must be >= max_overreach_m "
+                            f"({self.max_overreach_m})")
+        if self.max_regions < 1:
+            problems.append(f"max_regions must be >= 1, got {self.max_regions}")
+        if self.bearing_bins < 8:
+            problems.append(f"bearing_bins must be >= 8, got {self.bearing_bins}")
+        if self.max_vertices < 4:
+            problems.append(f"max_vertices must be >= 4, got {self.max_vertices}")
+        if problems:
+            raise ValueError("UnknownSpaceOptions: " + "; ".join(problems))
+
+
+@dataclass(frozen=True)
+class Visibility:
+    """The seen rays of each sensor origin: along ``bearings[i, j]`` (rad) free from ``origins[i]`` up to
+    ``ranges[i, j]`` (m); NaN bearings are bins without returns. ``hits``: obstacle-band returns, whose
+    cells are never free."""
+
+    origins: np.ndarray      # (k, 2) m
+    bearings: np.ndarray     # (k, bins) rad
+    ranges: np.ndarray       # (k, bins) m
+    hits: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))   # (h, 2) m
+
+    def seen_mask(self, workspace, cell: float) -> np.ndarray:
+        """(nx, ny) bool over the workspace (width, height) m from (0, 0): the cells a seen ray crosses;
+        cell [i, j] spans [i, i + 1] x [j, j + 1] * cell."""
+        nx, ny = (int(np.ceil(w / cell)) for w in workspace)
+        mask = np.zeros((nx, ny), dtype=bool)
+        step = 0.5 * cell
+        for o, bear, rng in zip(self.origins, self.bearings, self.ranges):
+            ok = np.isfinite(bear) & (rng > 0)
+            bear, rng = bear[ok], rng[ok]
+            n = np.ceil(rng / step).astype(int) + 1
+            ray = np.repeat(np.arange(len(rng)), n)
+            t = np.minimum((np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)) * step, rng[ray])
+            x = o[0] + t * np.cos(bear[ray])
+            y = o[1] + t * np.sin(bear[ray])
+            i, j = np.floor(x / cell).astype(int), np.floor(y / cell).astype(int)
+            inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+            mask[i[inside], j[inside]] = True
+        if len(self.hits):
+            i, j = np.floor(self.hits[:, 0] / cell).astype(int), np.floor(self.hits[:, 1] / cell).astype(int)
+            inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+            mask[i[inside], j[inside]] = False
+        return mask
+
+
+def _first_hits(origin: np.ndarray, directions: np.ndarray, footprints) -> np.ndarray:
+    first = np.full(len(directions), np.inf)
+    for f in footprints:
+        if f.kind == "circle":
+            t = ray_circle(origin, directions, np.asarray(f.center), f.radius)
+        else:
+            t = ray_polygon(origin, directions, np.asarray(f.vertices))
+        first = np.minimum(first, t)
+    return first
+
+
+def _unit(angle: np.ndarray) -> np.ndarray:
+    return np.stack([np.cos(angle), np.sin(angle)], axis=1)
+
+
+def compute_visibility(points_xy: np.ndarray, origins_xy: np.ndarray, footprints,
+                       options: UnknownSpaceOptions = UnknownSpaceOptions(), on_obstacle=None) -> Visibility:
+    """Seen rays from the returns points_xy (N, 2) m, origins_xy (k, 2) m and the detected
+    footprints (objects with kind, center, radius, vertices). on_obstacle (N,) bool: the returns from
+    the obstacle band, whose cells are occupied."""
+    nb = options.bearing_bins
+    centres = (np.arange(nb) + 0.5) / nb * 2 * np.pi - np.pi
+    pts = np.asarray(points_xy, dtype=float)
+    origins = np.asarray(origins_xy, dtype=float)
+    bearings = np.full((len(origins), nb), np.nan)
+    ranges = np.zeros((len(origins), nb))
+    for i, o in enumerate(origins):
+        first = _first_hits(o, _unit(centres), footprints)
+        rel = pts - o
+        d = np.hypot(rel[:, 0], rel[:, 1])
+        ang = np.arctan2(rel[:, 1], rel[:, 0])
+        b = np.floor((ang + np.pi) / (2 * np.pi) * nb).astype(int) % nb
+        ok = np.flatnonzero(d <= first[b] + options.surface_tol_m)
+        if len(ok) == 0:
+            continue
+        order = ok[np.lexsort((d[ok], b[ok]))]              # by bin, then distance: the last of a bin is farthest
+        last = order[np.r_[b[order][1:] != b[order][:-1], True]]
+        own = _first_hits(o, _unit(ang[last]), footprints)  # cut at a footprint on the return's own bearing
+        bearings[i, b[last]] = ang[last]
+        ranges[i, b[last]] = np.minimum(d[last], own)
+    hits = pts[np.asarray(on_obstacle, dtype=bool)] if on_obstacle is not None else np.zeros((0, 2))
+    return Visibility(origins, bearings, ranges, hits)
+
+
+@dataclass(frozen=True)
+class UnknownRegion:
+    vertices: np.ndarray     # (n, 2) m, counter-clockwise, convex
+    unknown_m2: float        # unknown area it covers (m^2)
+
+
+def _cover_simplify(v: np.ndarray, max_vertices: int) -> np.ndarray:
+    """A convex polygon with at most max_vertices that contains the convex polygon v (n, 2, counter-clockwise):
+    repeatedly drop the edge whose neighbours, extended to meet, add the least area."""
+    v = np.asarray(v, dtype=float)
+    while len(v) > max_vertices:
+        n = len(v)
+        best, best_area, best_pt = None, np.inf, None
+        for i in range(n):
+            p0, p1, p2, p3 = v[i - 1], v[i], v[(i + 1) % n], v[(i + 2) % n]
+            d1, d2 = p1 - p0, p3 - p2
+            den = d1[0] * d2[1] - d1[1] * d2[0]
+            if den <= 1e-12:          # the neighbours do not meet beyond this edge
+                continue
+            w = p2 - p0
+            s = (w[0] * d2[1] - w[1] * d2[0]) / den
+            q = p0 + s * d1           # the extended neighbours meet here
+            area = 0.5 * abs((p2 - p1)[0] * (q - p1)[1] - (p2 - p1)[1] * (q - p1)[0])
+            if area < best_area:
+                best, best_area, best_pt = i, area, q
+        if best is None:
+            break
+        i = best
+        j = (i + 1) % n
+        v = np.array([best_pt if k == i else v[k] for k in range(n) if k != j])
+    return v
+
+
+def _hull_of_cells(cells: np.ndarray, cell: float):
+    """(vertices (n, 2) counter-clockwise, area) of the convex hull of the squares of cells (m, 2) [ix, iy]."""
+    corners = (cells[:, None, :] + np.array([[0, 0], [1, 0], [0, 1], [1, 1]])[None]).reshape(-1, 2) * cell
+    try:
+        hull = ConvexHull(corners)
+    except (QhullError, ValueError):
+        return None, 0.0
+    return corners[hull.vertices], float(hull.volume)
+
+
+def _polygon_distance(p: np.ndarray, v: np.ndarray) -> float:
+    """Distance (m) from point p (2,) to the convex polygon v; 0 inside."""
+    inside, best = True, np.inf
+    for a, b in zip(v, np.roll(v, -1, axis=0)):
+        e = b - a
+        if e[0] * (p - a)[1] - e[1] * (p - a)[0] < 0:
+            inside = False
+        t = np.clip((p - a) @ e / (e @ e), 0.0, 1.0)
+        best = min(best, float(np.linalg.norm(p - (a + t * e))))
+    return 0.0 if inside else best
+
+
+def _pieces(cells: np.ndarray, cell: float, reach: np.ndarray, overreach: float, options: UnknownSpaceOptions,
+            keep_out, out: list) -> None:
+    """Convex polygons covering cells (m, 2) [ix, iy]; reach (nx, ny): each cell's distance (m) to unknown space."""
+    if len(cells) == 1:
+        out.append(UnknownRegion(cells[0] * cell + np.array([[0, 0], [1, 0], [1, 1], [0, 1]]) * cell, cell * cell))
+        return
+    hull, _ = _hull_of_cells(cells, cell)
+    if hull is not None:
+        poly = _cover_simplify(hull, options.max_vertices)
+        if all(_polygon_distance(c, poly) > r for c, r in keep_out) and \
+                _reach_inside(poly, cell, reach) <= overreach + 1e-9:
+            out.append(UnknownRegion(poly, len(cells) * cell * cell))
+            return
+    span = cells.max(axis=0) - cells.min(axis=0)
+    axis = int(np.argmax(span))
+    cut = cells.min(axis=0)[axis] + (span[axis] + 1) // 2
+    for side in (cells[cells[:, axis] < cut], cells[cells[:, axis] >= cut]):
+        if len(side) == 0:
+            continue
+        lo = side.min(axis=0)
+        grid = np.zeros(tuple(side.max(axis=0) - lo + 1), dtype=bool)
+        grid[tuple((side - lo).T)] = True
+        labels, n = ndimage.label(grid)
+        for k in range(1, n + 1):
+            _pieces(np.argwhere(labels == k) + lo, cell, reach, overreach, options, keep_out, out)
+
+
+def _reach_inside(poly: np.ndarray, cell: float, reach: np.ndarray) -> float:
+    """The largest distance to unknown space (m) of the cells whose centre lies inside the convex polygon."""
+    lo = np.maximum(np.floor(poly.min(axis=0) / cell).astype(int), 0)
+    hi = np.minimum(np.ceil(poly.max(axis=0) / cell).astype(int), reach.shape)
+    if np.any(hi <= lo):
+        return 0.0
+    ix, iy = np.meshgrid(np.arange(lo[0], hi[0]), np.arange(lo[1], hi[1]), indexing="ij")
+    c = (np.stack([ix, iy], axis=-1) + 0.5) * cell
+    inside = np.ones(ix.shape, dtype=bool)
+    for a, b in zip(poly, np.roll(poly, -1, axis=0)):
+        e = b - a
+        inside &= e[0] * (c[..., 1] - a[1]) - e[1] * (c[..., 0] - a[0]) >= -1e-9
+    return float(reach[ix[inside], iy[inside]].max()) if inside.any() else 0.0
+
+
+def unknown_regions(visibility: Visibility, workspace, keep_out,
+                    options: UnknownSpaceOptions = UnknownSpaceOptions()) -> tuple:
+    """Convex polygons covering the unknown space of the workspace (width, height) m, from (0, 0).
+    keep_out: [(centre (2,), radius m)] discs no polygon may enter (start and goal)."""
+    cell = options.cell_m
+    unknown = ~visibility.seen_mask(workspace, cell)
+    reach = ndimage.distance_transform_edt(~unknown) * cell if unknown.any() else np.full(unknown.shape, np.inf)
+    nx, ny = unknown.shape
+    ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    centres = (np.stack([ix, iy], axis=-1) + 0.5) * cell
+    for c, r in keep_out:   # cells whose square comes within r of c
+        nearest = np.clip(np.asarray(c, dtype=float), centres - 0.5 * cell, centres + 0.5 * cell)
+        unknown &= np.linalg.norm(nearest - np.asarray(c, dtype=float), axis=-1) > r
+    labels, n = ndimage.label(unknown)
+    min_cells = options.min_region_m2 / (cell * cell)
+    groups = [cells for cells in (np.argwhere(labels == k) for k in range(1, n + 1)) if len(cells) >= min_cells]
+    overreach = options.max_overreach_m
+    while True:
+        out: list = []
+        for cells in groups:
+            _pieces(cells, cell, reach, overreach, options, keep_out, out)
+        if len(out) <= options.max_regions or overreach + cell > options.overreach_limit_m + 1e-9:
+            return tuple(out)
+        overreach += cell

@@ -1,0 +1,178 @@
+"""Unknown space in perceived maps (riskplan.perception.visibility): a rock
+hidden behind a wall is inside an unknown-space obstacle of the perceived
+scenario and free without it; on cluttered generated maps every true rock
+lies inside the perceived map; what one capture cannot see another can; the
+polygons are convex, cover every unknown cell, keep clear of start and goal,
+and stay within their budget."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+import riskplan
+from riskplan.perception import PerceptionOptions, StereoSensor, UnknownSpaceOptions, perceive, simulate_cloud
+from riskplan.perception.pipeline import to_scenario_dict
+from riskplan.perception.visibility import Visibility, _cover_simplify, unknown_regions
+from riskplan.scenario.generate import generate_scenario
+from riskplan.scenario.outline import obstacle_outline
+
+HIDDEN = (6.0, 3.0)   # the rock behind the wall (m)
+
+
+def _wall_and_hidden_rock():
+    return riskplan.scenario_from_dict({
+        "name": "hidden", "workspace": [9.0, 6.0], "robot": {"radius": 0.2}, "start": [1.0, 3.0, 0, 0, 0],
+        "goal": [8.5, 1.0, 0, 0, 0], "goal_tolerance": {"position": 0.25},
+        "obstacles": [{"polygon": [[3.0, 2.2], [3.4, 2.2], [3.4, 3.8], [3.0, 3.8]], "sigma": 0.02},
+                      {"circle": {"center": list(HIDDEN), "radius": 0.3}, "sigma": 0.05}]})
+
+
+def _perceived(truth, origins, enabled=True, **unknown):
+    origins = np.atleast_2d(origins)
+    sensor = StereoSensor(azimuth_step_deg=0.5, elevation_step_deg=0.5, obstacle_height=1.0)  # taller than the sensor
+    res = perceive(simulate_cloud(truth, sensor, seed=2, origins=origins), origins,
+                   PerceptionOptions(unknown=UnknownSpaceOptions(enabled=enabled, **unknown)))
+    doc = to_scenario_dict(res, "p", truth.start, truth.goal, truth.robot_radius, list(truth.workspace),
+                           truth.goal_tolerance_position)
+    return res, riskplan.scenario_from_dict(doc, source="perceived")
+
+
+def _inside(poly, p):
+    v = np.asarray(poly)
+    e = np.roll(v, -1, axis=0) - v
+    return bool(np.all(e[:, 0] * (p[1] - v[:, 1]) - e[:, 1] * (p[0] - v[:, 0]) >= -1e-9))
+
+
+def test_a_rock_hidden_behind_a_wall_is_unknown_space_not_free_space():
+    truth = _wall_and_hidden_rock()
+    res, seen = _perceived(truth, [1.0, 3.0, 0.6])
+    assert len(res.obstacles) == 1                       # only the wall was seen
+    rock = np.array(HIDDEN) + 0.3 * np.stack([np.cos(np.linspace(0, 2 * np.pi, 24)),
+                                              np.sin(np.linspace(0, 2 * np.pi, 24))], axis=1)
+    assert (seen.sdf(np.vstack([rock, HIDDEN])) < 0).all()   # the whole rock lies in unknown-space obstacles
+    # in front of the wall, where the sensor looked, stays free
+    assert (seen.sdf(np.array([[2.0, 3.0], [2.0, 2.0], [2.5, 4.5], [5.0, 1.0]])) > 0).all()
+    _, without = _perceived(truth, [1.0, 3.0, 0.6], enabled=False)
+    assert len(without.obstacles) == 1 and without.sdf(np.array([HIDDEN]))[0] > 0
+
+
+def test_a_second_capture_sees_into_the_first_ones_shadow():
+    truth = _wall_and_hidden_rock()
+    one, seen_one = _perceived(truth, [1.0, 3.0, 0.6])
+    two, seen_two = _perceived(truth, [[1.0, 3.0, 0.6], [8.0, 3.0, 0.6]])
+    assert min(np.linalg.norm(o.footprint.center - HIDDEN) for o in two.obstacles) < 0.1   # the rock is now seen
+    # in the wall's shadow from the start, but seen from the goal, outside the rock's shadow
+    gap = np.array([[4.5, 2.0], [4.5, 4.0]])
+    assert (seen_one.sdf(gap) < 0).all() and (seen_two.sdf(gap) > 0).all()
+    area = [sum(u.unknown_m2 for u in r.unknown_regions(truth.workspace, truth.start, truth.goal, 0.2))
+            for r in (one, two)]
+    assert area[1] < 0.5 * area[0]
+
+
+@pytest.mark.parametrize("seed", [7, 33])
+def test_every_true_rock_of_a_cluttered_map_lies_inside_the_perceived_map(seed):
+    # what two captures miss (rocks in shadows, corners a fitted circle cuts short) is unknown space
+    truth = riskplan.scenario_from_dict(generate_scenario(seed), source=f"generated-{seed}")
+    origins = np.array([[truth.start[0], truth.start[1], 0.6], [truth.goal[0], truth.goal[1], 0.6]])
+    cloud = simulate_cloud(truth, seed=3, origins=origins)
+    beyond = {}
+    for enabled in (True, False):
+        res = perceive(cloud, origins, PerceptionOptions(unknown=UnknownSpaceOptions(enabled=enabled)))
+        seen = riskplan.scenario_from_dict(to_scenario_dict(res, "p", truth.start, truth.goal, truth.robot_radius,
+                                                            list(truth.workspace), truth.goal_tolerance_position))
+        beyond[enabled] = max(float(np.max(seen.sdf(obstacle_outline(ob, 0.0, 100)) + seen.robot_radius))
+                              for ob in truth.obstacles)   # how far a true boundary point lies outside
+        assert len(res.obstacles) < len(truth.obstacles)   # some rocks were never seen
+    assert beyond[True] <= 0.02 and beyond[False] > 0.1, beyond
+
+
+def test_polygons_are_convex_cover_every_unknown_cell_and_keep_clear_of_start_and_goal():
+    truth = riskplan.load_scenario("boulders")
+    origins = np.array([[truth.start[0], truth.start[1], 0.6], [truth.goal[0], truth.goal[1], 0.6]])
+    res, seen = _perceived(truth, origins)               # the loader checks each polygon is convex
+    regions = res.unknown_regions(truth.workspace, truth.start, truth.goal, truth.robot_radius)
+    opts = res.unknown_options
+    assert 0 < len(regions) <= opts.max_regions
+    assert all(len(u.vertices) <= opts.max_vertices for u in regions)
+    # every unknown cell in a group large enough to count, away from start and goal, lies inside some polygon
+    cell = opts.cell_m
+    unknown = ~res.visibility.seen_mask(truth.workspace, cell)
+    labels, n = ndimage.label(unknown)
+    sizes = ndimage.sum(unknown, labels, range(1, n + 1))
+    counted = np.isin(labels, 1 + np.flatnonzero(sizes * cell * cell >= opts.min_region_m2 + 0.5 * cell * cell))
+    centres = (np.argwhere(counted) + 0.5) * cell
+    clear = truth.robot_radius + opts.keep_clear_m + cell
+    far = centres[(np.linalg.norm(centres - truth.start[:2], axis=1) > clear)
+                  & (np.linalg.norm(centres - truth.goal[:2], axis=1) > clear)]
+    assert len(far) > 100
+    assert all(any(_inside(u.vertices, p) for u in regions) for p in far)
+    assert sum(u.unknown_m2 for u in regions) <= unknown.sum() * cell * cell + 1e-9
+    # the rover disc at start and goal touches none of them
+    n = len(res.obstacles)
+    for p in (truth.start, truth.goal):
+        d = seen.sdf(np.asarray(p)[None, :2], per_obstacle=True)[0][n:]
+        assert d.min() >= opts.keep_clear_m - 1e-6
+
+
+def test_vertex_reduction_only_grows_the_polygon():
+    t = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+    circle = np.stack([np.cos(t), np.sin(t)], axis=1)
+    small = _cover_simplify(circle, 6)
+    assert len(small) == 6
+    assert all(_inside(small, p) for p in circle)
+    area = 0.5 * np.sum(small[:, 0] * np.roll(small[:, 1], -1) - np.roll(small[:, 0], -1) * small[:, 1])
+    assert np.pi < area < 1.2 * np.pi
+
+
+def test_a_ragged_unknown_edge_is_held_to_the_polygon_budget():
+    # one origin sees a ragged disc of radius 3.7-4.3 m; the rest of a 12 x 12 m map is unknown
+    bearings = (np.arange(720) + 0.5) / 720 * 2 * np.pi - np.pi
+    vis = Visibility(np.array([[6.0, 6.0]]), bearings[None], 4.0 + 0.3 * np.sin(np.arange(720) * 0.7)[None])
+    keep = [(np.array([6.0, 6.0]), 0.4), (np.array([7.0, 6.0]), 0.4)]
+    free = unknown_regions(vis, (12.0, 12.0), keep, UnknownSpaceOptions(max_regions=10_000))
+    held = unknown_regions(vis, (12.0, 12.0), keep, UnknownSpaceOptions(max_regions=20))
+    assert len(held) <= 20 < len(free)
+    assert sum(u.unknown_m2 for u in held) == pytest.approx(sum(u.unknown_m2 for u in free))
+    assert not any(_inside(u.vertices, p) for u in held for p in ((6.0, 6.0), (7.0, 6.0), (8.0, 8.0)))
+    assert all(any(_inside(u.vertices, p) for u in held) for p in ((0.5, 0.5), (11.5, 6.0), (6.0, 11.5)))
+
+
+@pytest.mark.parametrize("bad, match", [(dict(cell_m=0.0), "cell_m"),
+                                        (dict(max_overreach_m=0.6, overreach_limit_m=0.5), "overreach_limit_m"),
+                                        (dict(max_regions=0), "max_regions"), (dict(bearing_bins=4), "bearing_bins")])
+def test_bad_options_name_the_field(bad, match):
+    with pytest.raises(ValueError, match=match):
+        UnknownSpaceOptions(**bad)
+
+
+def test_cli_reports_unknown_space_and_can_leave_it_out(tmp_path):
+    truth = _wall_and_hidden_rock()
+    cloud = tmp_path / "c.npy"
+    np.save(cloud, simulate_cloud(truth, StereoSensor(origin=(1.0, 3.0, 0.6), azimuth_step_deg=0.5,
+                                                      elevation_step_deg=0.5, obstacle_height=1.0), seed=2))
+    counts = {}
+    for flag in ([], ["--no-unknown"]):
+        out = tmp_path / f"s{len(flag)}.yaml"
+        proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "perceive", str(cloud), "--origin", "1",
+                               "3", "0.6", "--goal", "8.5", "1", "--out", str(out), *flag], capture_output=True,
+                              text=True)
+        assert proc.returncode == 0, proc.stderr
+        counts[bool(flag)] = (len(riskplan.load_scenario(out).obstacles), proc.stdout)
+    assert counts[True][0] == 1 and "unknown space" not in counts[True][1]
+    assert counts[False][0] > 1 and "unknown space: obstacles[1:]" in counts[False][1]
+    small = tmp_path / "small.yaml"   # a smaller workspace holds less unknown space
+    proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "perceive", str(cloud), "--origin", "1", "3",
+                           "0.6", "--goal", "2.5", "3", "--workspace", "4", "6", "--out", str(small)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert list(riskplan.load_scenario(small).workspace) == [4.0, 6.0]
+    assert len(riskplan.load_scenario(small).obstacles) < counts[False][0]
+    proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "perceive", str(cloud), "--origin", "1", "3",
+                           "0.6", "--goal", "2.5", "3", "--workspace", "4", "-1", "--out", str(small)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "--workspace" in proc.stderr and "Traceback" not in proc.stderr
