@@ -7,6 +7,11 @@ with the same AO-RRT settings and seeds, and both plans are validated by Monte C
 Monte Carlo error (the comparison uses the upper end of the perceived rate's interval against
 2x the true rate, and the lower end of it, to say met / not met / undecided).
 
+The perceived map carries the space no capture saw as obstacles (riskplan.perception.visibility), so where
+the seen space holds no route the perceived plan is "no plan": the rover stays where it is, which collides
+with nothing, and is counted on its own line rather than as met. ``--no-unknown`` plans on the detected
+obstacles alone (the behaviour before unknown space), for comparison.
+
     .venv/bin/python benchmarks/bench_perceived_plans.py --out benchmarks/results_perceived_plans.json \
         | tee benchmarks/results_perceived_plans.txt
 """
@@ -22,7 +27,8 @@ import numpy as np
 
 import riskplan
 from riskplan.evaluation import monte_carlo
-from riskplan.perception.pipeline import perceive, to_scenario_dict
+from riskplan.perception.pipeline import PerceptionOptions, perceive, to_scenario_dict
+from riskplan.perception.visibility import UnknownSpaceOptions
 from riskplan.perception.simulate import simulate_cloud
 from riskplan.scenario import scenario_from_dict
 from riskplan.scenario.generate import generate_scenario
@@ -52,20 +58,26 @@ def main():
     ap.add_argument("--generated", type=int, nargs="*", default=[41, 42, 43])
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--mc-runs", type=int, default=1000)
+    ap.add_argument("--no-unknown", action="store_true", help="perceived maps without unknown space")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
+    options = PerceptionOptions(unknown=UnknownSpaceOptions(enabled=not args.no_unknown))
     t0 = time.perf_counter()
     rows = []
-    print(f"settings {SETTINGS}, seeds 1-{args.seeds}, {args.mc_runs} Monte Carlo runs on the true map per plan")
-    print(f"{'scene':14s} {'seed':>4s} {'obst true/seen':>14s} {'true plan MC':>13s} {'perceived plan MC':>18s} "
-          f"{'clear (m)':>9s}  verdict")
+    print(f"settings {SETTINGS}, seeds 1-{args.seeds}, {args.mc_runs} Monte Carlo runs on the true map per plan; "
+          f"unknown space {'off' if args.no_unknown else 'on'}")
+    print(f"{'scene':14s} {'seed':>4s} {'obst true/seen':>14s} {'unknown':>12s} {'true plan MC':>13s} "
+          f"{'perceived plan MC':>18s} {'clear (m)':>9s}  verdict")
     for name, truth in scenes(args.generated):
         s, g = truth.start, truth.goal
         origins = np.array([[s[0], s[1], 0.6], [g[0], g[1], 0.6]])
         cloud = simulate_cloud(truth, seed=1, origins=origins)
-        seen = perceive(cloud, origins)
+        seen = perceive(cloud, origins, options)
+        unknown = seen.unknown_regions(truth.workspace, s, g, truth.robot_radius)
         doc = to_scenario_dict(seen, f"{name}-perceived", s, g, robot_radius=truth.robot_radius,
-                               workspace=list(truth.workspace), goal_tolerance=truth.goal_tolerance_position)
+                               workspace=list(truth.workspace), goal_tolerance=truth.goal_tolerance_position,
+                               unknown=unknown)
+        unknown_m2 = sum(u.unknown_m2 for u in unknown)
         try:
             perceived = scenario_from_dict(doc, source=f"{name} perceived")
         except riskplan.RiskplanError as e:  # e.g. a perceived footprint over the start
@@ -76,23 +88,29 @@ def main():
             a = plan_and_validate(truth, truth, seed, args.mc_runs)
             b = plan_and_validate(perceived, truth, seed, args.mc_runs)
             verdict = "n/a"
+            if "collision_rate" in a and b["status"] == "no_solution":
+                verdict = "no plan"
             if "collision_rate" in a and "collision_rate" in b:
                 bound = max(2 * a["collision_rate"], a["ci95"][1])  # 2x, or the true plan's MC error
                 verdict = "met" if b["ci95"][0] <= bound and b["collision_rate"] <= bound else \
                     ("NOT met" if b["ci95"][0] > bound else "undecided")
             rows.append({"scene": name, "seed": seed, "obstacles_true": len(truth.obstacles),
-                         "obstacles_seen": len(seen.obstacles), "true_plan": a, "perceived_plan": b, "verdict": verdict})
+                         "obstacles_seen": len(seen.obstacles), "unknown_regions": len(unknown),
+                         "unknown_m2": round(unknown_m2, 3), "true_plan": a, "perceived_plan": b, "verdict": verdict})
             fa = f"{a['collision_rate']:.3f}" if "collision_rate" in a else a["status"]
             fb = (f"{b['collision_rate']:.3f} [{b['ci95'][0]:.3f},{b['ci95'][1]:.3f}]" if "collision_rate" in b
                   else b["status"])
             clear = f"{b['min_true_clearance']:9.3f}" if "min_true_clearance" in b else " " * 9
-            print(f"{name:14s} {seed:4d} {len(truth.obstacles):7d}/{len(seen.obstacles):<6d} {fa:>13s} {fb:>18s} "
+            fu = f"{len(unknown)}/{unknown_m2:.1f}m2"
+            print(f"{name:14s} {seed:4d} {len(truth.obstacles):7d}/{len(seen.obstacles):<6d} {fu:>12s} {fa:>13s} {fb:>18s} "
                   f"{clear}  {verdict}", flush=True)
-    met = sum(r["verdict"] == "met" for r in rows)
-    print(f"perceived plan within 2x the true plan's collision rate (within MC error): {met} of {len(rows)}; "
-          f"{time.perf_counter() - t0:.0f} s")
+    count = {v: sum(r["verdict"] == v for r in rows) for v in ("met", "no plan", "undecided", "NOT met", "n/a")}
+    print(f"perceived plan within 2x the true plan's collision rate (within MC error): {count['met']} of {len(rows)}; "
+          f"no plan (the seen space has no route; the rover stays): {count['no plan']}; undecided {count['undecided']}; "
+          f"NOT met {count['NOT met']}; n/a {count['n/a']}; {time.perf_counter() - t0:.0f} s")
     if args.out:
-        args.out.write_text(json.dumps({"settings": SETTINGS, "rows": rows}, indent=1) + "\n")
+        args.out.write_text(json.dumps({"settings": SETTINGS, "unknown_space": not args.no_unknown, "rows": rows},
+                                       indent=1) + "\n")
 
 
 if __name__ == "__main__":

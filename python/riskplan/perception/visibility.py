@@ -156,11 +156,15 @@ def compute_visibility(points_xy: np.ndarray, origins_xy: np.ndarray, footprints
         d = np.hypot(rel[:, 0], rel[:, 1])
         ang = np.arctan2(rel[:, 1], rel[:, 0])
         b = np.floor((ang + np.pi) / (2 * np.pi) * nb).astype(int) % nb
-        ok = np.flatnonzero(d <= first[b] + options.surface_tol_m)
-        if len(ok) == 0:
+        ok = d <= first[b] + options.surface_tol_m
+        if not ok.any():
             continue
-        order = ok[np.lexsort((d[ok], b[ok]))]              # by bin, then distance: the last of a bin is farthest
-        last = order[np.r_[b[order][1:] != b[order][:-1], True]]
+        farthest = np.full(nb, -1.0)                        # per bin, the farthest counted return: O(N), no sort
+        np.maximum.at(farthest, b[ok], d[ok])
+        idx = np.full(nb, -1)
+        pick = np.flatnonzero(ok & (d == farthest[b]))
+        idx[b[pick]] = pick
+        last = idx[idx >= 0]
         own = _first_hits(o, _unit(ang[last]), footprints)  # cut at a footprint on the return's own bearing
         bearings[i, b[last]] = ang[last]
         ranges[i, b[last]] = np.minimum(d[last], own)
