@@ -165,6 +165,12 @@ def test_cli_reports_unknown_space_and_can_leave_it_out(tmp_path):
         counts[bool(flag)] = (len(riskplan.load_scenario(out).obstacles), proc.stdout)
     assert counts[True][0] == 1 and "unknown space" not in counts[True][1]
     assert counts[False][0] > 1 and "unknown space: obstacles[1:]" in counts[False][1]
+    # the goal lies in the wall's shadow: no seen route, and the planner says why
+    proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "plan", str(tmp_path / "s0.yaml"), "--out",
+                           str(tmp_path / "plan"), "--refiner", "none", "--max-iterations", "300", "--no-progress"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 3, proc.stdout + proc.stderr
+    assert "polygons of space the sensor did not see" in proc.stdout and "Traceback" not in proc.stderr
     small = tmp_path / "small.yaml"   # a smaller workspace holds less unknown space
     proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "perceive", str(cloud), "--origin", "1", "3",
                            "0.6", "--goal", "2.5", "3", "--workspace", "4", "6", "--out", str(small)],

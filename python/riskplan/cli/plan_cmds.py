@@ -3,6 +3,7 @@ table per stage, DIR/trajectory.json and DIR/plan.png."""
 
 from __future__ import annotations
 
+import re
 import sys
 
 from riskplan.cli.output import writable_dir
@@ -116,6 +117,11 @@ def _plan(args) -> int:
         print(summary_table({"aorrt": (first.status, first.metrics)}))
         print(f"no solution within the budget ({first.options['time_limit']:g} s, {first.stats['iterations']} "
               "iterations); try a larger --time-limit")
+        unknown = re.search(r"obstacles\[(\d+):\] are (\d+) polygons of unknown space", scenario.description)
+        if unknown:
+            print(f"note: obstacles[{unknown.group(1)}:] are {unknown.group(2)} polygons of space the sensor did not "
+                  "see; what it saw may hold no route. Capture again from where the rover can get to, or perceive "
+                  "with --no-unknown to plan through the unseen at its risk")
         return 3
     if result.refiner_error:
         print(f"warning: {args.refiner} refinement failed ({result.refiner_error}); keeping the AO-RRT trajectory",
