@@ -51,6 +51,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError
 
+from riskplan import _core
 from riskplan.perception.rays import ray_circle, ray_polygon
 
 
@@ -206,25 +207,13 @@ def _cover_simplify(v: np.ndarray, max_vertices: int) -> np.ndarray:
 
 
 def _hull_of_cells(cells: np.ndarray, cell: float):
-    """(vertices (n, 2) counter-clockwise, area) of the convex hull of the squares of cells (m, 2) [ix, iy]."""
+    """Vertices (n, 2) counter-clockwise of the convex hull of the squares of cells (m, 2) [ix, iy]; None if flat."""
     corners = (cells[:, None, :] + np.array([[0, 0], [1, 0], [0, 1], [1, 1]])[None]).reshape(-1, 2) * cell
     try:
         hull = ConvexHull(corners)
     except (QhullError, ValueError):
-        return None, 0.0
-    return corners[hull.vertices], float(hull.volume)
-
-
-def _polygon_distance(p: np.ndarray, v: np.ndarray) -> float:
-    """Distance (m) from point p (2,) to the convex polygon v; 0 inside."""
-    inside, best = True, np.inf
-    for a, b in zip(v, np.roll(v, -1, axis=0)):
-        e = b - a
-        if e[0] * (p - a)[1] - e[1] * (p - a)[0] < 0:
-            inside = False
-        t = np.clip((p - a) @ e / (e @ e), 0.0, 1.0)
-        best = min(best, float(np.linalg.norm(p - (a + t * e))))
-    return 0.0 if inside else best
+        return None
+    return corners[hull.vertices]
 
 
 def _pieces(cells: np.ndarray, cell: float, reach: np.ndarray, overreach: float, options: UnknownSpaceOptions,
@@ -233,10 +222,11 @@ def _pieces(cells: np.ndarray, cell: float, reach: np.ndarray, overreach: float,
     if len(cells) == 1:
         out.append(UnknownRegion(cells[0] * cell + np.array([[0, 0], [1, 0], [1, 1], [0, 1]]) * cell, cell * cell))
         return
-    hull, _ = _hull_of_cells(cells, cell)
+    hull = _hull_of_cells(cells, cell)
     if hull is not None:
         poly = _cover_simplify(hull, options.max_vertices)
-        if all(_polygon_distance(c, poly) > r for c, r in keep_out) and \
+        shape = _core.ConvexPolygon(list(poly))   # the planners' own signed distance
+        if all(shape.signed_distance(np.asarray(c, dtype=float)) > r for c, r in keep_out) and \
                 _reach_inside(poly, cell, reach) <= overreach + 1e-9:
             out.append(UnknownRegion(poly, len(cells) * cell * cell))
             return
