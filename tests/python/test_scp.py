@@ -118,9 +118,12 @@ def _cvxpy_solve(prob: ScpProblem, lin, xbar, ubar, goal, trust_scale):
     return pr.value, x.value, u.value
 
 
-def test_subproblem_matches_cvxpy_over_several_iterations(small, initial):
-    o = ScpOptions(progress=False)
+@pytest.mark.parametrize("alpha", [0.1, 0.5])
+def test_subproblem_matches_cvxpy_over_several_iterations(small, initial, alpha):
+    """alpha M <= 1 (M = 9 here) assembles the CVaR without its slacks (their minimum is 0); 0.5 keeps them."""
+    o = ScpOptions(progress=False, alpha=alpha)
     prob = ScpProblem(small, load_model(), load_conformal(), initial.substeps, o)
+    assert prob.sub.L.cvar_slacks == (alpha * prob.M > 1)
     xbar, ubar = np.array(initial.states), np.array(initial.controls)
     goal = prob.goal_for(xbar[-1])
     trust_scale = 0.5

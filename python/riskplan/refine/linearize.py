@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from riskplan.jax_config import jax
+from riskplan.jax_config import jax, scp_jit_options
 import jax.numpy as jnp
 from jax import lax
 
@@ -197,10 +197,11 @@ class EdgeFunctions:
     def __init__(self, rover: mj.JaxRover, obstacles: fj.JaxObstacles, gains: TrackingGains, beta: float):
         self.beta = float(beta)
         math = _PackedEdgeMath(rover, obstacles, gains, beta)
-        self._evaluate = jax.jit(math.evaluate)
-        self._linearize = jax.jit(math.linearize)
-        self._hessian_blocks = jax.jit(math.hessian_blocks)
-        self._sdf_hessian = jax.jit(jax.vmap(jax.hessian(math.sdf)))
+        options = scp_jit_options()
+        self._evaluate = jax.jit(math.evaluate, **options)
+        self._linearize = jax.jit(math.linearize, **options)
+        self._hessian_blocks = jax.jit(math.hessian_blocks, **options)
+        self._sdf_hessian = jax.jit(jax.vmap(jax.hessian(math.sdf)), **options)
 
     @staticmethod
     def _inputs(x, u, n):

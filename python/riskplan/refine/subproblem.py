@@ -9,6 +9,13 @@ Decision vector z (in this order):
 eta_{k,m}, ``sdf_slack`` the l1 slacks sigma_k of the SDF rows; the trust
 region's scale is ``trust_scale``.)
 
+When alpha M <= 1 the epigraph's minimum over tau_k is at tau_k = max_m of the
+linearised risks, with every eta_{k,m} = 0: CVaR of M equally likely samples at
+a tail of at most one sample is their maximum. The slacks are then left out
+(``Layout.cvar_slacks`` False): the same solutions and objective from K M fewer
+variables and rows (the CVaR rows read g^s x_k + g^u u_k - tau_k <= -Rtilde_{k,m}),
+and a 13% faster solve on the paper scenario (benchmarks/README.md).
+
 Equalities: x_0 = x_start; x_K - sT+ + sT- = x_goal;
             x_{k+1} - A_k x_k - B_k u_k - nu+_k + nu-_k = d_k,  d_k = f_k - A_k xbar_k - B_k ubar_k.
 Inequalities (A z <= b):
@@ -49,7 +56,7 @@ class SubproblemSolution:
     x: np.ndarray          # (K+1, 5)
     u: np.ndarray          # (K, 2)
     var: np.ndarray        # (K,) the VaR level tau_k of each edge's CVaR epigraph
-    cvar_slack: np.ndarray  # (K, M) eta_{k,m}, the epigraph slacks
+    cvar_slack: np.ndarray  # (K, M) eta_{k,m}, the epigraph slacks (zeros when alpha M <= 1, see the module docstring)
     nu: np.ndarray         # (K, 5) nu+ - nu-
     objective: float       # 1/2 z'Pz + q'z at the solution (the linearised penalised cost L)
     z: np.ndarray
@@ -59,15 +66,17 @@ class SubproblemSolution:
 
 
 class Layout:
-    """Variable and row offsets for sizes K (edges), M (disturbances)."""
+    """Variable and row offsets for sizes K (edges), M (disturbances); ``cvar_slacks`` False leaves out the
+    eta_{k,m} (exact when alpha M <= 1, see the module docstring)."""
 
-    def __init__(self, K: int, M: int):
+    def __init__(self, K: int, M: int, cvar_slacks: bool = True):
         self.K, self.M = K, M
+        self.cvar_slacks = bool(cvar_slacks)
         o = 0
         self.x = o; o += 5 * (K + 1)
         self.u = o; o += 2 * K
         self.var = o; o += K
-        self.cvar_slack = o; o += K * M
+        self.cvar_slack = o; o += K * M if cvar_slacks else 0
         self.nup = o; o += 5 * K
         self.num = o; o += 5 * K
         self.tp = o; o += 5
@@ -109,7 +118,7 @@ class ConvexSubproblem:
     """Builds and solves the subproblem for fixed K, M, edge durations and scenario bounds."""
 
     def __init__(self, K: int, M: int, durations, workspace, robot_radius: float, u_min, u_max, options):
-        self.L = Layout(K, M)
+        self.L = Layout(K, M, cvar_slacks=options.alpha * M > 1)
         self.options = options
         self.K, self.M = K, M
         self.u_min, self.u_max = np.asarray(u_min, float), np.asarray(u_max, float)
@@ -147,7 +156,8 @@ class ConvexSubproblem:
         P = sparse.csc_matrix((list(Pd.values()), (r, c)), shape=(L.n, L.n))
         q = np.zeros(L.n)
         q[L.var:L.var + K] = o.w_risk
-        q[L.cvar_slack:L.cvar_slack + K * M] = o.w_risk / (o.alpha * M)
+        if L.cvar_slacks:
+            q[L.cvar_slack:L.cvar_slack + K * M] = o.w_risk / (o.alpha * M)
         q[L.nup:L.num + 5 * K] = o.w_nu
         q[L.tp:L.tm + 5] = o.w_term
         q[L.sdf_slack:L.sdf_slack + K + 1] = o.w_sdf
@@ -179,14 +189,15 @@ class ConvexSubproblem:
         for k in range(K):
             for m in range(M):
                 add(rows.row, L.var + k, -1.0)
-                add(rows.row, L.cvar_slack + k * M + m, -1.0)
+                if L.cvar_slacks:
+                    add(rows.row, L.cvar_slack + k * M + m, -1.0)
                 rows.row += 1
         self.r_sdf = rows.row  # SDF rows (static: -sdf_slack)
         for k in range(K + 1):
             add(rows.row, L.sdf_slack + k, -1.0)
             rows.row += 1
         self.r_slack = rows.row  # slack nonnegativity: cvar_slack, nu+, nu-, sT+, sT-, sdf_slack
-        for start, count in ((L.cvar_slack, K * M), (L.nup, 5 * K), (L.num, 5 * K), (L.tp, 5), (L.tm, 5),
+        for start, count in ((L.cvar_slack, K * M if L.cvar_slacks else 0), (L.nup, 5 * K), (L.num, 5 * K), (L.tp, 5), (L.tm, 5),
                              (L.sdf_slack, K + 1)):
             for j in range(count):
                 add(rows.row, start + j, -1.0)
@@ -290,6 +301,6 @@ class ConvexSubproblem:
         return SubproblemSolution(
             status=status, solved=solved,
             x=z[L.x:L.u].reshape(K + 1, 5), u=z[L.u:L.var].reshape(K, 2), var=z[L.var:L.cvar_slack],
-            cvar_slack=z[L.cvar_slack:L.nup].reshape(K, M), nu=(z[L.nup:L.num] - z[L.num:L.tp]).reshape(K, 5),
+            cvar_slack=z[L.cvar_slack:L.nup].reshape(K, M) if L.cvar_slacks else np.zeros((K, M)), nu=(z[L.nup:L.num] - z[L.num:L.tp]).reshape(K, 5),
             objective=obj, z=z, solve_time_s=t2 - t1, setup_time_s=t1 - t0, iterations=int(sol.iterations),
         )
