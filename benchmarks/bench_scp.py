@@ -50,25 +50,35 @@ AORRT_ITERATIONS = 6000
 START_ALPHA = 0.1  # AO-RRT alpha of the starts: its default before w_risk 100 / alpha 0.01, kept so the cases stay the same
 
 _FRESH = """
-import time, numpy as np, riskplan
+import sys, time, numpy as np, riskplan
 from riskplan.planning import plan_aorrt
 from riskplan.refine import ScpOptions, refine_scp
 s = riskplan.load_scenario("paper")
 p = plan_aorrt(s, max_iterations=%d, time_limit=300.0, risk_weight=0.0, seed=1)
+if sys.argv[1] == "moved":  # another map of the same size: every obstacle moved by 0.1 m, sigmas changed
+    d = s.to_dict()
+    for i, o in enumerate(d["obstacles"]):
+        o["sigma"] *= 1.0 + 0.1 * i
+        if "circle" in o:
+            o["circle"]["center"] = [c + 0.1 for c in o["circle"]["center"]]
+        else:
+            o["polygon"] = [[x + 0.1, y - 0.1] for x, y in o["polygon"]]
+    s = riskplan.scenario_from_dict(d)
 t = time.perf_counter()
 refine_scp(s, p.states, p.controls, p.substeps, options=ScpOptions(progress=False, max_iterations=1))
 print(time.perf_counter() - t)
 """ % AORRT_ITERATIONS
 
 
-def fresh_process_compile() -> tuple[float, float]:
-    """(seconds with an empty persistent cache, seconds with it filled) for a first one-iteration
-    refinement in a new process: JAX tracing, compilation (or cache load) and the iteration."""
+def fresh_process_compile() -> tuple[float, float, float]:
+    """Seconds of a first one-iteration refinement in a new process (JAX tracing, compilation or cache load,
+    the iteration): with an empty persistent cache, with it filled by the same map, and on another map of the
+    same size (obstacles moved) with the cache filled by the first."""
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "JAX_COMPILATION_CACHE_DIR": cache, "RISKPLAN_JAX_CACHE": "1"}
-        runs = [float(subprocess.run([sys.executable, "-c", _FRESH], env=env, check=True, capture_output=True,
-                                     text=True).stdout.split()[-1]) for _ in range(2)]
-    return runs[0], runs[1]
+        runs = [float(subprocess.run([sys.executable, "-c", _FRESH, which], env=env, check=True, capture_output=True,
+                                     text=True).stdout.split()[-1]) for which in ("paper", "paper", "moved")]
+    return runs[0], runs[1], runs[2]
 
 
 def per_iteration(r, key):
@@ -86,9 +96,9 @@ def main():
     if not args.no_cvxpy:
         import cvxpy_subproblem as cvx
 
-    cold, warm = fresh_process_compile()
+    cold, warm, moved = fresh_process_compile()
     print(f"fresh process, first refinement (paper, 1 iteration): {cold:.1f} s with an empty JAX cache, "
-          f"{warm:.1f} s with the persistent cache filled")
+          f"{warm:.1f} s with the persistent cache filled, {moved:.1f} s on another map of that size (obstacles moved)")
     print(f"starts: AO-RRT, {AORRT_ITERATIONS} iterations, seeds 1-{args.seeds}; riskplan times are medians of "
           f"{args.repeats} runs; M = 9\n")
     head = (f"{'case':16s} {'K':>3s} {'total s':>7s} {'iters':>5s} {'jac ms':>6s} {'asm+solve':>9s} {'J':>9s} "

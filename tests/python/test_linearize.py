@@ -115,3 +115,27 @@ def test_linearize_rejects_mismatched_shapes(paper_start):
     fns = edge_functions(load_model(), s, ej.TrackingGains(), 50.0)
     with pytest.raises(ValueError, match="EdgeFunctions"):
         fns.linearize(x[:-1], u, n, np.asarray(load_conformal().grid))
+
+
+def test_a_new_map_of_similar_size_shares_the_compilation(paper_start):
+    """The obstacles are an argument of the compiled SCP functions (padded to bucketed groups): a map with
+    moved and resized obstacles and different sigmas compiles nothing new, and its results are its own."""
+    s, x, u, n = paper_start
+    model, W = load_model(), np.asarray(load_conformal().grid, dtype=float)
+    fns = edge_functions(model, s, ej.TrackingGains(), 50.0)
+    first = fns.linearize(x, u, n, W)
+    before = fns._linearize._cache_size()
+    d = s.to_dict()
+    for i, o in enumerate(d["obstacles"]):
+        o["sigma"] = 0.5 * o["sigma"] + 0.01 * i
+        if "circle" in o:
+            o["circle"]["center"] = [c + 0.3 for c in o["circle"]["center"]]
+        else:
+            o["polygon"] = [[px - 0.2, py + 0.1] for px, py in o["polygon"]]
+    moved = riskplan.scenario_from_dict(d)
+    other = edge_functions(model, moved, ej.TrackingGains(), 50.0)
+    second = other.linearize(x, u, n, W)
+    assert other._linearize is fns._linearize and fns._linearize._cache_size() == before
+    assert np.max(np.abs(second.h - first.h)) > 0.05 and np.max(np.abs(second.R - first.R)) > 1e-3
+    f_twin = np.asarray(jax.vmap(lambda p: fj.min_clearance(fj.JaxObstacles.from_scenario(moved), p))(jnp.asarray(x[:, :2])))
+    np.testing.assert_allclose(second.h, f_twin, atol=1e-12)

@@ -157,3 +157,42 @@ def test_points_shape_is_checked(bundled):
 def test_polygon_core_rejects_directly():
     with pytest.raises(ValueError, match="non-convex"):
         _core.ConvexPolygon([[0, 0], [2, 0], [1, 0.5], [2, 2], [0, 2]])
+
+
+def _mixed_scenario(shift=0.0):
+    """Circles, a triangle, a pentagon and a square: vertex counts the padding must round up."""
+    pentagon = [[6.0 + shift + 0.6 * np.cos(a), 2.0 + 0.6 * np.sin(a)] for a in np.linspace(0, 2 * np.pi, 6)[:-1]]
+    return riskplan.scenario_from_dict({
+        "name": "mixed", "workspace": [9.0, 5.0], "robot": {"radius": 0.25},
+        "start": [0.5, 0.5, 0.0, 0.0, 0.0], "goal": [8.5, 4.5, 0.0, 0.0, 0.0], "goal_tolerance": {"position": 0.3},
+        "obstacles": [{"circle": {"center": [2.0 + shift, 2.5], "radius": 0.4}, "sigma": 0.1},
+                      {"polygon": [[3.5, 0.5], [4.5, 0.6], [4.0, 1.5]], "sigma": 0.05},
+                      {"polygon": pentagon, "sigma": 0.2},
+                      {"circle": {"center": [7.5, 3.8], "radius": 0.3}, "sigma": 0.03},
+                      {"polygon": [[1.0, 3.8], [1.6, 3.8], [1.6, 4.4], [1.0, 4.4]], "sigma": 0.08}],
+    })
+
+
+def test_padded_obstacles_change_no_field_or_gradient():
+    """JaxObstacles.padded (what the SCP compiles with) adds far-away masked obstacles and repeats vertices
+    to bucketed sizes: every field and its gradient stay equal (1e-12), and still equal the C++ core's."""
+    import jax
+
+    s = _mixed_scenario()
+    raw = fj.JaxObstacles.from_scenario(s)
+    pad = raw.padded()
+    assert sorted(v.shape[1] for v, _ in raw.polygons) == [3, 4, 5]
+    assert [v.shape[:2] for v, _ in pad.polygons] == [(4, 4), (4, 8)] and len(pad.circles[1]) == 8
+    assert pad.count == 8 + 8 and int(pad.real.sum()) == 5
+    pts = np.random.default_rng(3).uniform([-0.5, -0.5], [9.5, 5.5], size=(2000, 2))
+    for fn in (fj.risk_map, fj.min_clearance, lambda o, p: fj.risk_sdf(o, p, 0.05)):
+        a, b = (np.asarray(jax.jit(jax.vmap(lambda p: fn(o, p)))(pts)) for o in (raw, pad))
+        ga, gb = (np.asarray(jax.jit(jax.vmap(jax.grad(lambda p: fn(o, p))))(pts)) for o in (raw, pad))
+        np.testing.assert_allclose(b, a, atol=1e-12)
+        np.testing.assert_allclose(gb, ga, atol=1e-12)
+    np.testing.assert_allclose(np.asarray(fj.batched(fj.risk_map, pad)(pts)), s.risk_map(pts), atol=1e-9)
+    d = np.asarray(fj.batched(fj.clearances, pad)(pts))
+    np.testing.assert_allclose(d[:, :5], np.asarray(fj.batched(fj.clearances, raw)(pts)), atol=1e-12)
+    assert np.all(d[:, 5:] > 1e5)  # the padding is far away
+    with pytest.raises(ValueError, match="bucket"):
+        raw.padded(circle_bucket=0)

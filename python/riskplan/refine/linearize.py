@@ -16,6 +16,10 @@ How the work is laid out (each choice measured, see benchmarks/README.md):
   (vjp) of the tracked rollout under w_m, with the reference states as inputs,
   chained with the reference tangents. One vjp per disturbance serves every
   edge, because edge k's risk depends on edge k's inputs only.
+- The obstacles are an argument of the compiled functions, padded to bucketed
+  group sizes (:meth:`riskplan.risk.fields_jax.JaxObstacles.padded`), so a new
+  map compiles nothing when a map of similar size was compiled before (in this
+  process, or in the persistent cache).
 
 Shapes: x (K+1, 5), u (K, 2), n (K,) int, disturbances (M, 2).
 """
@@ -69,17 +73,20 @@ def _segment_logsumexp(values, segments, count: int, beta: float):
 
 class _PackedEdgeMath:
     """The traced functions of :class:`EdgeFunctions` over packed lanes (riskplan.refine.packing): nominal and
-    tracked rollouts, R_{k,m}, and the evaluation, linearisation and Hessian blocks built on them."""
+    tracked rollouts, R_{k,m}, and the evaluation, linearisation and Hessian blocks built on them. The
+    obstacles ``obs`` (a :class:`riskplan.risk.fields_jax.JaxObstacles` pytree) are an argument, not a
+    constant, so one compilation serves every map with the same padded obstacle groups."""
 
-    def __init__(self, rover: mj.JaxRover, obstacles: fj.JaxObstacles, gains: TrackingGains, beta: float):
-        self.rover, self.obstacles, self.gains, self.beta = rover, obstacles, gains, float(beta)
+    def __init__(self, rover: mj.JaxRover, gains: TrackingGains, beta: float):
+        self.rover, self.gains, self.beta = rover, gains, float(beta)
         self.lanes_reference = jax.vmap(self.reference)
         self.lanes_tracked = jax.vmap(self.tracked, in_axes=(0, 0, 0, 0, None))
-        self.risk_map = jax.vmap(lambda p: fj.risk_map(obstacles, p))
-        self.sdf_value_grad = jax.vmap(jax.value_and_grad(self.sdf))
+        self.sdf_value_grad = jax.vmap(jax.value_and_grad(self.sdf, argnums=1), in_axes=(None, 0))
+        self.sdf_hessian = jax.vmap(jax.hessian(self.sdf, argnums=1), in_axes=(None, 0))
 
-    def sdf(self, p):
-        return fj.min_clearance(self.obstacles, p)
+    @staticmethod
+    def sdf(obs, p):
+        return fj.min_clearance(obs, p)
 
     def reference(self, start, control, first):
         """Packed nominal rollouts. start (L, 5), control (L, 2), first (L,) for one lane ->
@@ -114,25 +121,25 @@ class _PackedEdgeMath:
         controls = jnp.concatenate([u, jnp.zeros((1, 2))], axis=0)
         return x[edge], controls[edge]
 
-    def risks(self, pos, edge, count):
+    def risks(self, obs, pos, edge, count):
         """R_{k} (count,) of one disturbance from its positions after each substep (lanes, length, 2)."""
-        rm = self.risk_map(pos.reshape(-1, 2))
+        rm = jax.vmap(lambda p: fj.risk_map(obs, p))(pos.reshape(-1, 2))
         return _segment_logsumexp(rm, edge.reshape(-1), count + 1, self.beta)[:count]
 
-    def ensemble_risks(self, start, control, first, ref, edge, count, disturbances):
+    def ensemble_risks(self, obs, start, control, first, ref, edge, count, disturbances):
         """R (M, count): the risks of every disturbance's tracked rollouts."""
-        return jax.vmap(lambda w: self.risks(self.lanes_tracked(start, control, first, ref, w), edge, count))(
+        return jax.vmap(lambda w: self.risks(obs, self.lanes_tracked(start, control, first, ref, w), edge, count))(
             disturbances)
 
-    def evaluate(self, x, u, edge, first, last, disturbances):
+    def evaluate(self, obs, x, u, edge, first, last, disturbances):
         count = u.shape[0]
         start, control = self.gather(x, u, edge)
         ref, after = self.lanes_reference(start, control, first)
         f = after.reshape(-1, 5)[last]
-        R = self.ensemble_risks(start, control, first, ref, edge, count, disturbances)
-        return f, R.T, jax.vmap(self.sdf)(x[:, :2])
+        R = self.ensemble_risks(obs, start, control, first, ref, edge, count, disturbances)
+        return f, R.T, jax.vmap(self.sdf, in_axes=(None, 0))(obs, x[:, :2])
 
-    def linearize(self, x, u, edge, first, last, disturbances):
+    def linearize(self, obs, x, u, edge, first, last, disturbances):
         count = u.shape[0]
         start, control = self.gather(x, u, edge)
         # forward mode over the reference: 7 directions, seeded on every edge at once
@@ -151,7 +158,7 @@ class _PackedEdgeMath:
         segments = edge.reshape(-1)
 
         def risk_and_gradient(w):
-            R, pullback = jax.vjp(lambda s, c, r: self.risks(self.lanes_tracked(s, c, first, r, w), edge, count),
+            R, pullback = jax.vjp(lambda s, c, r: self.risks(obs, self.lanes_tracked(s, c, first, r, w), edge, count),
                                   start, control, ref)
             gstart, gcontrol, gref = pullback(jnp.ones(count))
             per_slot = jnp.concatenate([gstart, gcontrol], axis=-1) + jnp.einsum("lti,ltij->ltj", gref, dref)
@@ -159,11 +166,11 @@ class _PackedEdgeMath:
             return R, g
 
         R, g = jax.vmap(risk_and_gradient)(disturbances)  # (M, count), (M, count, 7)
-        h, dh = self.sdf_value_grad(x[:, :2])
+        h, dh = self.sdf_value_grad(obs, x[:, :2])
         g = jnp.moveaxis(g, 0, 1)
         return f, AB[:, :, :5], AB[:, :, 5:], R.T, g[:, :, :5], g[:, :, 5:], h, dh
 
-    def hessian_blocks(self, x, u, edge, first, last, disturbances, lam_f, lam_R):
+    def hessian_blocks(self, obs, x, u, edge, first, last, disturbances, lam_f, lam_R):
         """Per edge k, the 7x7 Hessian over (x_k, u_k) of lam_f[k] . f_edge + sum_m lam_R[k, m] R_{k,m}
         (count, 7, 7): forward-over-reverse products along the 7 unit directions, seeded on every
         edge at once (the edges' blocks do not interact)."""
@@ -173,7 +180,7 @@ class _PackedEdgeMath:
             start, control = self.gather(xx, uu, edge)
             ref, after = self.lanes_reference(start, control, first)
             f = after.reshape(-1, 5)[last]
-            R = self.ensemble_risks(start, control, first, ref, edge, count, disturbances)
+            R = self.ensemble_risks(obs, start, control, first, ref, edge, count, disturbances)
             return jnp.sum(lam_f * f) + jnp.sum(lam_R.T * R)
 
         gradient = jax.grad(weighted, argnums=(0, 1))
@@ -187,21 +194,34 @@ class _PackedEdgeMath:
         return jnp.moveaxis(jax.vmap(column)(jnp.eye(7)), 0, -1)  # (count, 7, 7)
 
 
-class EdgeFunctions:
-    """Compiled linearisation and evaluation for one model, obstacle set, gains and beta.
+class _Compiled:
+    """The jitted functions of one model, gains and beta; obstacles are their first argument. JAX compiles
+    once per bucketed problem size and padded obstacle groups (riskplan.refine.packing,
+    JaxObstacles.padded) and keeps the executables (and the persistent cache, riskplan.jax_cache)."""
 
-    JAX compiles once per bucketed problem size (see :mod:`riskplan.refine.packing`)
-    and keeps the executables (and the persistent cache, :mod:`riskplan.jax_cache`).
+    def __init__(self, rover: mj.JaxRover, gains: TrackingGains, beta: float):
+        math = _PackedEdgeMath(rover, gains, beta)
+        options = scp_jit_options()
+        self.evaluate = jax.jit(math.evaluate, **options)
+        self.linearize = jax.jit(math.linearize, **options)
+        self.hessian_blocks = jax.jit(math.hessian_blocks, **options)
+        self.sdf_hessian = jax.jit(math.sdf_hessian, **options)
+
+
+class EdgeFunctions:
+    """Compiled linearisation and evaluation for one model, gains and beta, on one map's obstacles.
+
+    The compiled code is shared by every map whose padded obstacle groups have the same sizes (see
+    :func:`edge_functions`): a new map of a similar size, a perceived map at the next replan, compiles nothing.
     """
 
-    def __init__(self, rover: mj.JaxRover, obstacles: fj.JaxObstacles, gains: TrackingGains, beta: float):
+    def __init__(self, compiled: _Compiled, obstacles: fj.JaxObstacles, beta: float):
         self.beta = float(beta)
-        math = _PackedEdgeMath(rover, obstacles, gains, beta)
-        options = scp_jit_options()
-        self._evaluate = jax.jit(math.evaluate, **options)
-        self._linearize = jax.jit(math.linearize, **options)
-        self._hessian_blocks = jax.jit(math.hessian_blocks, **options)
-        self._sdf_hessian = jax.jit(jax.vmap(jax.hessian(math.sdf)), **options)
+        self.obstacles = jax.tree_util.tree_map(jnp.asarray, obstacles)
+        self._linearize = compiled.linearize
+        self._evaluate = compiled.evaluate
+        self._hessian_blocks = compiled.hessian_blocks
+        self._sdf_hessian = compiled.sdf_hessian
 
     @staticmethod
     def _inputs(x, u, n):
@@ -222,7 +242,7 @@ class EdgeFunctions:
     def linearize(self, xbar, ubar, n, disturbances) -> Linearization:
         packing, args = self._inputs(xbar, ubar, n)
         K = packing.K
-        out = [np.asarray(o) for o in self._linearize(*args, jnp.asarray(disturbances))]
+        out = [np.asarray(o) for o in self._linearize(self.obstacles, *args, jnp.asarray(disturbances))]
         f, A, B, R, gs, gu, h, dh = out
         return Linearization(f[:K], A[:K], B[:K], R[:K], gs[:K], gu[:K], h[:K + 1], dh[:K + 1])
 
@@ -233,20 +253,21 @@ class EdgeFunctions:
         K, extra = packing.K, packing.edges - packing.K
         lam_f = np.concatenate([np.asarray(lam_f, float), np.zeros((extra, 5))])
         lam_R = np.concatenate([np.asarray(lam_R, float), np.zeros((extra, np.shape(disturbances)[0]))])
-        return np.asarray(self._hessian_blocks(*args, jnp.asarray(disturbances), jnp.asarray(lam_f), jnp.asarray(lam_R)))[:K]
+        return np.asarray(self._hessian_blocks(self.obstacles, *args, jnp.asarray(disturbances), jnp.asarray(lam_f),
+                                               jnp.asarray(lam_R)))[:K]
 
     def sdf_hessian(self, x) -> np.ndarray:
         """(K+1, 2, 2) Hessian of the true SDF h at the knots' positions (m^-1)."""
-        return np.asarray(self._sdf_hessian(jnp.asarray(np.asarray(x, float)[:, :2])))
+        return np.asarray(self._sdf_hessian(self.obstacles, jnp.asarray(np.asarray(x, float)[:, :2])))
 
     def evaluate(self, x, u, n, disturbances) -> Evaluation:
         packing, args = self._inputs(x, u, n)
         K = packing.K
-        f, R, h = (np.asarray(o) for o in self._evaluate(*args, jnp.asarray(disturbances)))
+        f, R, h = (np.asarray(o) for o in self._evaluate(self.obstacles, *args, jnp.asarray(disturbances)))
         return Evaluation(f[:K], R[:K], h[:K + 1])
 
 
-_CACHE: "OrderedDict[str, EdgeFunctions]" = OrderedDict()
+_CACHE: "OrderedDict[str, _Compiled]" = OrderedDict()
 _CACHE_SIZE = 8
 
 
@@ -275,17 +296,17 @@ def _fingerprint(*parts) -> str:
 
 
 def edge_functions(model, scenario, gains: TrackingGains, beta: float) -> EdgeFunctions:
-    """The compiled functions for this model, obstacle set, gains and beta, shared by every call with the
-    same content (a model read twice from one file is the same model): JAX traces and compiles once per
-    process for each problem size. The last few are kept."""
+    """The compiled functions for this model, gains and beta, on this scenario's obstacles. Every call with
+    the same model content (a model read twice from one file is the same model), gains and beta shares one
+    set of jitted functions, and JAX compiles them once per process for each problem size and padded
+    obstacle groups (JaxObstacles.padded: circles by 8, polygons by 4, vertices by 4). The last few are kept."""
     rover = mj.JaxRover.from_model(model)
-    obstacles = fj.JaxObstacles.from_scenario(scenario)
-    key = _fingerprint(rover, obstacles, gains, float(beta))
-    fns = _CACHE.get(key)
-    if fns is None:
-        fns = EdgeFunctions(rover, obstacles, gains, beta)
-        _CACHE[key] = fns
+    key = _fingerprint(rover, gains, float(beta))
+    compiled = _CACHE.get(key)
+    if compiled is None:
+        compiled = _Compiled(rover, gains, beta)
+        _CACHE[key] = compiled
         while len(_CACHE) > _CACHE_SIZE:
             _CACHE.popitem(last=False)
     _CACHE.move_to_end(key)
-    return fns
+    return EdgeFunctions(compiled, fj.JaxObstacles.from_scenario(scenario).padded(), beta)
