@@ -10,10 +10,15 @@ Monte Carlo error (the comparison uses the upper end of the perceived rate's int
 The perceived map carries the space no capture saw as obstacles (riskplan.perception.visibility), so where
 the seen space holds no route the perceived plan is "no plan": the rover stays where it is, which collides
 with nothing, and is counted on its own line rather than as met. ``--no-unknown`` plans on the detected
-obstacles alone (the behaviour before unknown space), for comparison.
+obstacles alone (the behaviour before unknown space), for comparison; ``--drift-per-m 0`` leaves out the
+localisation drift term of every sigma (the behaviour before it). Each perceived plan's own predicted collision
+probability (on the perceived map) is printed next to its Monte Carlo rate on the true map: whether the number a
+user sees on a perceived map errs on the safe side.
 
     .venv/bin/python benchmarks/bench_perceived_plans.py --out benchmarks/results_perceived_plans.json \
         | tee benchmarks/results_perceived_plans.txt
+    .venv/bin/python benchmarks/bench_perceived_plans.py --drift-per-m 0 \
+        --out benchmarks/results_perceived_plans_no_drift.json | tee benchmarks/results_perceived_plans_no_drift.txt
 """
 
 from __future__ import annotations
@@ -29,6 +34,7 @@ import riskplan
 from riskplan.evaluation import monte_carlo
 from riskplan.perception.pipeline import PerceptionOptions, perceive, to_scenario_dict
 from riskplan.perception.visibility import UnknownSpaceOptions
+from riskplan.perception.uncertainty import SigmaRule
 from riskplan.perception.simulate import simulate_cloud
 from riskplan.scenario import scenario_from_dict
 from riskplan.scenario.generate import generate_scenario
@@ -59,15 +65,18 @@ def main():
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--mc-runs", type=int, default=1000)
     ap.add_argument("--no-unknown", action="store_true", help="perceived maps without unknown space")
+    ap.add_argument("--drift-per-m", type=float, default=SigmaRule().drift_per_m,
+                    help="localisation drift per metre from the start added to every sigma (0: none)")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
-    options = PerceptionOptions(unknown=UnknownSpaceOptions(enabled=not args.no_unknown))
+    options = PerceptionOptions(unknown=UnknownSpaceOptions(enabled=not args.no_unknown),
+                                sigma_rule=SigmaRule(drift_per_m=args.drift_per_m))
     t0 = time.perf_counter()
     rows = []
     print(f"settings {SETTINGS}, seeds 1-{args.seeds}, {args.mc_runs} Monte Carlo runs on the true map per plan; "
-          f"unknown space {'off' if args.no_unknown else 'on'}")
+          f"unknown space {'off' if args.no_unknown else 'on'}; drift {args.drift_per_m:g} per m from the start")
     print(f"{'scene':14s} {'seed':>4s} {'obst true/seen':>14s} {'unknown':>12s} {'true plan MC':>13s} "
-          f"{'perceived plan MC':>18s} {'clear (m)':>9s}  verdict")
+          f"{'perceived plan MC':>18s} {'predicted':>9s} {'clear (m)':>9s}  verdict")
     for name, truth in scenes(args.generated):
         s, g = truth.start, truth.goal
         origins = np.array([[s[0], s[1], 0.6], [g[0], g[1], 0.6]])
@@ -100,16 +109,24 @@ def main():
             fa = f"{a['collision_rate']:.3f}" if "collision_rate" in a else a["status"]
             fb = (f"{b['collision_rate']:.3f} [{b['ci95'][0]:.3f},{b['ci95'][1]:.3f}]" if "collision_rate" in b
                   else b["status"])
+            fp = f"{b['predicted_on_plan_map']:.3f}" if "collision_rate" in b else ""
             clear = f"{b['min_true_clearance']:9.3f}" if "min_true_clearance" in b else " " * 9
             fu = f"{len(unknown)}/{unknown_m2:.1f}m2"
             print(f"{name:14s} {seed:4d} {len(truth.obstacles):7d}/{len(seen.obstacles):<6d} {fu:>12s} {fa:>13s} {fb:>18s} "
-                  f"{clear}  {verdict}", flush=True)
+                  f"{fp:>9s} {clear}  {verdict}", flush=True)
     count = {v: sum(r["verdict"] == v for r in rows) for v in ("met", "no plan", "undecided", "NOT met", "n/a")}
     print(f"perceived plan within 2x the true plan's collision rate (within MC error): {count['met']} of {len(rows)}; "
           f"no plan (the seen space has no route; the rover stays): {count['no plan']}; undecided {count['undecided']}; "
           f"NOT met {count['NOT met']}; n/a {count['n/a']}; {time.perf_counter() - t0:.0f} s")
+    planned = [r["perceived_plan"] for r in rows if "collision_rate" in r.get("perceived_plan", {})]
+    covered = sum(b["predicted_on_plan_map"] >= b["ci95"][0] for b in planned)
+    worst = max((b["collision_rate"] for b in planned), default=float("nan"))
+    print(f"perceived plans whose own predicted collision probability (metrics.collision_probability on the perceived "
+          f"map) is at least their Monte Carlo rate on the true map (its 95% lower bound): {covered} of {len(planned)}; "
+          f"highest Monte Carlo rate of a perceived plan {worst:.3f}")
     if args.out:
-        args.out.write_text(json.dumps({"settings": SETTINGS, "unknown_space": not args.no_unknown, "rows": rows},
+        args.out.write_text(json.dumps({"settings": SETTINGS, "unknown_space": not args.no_unknown,
+                                        "drift_per_m": args.drift_per_m, "rows": rows},
                                        indent=1) + "\n")
 
 

@@ -100,6 +100,33 @@ def test_sigma_rule_is_monotone_in_each_factor():
         assert r.sigma(**{**base, key: smaller}) > s0
 
 
+def test_scenario_sigma_adds_the_localisation_drift_over_the_distance_from_the_start():
+    """to_scenario_dict adds SigmaRule.drift_per_m x (gap from the start to the footprint) in quadrature to every
+    sigma, detected and unknown space alike; drift 0 writes the perception sigma; a negative drift is refused."""
+    from riskplan.perception.pipeline import to_scenario_dict
+    s = riskplan.load_scenario("paper")
+    origins = _two_views(s)
+    cloud = simulate_cloud(s, StereoSensor(azimuth_step_deg=0.5, elevation_step_deg=0.5), seed=4, origins=origins)
+    written = {}
+    for drift in (0.0, 0.02, 0.05):
+        res = perceive(cloud, origins, PerceptionOptions(sigma_rule=SigmaRule(drift_per_m=drift)))
+        written[drift] = to_scenario_dict(res, "p", s.start, s.goal)["obstacles"]
+    n = len(res.obstacles)
+    start = np.asarray(s.start[:2])
+    for o, d0, d2, d5 in zip(res.obstacles, written[0.0], written[0.02], written[0.05]):
+        assert d0["sigma"] == pytest.approx(o.sigma, abs=1e-4)
+        f = o.footprint
+        gap = (np.linalg.norm(f.center - start) - f.radius) if f.kind == "circle" else None
+        if gap is not None:
+            assert d2["sigma"] == pytest.approx(np.hypot(o.sigma, 0.02 * gap), abs=1e-4)
+        assert d0["sigma"] < d2["sigma"] < d5["sigma"]  # every rock of the paper map is metres from the start
+    unknown0, unknown2 = written[0.0][n:], written[0.02][n:]
+    assert unknown0 and all(u["sigma"] == pytest.approx(0.05) for u in unknown0)
+    assert max(u["sigma"] for u in unknown2) > 0.06
+    with pytest.raises(ValueError, match="drift_per_m"):
+        SigmaRule(drift_per_m=-0.01)
+
+
 def test_cloud_to_scenario_to_plan(tmp_path):
     s = riskplan.load_scenario("paper")
     origins = _two_views(s)

@@ -150,11 +150,17 @@ def test_bad_options_name_the_field(bad, match):
         UnknownSpaceOptions(**bad)
 
 
-def test_cli_reports_unknown_space_and_can_leave_it_out(tmp_path):
-    truth = _wall_and_hidden_rock()
+def _wall_cloud(tmp_path):
+    """The wall-and-hidden-rock map captured once from (1, 3), saved as a .npy cloud."""
     cloud = tmp_path / "c.npy"
-    np.save(cloud, simulate_cloud(truth, StereoSensor(origin=(1.0, 3.0, 0.6), azimuth_step_deg=0.5,
-                                                      elevation_step_deg=0.5, obstacle_height=1.0), seed=2))
+    np.save(cloud, simulate_cloud(_wall_and_hidden_rock(), StereoSensor(origin=(1.0, 3.0, 0.6), azimuth_step_deg=0.5,
+                                                                        elevation_step_deg=0.5, obstacle_height=1.0),
+                                  seed=2))
+    return cloud
+
+
+def test_cli_reports_unknown_space_and_can_leave_it_out(tmp_path):
+    cloud = _wall_cloud(tmp_path)
     counts = {}
     for flag in ([], ["--no-unknown"]):
         out = tmp_path / f"s{len(flag)}.yaml"
@@ -182,3 +188,22 @@ def test_cli_reports_unknown_space_and_can_leave_it_out(tmp_path):
                            "0.6", "--goal", "2.5", "3", "--workspace", "4", "-1", "--out", str(small)],
                           capture_output=True, text=True)
     assert proc.returncode == 2 and "--workspace" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_cli_drift_per_m_sets_the_localisation_term_and_refuses_a_negative_one(tmp_path):
+    cloud = _wall_cloud(tmp_path)
+    sigmas = {}
+    for drift in ("0", "0.05"):
+        out = tmp_path / f"d{drift}.yaml"
+        proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "perceive", str(cloud), "--origin", "1",
+                               "3", "0.6", "--goal", "8.5", "1", "--drift-per-m", drift, "--out", str(out)],
+                              capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr
+        assert f"with {float(drift):g} x the distance from the start" in proc.stdout
+        sigmas[drift] = [o.sigma for o in riskplan.load_scenario(out).obstacles]
+    assert len(sigmas["0"]) == len(sigmas["0.05"])
+    assert all(b > a for a, b in zip(sigmas["0"], sigmas["0.05"]))  # the wall is 2 m from the start
+    proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "perceive", str(cloud), "--origin", "1", "3",
+                           "0.6", "--goal", "8.5", "1", "--drift-per-m", "-0.1", "--out", str(tmp_path / "x.yaml")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 2 and "--drift-per-m" in proc.stderr and "Traceback" not in proc.stderr

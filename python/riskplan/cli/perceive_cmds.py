@@ -33,6 +33,9 @@ def register(sub) -> None:
     p.add_argument("--no-unknown", action="store_true",
                    help="list only the detected obstacles; by default the space no capture saw (shadows, beyond "
                         "range) is added as obstacles, so that no plan drives where the sensor did not look")
+    p.add_argument("--drift-per-m", type=float, metavar="D",
+                   help="the rover's localisation drift per metre driven (default 0.02: visual odometry's 1-2%%); "
+                        "each sigma gets D x its distance from the start, in quadrature; 0 for none")
     p.add_argument("--figure", help="top view of the cloud and the recovered obstacles (png)")
     p.add_argument("--truth", help="scenario with the true obstacles, drawn in the figure")
     p.add_argument("--seed", type=int, default=0)
@@ -66,7 +69,15 @@ def _run(args) -> int:
     from riskplan.perception import PerceptionOptions
     from riskplan.perception.visibility import UnknownSpaceOptions
 
-    options = PerceptionOptions(unknown=UnknownSpaceOptions(enabled=not args.no_unknown))
+    from riskplan.perception.uncertainty import SigmaRule
+
+    rule = SigmaRule()
+    if args.drift_per_m is not None:
+        if not (np.isfinite(args.drift_per_m) and args.drift_per_m >= 0):
+            raise RiskplanError(f"--drift-per-m: expected a fraction >= 0 (0.02 is 2% of the distance driven), "
+                                f"got {args.drift_per_m}")
+        rule = SigmaRule(drift_per_m=args.drift_per_m)
+    options = PerceptionOptions(unknown=UnknownSpaceOptions(enabled=not args.no_unknown), sigma_rule=rule)
     result = perceive(pts, origins, options, dropped_nonfinite=dropped)
     if result.voxel_m:
         print(f"note: {result.n_input} points voxel-downsampled to {result.n_used} ({result.voxel_m:.3g} m voxels)",
@@ -83,13 +94,17 @@ def _run(args) -> int:
     scenario_from_dict(doc, source=str(out))  # the written file must load as is
     write_text_atomic(out, yaml.safe_dump(doc, sort_keys=False))
     print(f"{len(result.obstacles)} obstacles from {result.n_used} points ({result.n_obstacle_points} above ground)")
-    for i, o in enumerate(result.obstacles):
+    print(f"sigma: from the cloud, with {rule.drift_per_m:g} x the distance from the start (localisation drift) "
+          "in quadrature")
+    for i, (o, written) in enumerate(zip(result.obstacles, doc["obstacles"])):
         f = o.footprint
         print(f"  [{i}] {f.kind:7s} centre ({f.center[0]:.2f}, {f.center[1]:.2f}) m, size {f.radius:.2f} m, "
-              f"sigma {o.sigma:.3f} m (range {o.range_m:.1f} m, coverage {o.coverage:.2f})")
+              f"sigma {written['sigma']:.3f} m (cloud {o.sigma:.3f} m: range {o.range_m:.1f} m, "
+              f"coverage {o.coverage:.2f})")
     if unknown:
+        sig = [u["sigma"] for u in unknown]
         print(f"unknown space: obstacles[{len(result.obstacles)}:], {len(unknown)} convex polygons over what no "
-              f"capture saw (sigma {result.unknown_options.sigma_m:g} m; --no-unknown leaves them out)")
+              f"capture saw (sigma {min(sig):.3g}-{max(sig):.3g} m; --no-unknown leaves them out)")
     elif not args.no_unknown:
         print("unknown space: none (every part of the workspace was seen)")
     print(f"wrote {out}")

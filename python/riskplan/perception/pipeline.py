@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from riskplan import _core
 from riskplan.perception.cloud_io import CloudError
 from riskplan.perception.footprints import Footprint, cluster_points, fit_footprint
 from riskplan.perception.ground import GroundPlane, fit_ground
@@ -72,6 +73,7 @@ class PerceptionResult:
     extent: np.ndarray           # (2, 2): xy min, xy max of the cloud (m)
     visibility: Visibility | None = None   # what each origin saw; None when unknown space is off
     unknown_options: UnknownSpaceOptions = UnknownSpaceOptions()
+    sigma_rule: SigmaRule = SigmaRule()    # the rule that gave each sigma (its drift term joins in to_scenario_dict)
 
     def unknown_regions(self, workspace, start, goal, robot_radius: float) -> tuple:
         """Convex polygons (:class:`UnknownRegion`) covering what no capture saw in the workspace (width,
@@ -149,13 +151,15 @@ def perceive(points: np.ndarray, origin, options: PerceptionOptions = Perception
         visibility = compute_visibility(pts[below, :2], origins[:, :2], [o.footprint for o in found], options.unknown,
                                         on_obstacle=h[below] > options.min_height_m)
     return PerceptionResult(tuple(found), ground, n_input, len(pts), dropped_nonfinite, len(obst), voxel,
-                            np.array([pts[:, :2].min(axis=0), pts[:, :2].max(axis=0)]), visibility, options.unknown)
+                            np.array([pts[:, :2].min(axis=0), pts[:, :2].max(axis=0)]), visibility, options.unknown,
+                            options.sigma_rule)
 
 
 def to_scenario_dict(result: PerceptionResult, name: str, start, goal, robot_radius: float = 0.2,
                      workspace=None, goal_tolerance: float = 0.25, unknown=None) -> dict:
     """A scenario in the foundation's format: the detected obstacles, then the unknown-space polygons
     (``unknown``: precomputed :meth:`PerceptionResult.unknown_regions`, or None to compute them here).
+    Each sigma gets the localisation drift over its distance from ``start`` (``SigmaRule.drift_per_m``).
     The workspace defaults to the cloud's xy extent from (0, 0)."""
     if workspace is None:
         hi = result.extent[1]
@@ -163,7 +167,17 @@ def to_scenario_dict(result: PerceptionResult, name: str, start, goal, robot_rad
                      round(float(max(hi[1], start[1] + robot_radius, goal[1] + robot_radius)), 3)]
     if unknown is None:
         unknown = result.unknown_regions(workspace, start, goal, robot_radius)
-    sigma_u = round(result.unknown_options.sigma_m, 4)
+    rule, s0 = result.sigma_rule, np.asarray(start, dtype=float)[:2]
+
+    def gap(shape) -> float:  # m from the start to the footprint (0 inside)
+        return max(0.0, float(shape.signed_distance(s0)))
+
+    detected = []
+    for o in result.obstacles:
+        f = o.footprint
+        shape = _core.Circle(np.asarray(f.center, float), f.radius) if f.kind == "circle" else \
+            _core.ConvexPolygon([np.asarray(v, float) for v in f.vertices])
+        detected.append({**o.to_dict(), "sigma": round(rule.with_drift(o.sigma, gap(shape)), 4)})
     described = f"perceived from a point cloud: {len(result.obstacles)} obstacles, {result.n_used} points" \
         + (f" (voxel {result.voxel_m:.3g} m)" if result.voxel_m else "")
     if unknown:
@@ -178,7 +192,9 @@ def to_scenario_dict(result: PerceptionResult, name: str, start, goal, robot_rad
         "start": [float(v) for v in start],
         "goal": [float(v) for v in goal],
         "goal_tolerance": {"position": goal_tolerance},
-        "obstacles": [o.to_dict() for o in result.obstacles]
-        + [{"polygon": [[round(float(a), 4), round(float(b), 4)] for a, b in u.vertices], "sigma": sigma_u}
+        "obstacles": detected
+        + [{"polygon": [[round(float(a), 4), round(float(b), 4)] for a, b in u.vertices],
+            "sigma": round(rule.with_drift(result.unknown_options.sigma_m,
+                                           gap(_core.ConvexPolygon([np.asarray(v, float) for v in u.vertices]))), 4)}
            for u in unknown],
     }

@@ -13,6 +13,18 @@ per m^2 of footprint area; fit_residual: RMS distance of the points to the
 footprint boundary (m); coverage: the fraction of 16 bearing sectors around
 the footprint centre that contain points (a stereo camera sees one side);
 size: the footprint's circumradius (m). Defaults in :class:`SigmaRule`.
+
+When the map is written as a scenario (:func:`riskplan.perception.pipeline.to_scenario_dict`,
+where the plan's start is known), one more term joins in quadrature:
+
+    (drift_per_m * distance)    the rover's localisation drift by the time it gets there
+
+with distance the gap (m) from the start to the footprint. The planner and the
+controller work in the rover's own frame, and the rover reaches an obstacle
+only after driving at least that far, so its odometry has drifted relative to
+the map by then: visual odometry on planetary rovers drifts by the order of
+1-2% of the distance driven. The default 0.02 is that figure, not a value
+fitted to any map; set it to your rover's measured drift.
 """
 
 from __future__ import annotations
@@ -30,6 +42,16 @@ class SigmaRule:
     k_fit: float = 1.0          # -
     k_visibility: float = 0.5   # -
     sectors: int = 16
+    drift_per_m: float = 0.02   # localisation drift per metre driven from the start (-), see the module docstring
+
+    def __post_init__(self):
+        for name in ("sigma_floor", "k_range", "k_density", "k_fit", "k_visibility", "drift_per_m"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"SigmaRule.{name} must be >= 0, got {getattr(self, name)}")
+
+    def with_drift(self, sigma: float, distance_m: float) -> float:
+        """sigma (m) of an obstacle ``distance_m`` (m) from the plan's start, the localisation drift added."""
+        return float(np.hypot(sigma, self.drift_per_m * max(0.0, float(distance_m))))
 
     def sigma(self, range_m: float, density: float, fit_residual: float, coverage: float, size: float) -> float:
         terms = [self.sigma_floor, self.k_range * range_m ** 2, self.k_density / np.sqrt(max(density, 1e-9)),
