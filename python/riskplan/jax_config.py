@@ -21,7 +21,7 @@ if _cache is not None:
 
 # XLA:CPU options for riskplan's compiled SCP functions (riskplan.refine.linearize). Without YNNPACK fusions
 # XLA emits its own fused loops for the small batched elementwise work of the rollouts: the linearisation takes
-# 10-25% less time, outputs equal to 1e-14 (benchmarks/README.md, "XLA options").
+# 10-25% less time, outputs equal to 1e-14 (benchmarks/README.md, "The linearisation's XLA code").
 _SCP_COMPILER_OPTIONS = {"xla_cpu_experimental_ynn_fusion_type": ""}
 
 

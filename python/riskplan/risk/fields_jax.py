@@ -89,7 +89,8 @@ class JaxObstacles:
         compiled code: the circles to a multiple of ``circle_bucket``; every polygon to a multiple of
         ``vertex_bucket`` vertices (its last vertex repeated: zero-length edges that keep the last edge's
         normal change no distance), each vertex-count group to a multiple of ``polygon_bucket`` polygons.
-        Padding obstacles lie ~1e6 m away and are masked by ``real``: every field is unchanged."""
+        Padding obstacles lie ~1e6 m away: their RiskMap term is exactly 0, and ``real`` keeps them out of the
+        minima (min_clearance, risk_sdf), so every field is unchanged."""
         if min(circle_bucket, polygon_bucket, vertex_bucket) < 1:
             raise ValueError("JaxObstacles.padded: buckets must be >= 1")
         groups: dict[int, list] = {}  # padded vertex count -> [(vertices, normals, old concatenation index)]
