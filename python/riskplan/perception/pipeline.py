@@ -14,13 +14,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from riskplan import _core
 from riskplan.perception.cloud_io import CloudError
 from riskplan.perception.footprints import Footprint, cluster_points, fit_footprint
 from riskplan.perception.ground import GroundPlane, fit_ground
 from riskplan.perception.uncertainty import SigmaRule
 from riskplan.perception.visibility import (UnknownSpaceOptions, Visibility, compute_visibility,
                                             unknown_regions)
+from riskplan.scenario.model import core_shape
 from riskplan.scenario.outline import polygon_area
 
 
@@ -52,13 +52,25 @@ class PerceivedObstacle:
     density: float
     coverage: float
 
-    def to_dict(self) -> dict:
+    def to_dict(self, exact: bool = False) -> dict:
+        """The obstacle in the file format; metres and sigma rounded to 0.1 mm unless ``exact``."""
         f = self.footprint
         if f.kind == "circle":
-            return {"circle": {"center": [round(float(c), 4) for c in f.center], "radius": round(f.radius, 4)},
-                    "sigma": round(self.sigma, 4)}
-        return {"polygon": [[round(float(a), 4), round(float(b), 4)] for a, b in f.vertices],
-                "sigma": round(self.sigma, 4)}
+            d = {"circle": {"center": [float(c) for c in f.center], "radius": float(f.radius)}, "sigma": self.sigma}
+        else:
+            d = {"polygon": [[float(a), float(b)] for a, b in f.vertices], "sigma": self.sigma}
+        return d if exact else _rounded(d)
+
+
+def _rounded(obstacle: dict) -> dict:
+    """A file-format obstacle with its metres and sigma rounded to 4 decimals (0.1 mm)."""
+    r = lambda v: round(float(v), 4)  # noqa: E731
+    if "circle" in obstacle:
+        shape = {"circle": {"center": [r(c) for c in obstacle["circle"]["center"]],
+                            "radius": r(obstacle["circle"]["radius"])}}
+    else:
+        shape = {"polygon": [[r(a), r(b)] for a, b in obstacle["polygon"]]}
+    return {**shape, "sigma": r(obstacle["sigma"])}
 
 
 @dataclass(frozen=True)
@@ -167,17 +179,13 @@ def to_scenario_dict(result: PerceptionResult, name: str, start, goal, robot_rad
                      round(float(max(hi[1], start[1] + robot_radius, goal[1] + robot_radius)), 3)]
     if unknown is None:
         unknown = result.unknown_regions(workspace, start, goal, robot_radius)
-    rule, s0 = result.sigma_rule, np.asarray(start, dtype=float)[:2]
-
-    def gap(shape) -> float:  # m from the start to the footprint (0 inside)
-        return max(0.0, float(shape.signed_distance(s0)))
-
-    detected = []
-    for o in result.obstacles:
-        f = o.footprint
-        shape = _core.Circle(np.asarray(f.center, float), f.radius) if f.kind == "circle" else \
-            _core.ConvexPolygon([np.asarray(v, float) for v in f.vertices])
-        detected.append({**o.to_dict(), "sigma": round(rule.with_drift(o.sigma, gap(shape)), 4)})
+    exact = [o.to_dict(exact=True) for o in result.obstacles] + [
+        {"polygon": [[float(a), float(b)] for a, b in u.vertices], "sigma": result.unknown_options.sigma_m}
+        for u in unknown]
+    s0 = np.asarray(start, dtype=float)[:2]
+    for o in exact:  # the localisation drift over the gap (m) from the start to the footprint (0 inside)
+        o["sigma"] = result.sigma_rule.with_drift(o["sigma"], max(0.0, core_shape(o).signed_distance(s0)))
+    obstacles = [_rounded(o) for o in exact]
     described = f"perceived from a point cloud: {len(result.obstacles)} obstacles, {result.n_used} points" \
         + (f" (voxel {result.voxel_m:.3g} m)" if result.voxel_m else "")
     if unknown:
@@ -192,9 +200,5 @@ def to_scenario_dict(result: PerceptionResult, name: str, start, goal, robot_rad
         "start": [float(v) for v in start],
         "goal": [float(v) for v in goal],
         "goal_tolerance": {"position": goal_tolerance},
-        "obstacles": detected
-        + [{"polygon": [[round(float(a), 4), round(float(b), 4)] for a, b in u.vertices],
-            "sigma": round(rule.with_drift(result.unknown_options.sigma_m,
-                                           gap(_core.ConvexPolygon([np.asarray(v, float) for v in u.vertices]))), 4)}
-           for u in unknown],
+        "obstacles": obstacles,
     }

@@ -125,11 +125,9 @@ def _probe(obstacle: dict) -> np.ndarray:
 
 def _field(obstacles: list, robot_radius: float):
     from riskplan import _core
+    from riskplan.scenario.model import core_shape
 
-    core = [_core.Obstacle(_core.Circle(np.asarray(o["circle"]["center"]), o["circle"]["radius"]), o["sigma"])
-            if "circle" in o else _core.Obstacle(_core.ConvexPolygon([np.asarray(v) for v in o["polygon"]]), o["sigma"])
-            for o in obstacles]
-    return _core.ObstacleField(core, robot_radius)
+    return _core.ObstacleField([_core.Obstacle(core_shape(o), o["sigma"]) for o in obstacles], robot_radius)
 
 
 def generate_scenario(seed: int, options: GeneratorOptions = GeneratorOptions()) -> dict:

@@ -17,6 +17,14 @@ from riskplan import _core
 from riskplan.angles import wrap_angle
 
 
+def core_shape(obstacle: dict):
+    """The core's shape (``_core.Circle`` or ``_core.ConvexPolygon``) of an obstacle in the file format
+    (``{"circle": {"center", "radius"}}`` or ``{"polygon": [[x, y], ...]}``, metres)."""
+    if "circle" in obstacle:
+        return _core.Circle(np.asarray(obstacle["circle"]["center"], dtype=float), float(obstacle["circle"]["radius"]))
+    return _core.ConvexPolygon([np.asarray(v, dtype=float) for v in obstacle["polygon"]])
+
+
 @dataclass(frozen=True)
 class CircleObstacle:
     """A disc obstacle: ``center`` (2,) m, ``radius`` m, boundary uncertainty ``sigma`` m."""
