@@ -1,0 +1,214 @@
+"""Where to capture next when what was seen holds no route: goal-directed frontier exploration.
+
+A perceived map carries the space no capture saw as obstacles
+(:mod:`riskplan.perception.visibility`), so after a few captures the seen
+space may hold no route from the start to the goal: the planner then
+answers "no solution", which is safe but leaves the rover where it is. A
+rover in that state drives to where the seen space ends in the direction of
+the goal and looks again. This module chooses that place, with the
+free-space assumption of navigation in unknown terrain (as in D* Lite
+planners): plan as if unknown space were free, and go to where that plan
+leaves what was seen.
+
+On a grid of ``grid_m`` cells over the workspace (cell centres; seen or
+unknown as in :meth:`~riskplan.perception.visibility.Visibility.seen_mask`):
+
+1. **The safe seen region**: the cells where the perceived scenario (its
+   detected obstacles and unknown-space polygons, exactly as the planner
+   sees them) leaves the rover disc at least ``clearance_m`` of clearance
+   (by default the planners' own clearance margin),
+   8-connected to the start. If it reaches the goal region, the seen space
+   holds a route and no view is needed (``route_seen``).
+2. **The optimistic route**: the shortest 8-connected grid path from the
+   start to the goal that keeps the rover disc ``clearance_m`` off every
+   *detected* obstacle and inside the workspace (a gap the seen rocks close
+   stays closed: looking again will not widen it). Cells off the safe seen
+   cells (unknown, or too close to unknown space) count as free at
+   ``unknown_cost`` times their length, so a route through seen space is
+   preferred where one nearly as short exists.
+3. **The next view** is the last cell of the optimistic route in the safe
+   seen region: where the route leaves what was seen. The rover reaches it
+   through seen free space (``drive_m``) and captures again.
+4. A view within ``min_spacing_m`` of an earlier sensor origin would show
+   little new (the route runs into a shadow that origin already looked
+   into): the route's cells off the seen region within ``min_spacing_m`` past
+   it are then taken as blocked and the optimistic route is found again, at
+   most ``max_tries`` times.
+
+With ``settle``, a seen route does not end the search: while the optimistic
+route still leaves the safe seen region (a shorter way through unknown
+space may exist), the next view is where it *first* leaves it. Off by
+default: a rover that has a route drives it. (On the six maps of
+``benchmarks/bench_perceived_plans.py`` it adds no capture at the default
+``unknown_cost``.)
+
+Units: metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from riskplan import _core
+from riskplan.scenario.model import core_shape
+
+_MARGIN_M = _core.DEFAULT_CLEARANCE_MARGIN   # AO-RRT's hard-check margin and the SCP's d_safe (m)
+
+
+@dataclass(frozen=True)
+class NextViewOptions:
+    clearance_m: float = _MARGIN_M  # rover-disc clearance kept from the perceived map (m): the planners' margin
+    grid_m: float = 0.05         # grid cell (m): fine enough for the gaps a rover disc passes with that margin
+    unknown_cost: float = 2.0    # length factor of an unknown cell on the optimistic route (>= 1)
+    min_spacing_m: float = 1.0   # a view this close to an earlier origin is not taken (m)
+    max_tries: int = 8           # optimistic routes tried before giving up
+    settle: bool = False         # also look again while a seen route exists but the optimistic route leaves it
+
+    def __post_init__(self):
+        problems = []
+        if not self.grid_m > 0:
+            problems.append(f"grid_m must be > 0, got {self.grid_m}")
+        if not self.clearance_m >= 0:
+            problems.append(f"clearance_m must be >= 0, got {self.clearance_m}")
+        if not self.unknown_cost >= 1:
+            problems.append(f"unknown_cost must be >= 1, got {self.unknown_cost}")
+        if not self.min_spacing_m >= 0:
+            problems.append(f"min_spacing_m must be >= 0, got {self.min_spacing_m}")
+        if self.max_tries < 1:
+            problems.append(f"max_tries must be >= 1, got {self.max_tries}")
+        if problems:
+            raise ValueError("NextViewOptions: " + "; ".join(problems))
+
+
+@dataclass(frozen=True)
+class ViewPlan:
+    """What the seen space allows and where to look next.
+
+    route_seen: the goal region is reachable through the safe seen region (grid check; the planner decides).
+    view: (2,) m, where to capture next; None when the route is seen (with ``settle``: when the optimistic
+        route is) or no view would help (``reason``).
+    drive_m: length of a grid route from the start to the view through the safe seen region (m).
+    unknown_ahead_m: length of the optimistic route through unknown cells past the view (m).
+    """
+
+    route_seen: bool
+    view: np.ndarray | None
+    drive_m: float
+    unknown_ahead_m: float
+    reason: str
+
+
+_NEIGHBOURS = [(1, 0), (0, 1), (1, 1), (1, -1)]   # each undirected 8-neighbour pair once
+
+
+def _grid_graph(passable: np.ndarray, cost: np.ndarray, cell: float):
+    """Sparse symmetric graph over the (nx, ny) grid's cells (C-order indices): passable 8-neighbours,
+    weighted by the step length (m) times the mean of the two cells' cost factors."""
+    nx, ny = passable.shape
+    index = np.arange(nx * ny).reshape(nx, ny)
+    rows, cols, weights = [], [], []
+    for di, dj in _NEIGHBOURS:
+        a = (slice(0, nx - di), slice(max(0, -dj), ny - max(0, dj)))
+        b = (slice(di, nx), slice(max(0, dj), ny - max(0, -dj)))
+        ok = passable[a] & passable[b]
+        step = cell * np.hypot(di, dj)
+        rows.append(index[a][ok])
+        cols.append(index[b][ok])
+        weights.append(step * 0.5 * (cost[a][ok] + cost[b][ok]))
+    r, c, w = (np.concatenate(v) for v in (rows, cols, weights))
+    n = nx * ny
+    return coo_matrix((np.r_[w, w], (np.r_[r, c], np.r_[c, r])), shape=(n, n)).tocsr()
+
+
+def _path(predecessors: np.ndarray, target: int) -> list:
+    path = [target]
+    while predecessors[path[-1]] >= 0:
+        path.append(int(predecessors[path[-1]]))
+    return path[::-1]
+
+
+def _nearest(mask: np.ndarray, centres: np.ndarray, point: np.ndarray, within: float):
+    """The flat index of the mask cell whose centre is nearest point, if within ``within`` m; else None."""
+    idx = np.flatnonzero(mask.ravel())
+    if len(idx) == 0:
+        return None
+    d = np.linalg.norm(centres[idx] - point, axis=1)
+    k = int(np.argmin(d))
+    return int(idx[k]) if d[k] <= within else None
+
+
+def next_best_view(result, scenario, options: NextViewOptions = NextViewOptions()) -> ViewPlan:
+    """Where to capture next on a perceived map (see the module docstring).
+
+    result: the :class:`~riskplan.perception.pipeline.PerceptionResult` (with unknown space on);
+    scenario: the perceived :class:`~riskplan.scenario.Scenario` built from it (start, goal, workspace,
+    rover radius and the obstacles the planner uses)."""
+    vis = result.visibility
+    if vis is None:
+        raise ValueError("next_best_view: the perception ran without unknown space "
+                         "(UnknownSpaceOptions.enabled is False), so nothing says what was seen")
+    cell = options.grid_m
+    seen = vis.seen_mask(scenario.workspace, cell)
+    nx, ny = seen.shape
+    ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+    centres = ((np.stack([ix, iy], axis=-1) + 0.5) * cell).reshape(-1, 2)
+    r = scenario.robot_radius
+    w, h = scenario.workspace
+    inside = ((centres[:, 0] >= r) & (centres[:, 0] <= w - r) & (centres[:, 1] >= r) & (centres[:, 1] <= h - r))
+    start, goal = np.asarray(scenario.start[:2], dtype=float), np.asarray(scenario.goal[:2], dtype=float)
+    reach_start = r + result.unknown_options.keep_clear_m + cell   # the start's keep-clear disc, and one cell
+
+    safe = (inside & (scenario.sdf(centres) >= options.clearance_m)).reshape(nx, ny)
+    s = _nearest(safe, centres, start, reach_start)
+    if s is None:
+        return ViewPlan(False, None, 0.0, 0.0, "the rover disc at the start has no safe seen cell around it")
+    labels, _ = ndimage.label(safe, structure=np.ones((3, 3), dtype=bool))
+    region = labels == labels.ravel()[s]
+    in_goal = np.linalg.norm(centres - goal, axis=1) <= scenario.goal_tolerance_position
+    route_seen = bool((region.ravel() & in_goal).any())
+    if route_seen and not options.settle:
+        return ViewPlan(True, None, 0.0, 0.0, "the seen space holds a route to the goal")
+
+    detected = [_core.Obstacle(core_shape(o.to_dict(exact=True)), o.sigma) for o in result.obstacles]
+    clear = (np.asarray(_core.ObstacleField(detected, r).min_clearance(centres)) if detected
+             else np.full(len(centres), np.inf))
+    passable = (inside & (clear >= options.clearance_m)).reshape(nx, ny)
+    cost = np.where(safe, 1.0, options.unknown_cost)   # off the safe seen cells: as if unknown
+    origins = np.asarray(vis.origins, dtype=float)
+    for _ in range(options.max_tries):
+        g = _nearest(passable, centres, goal, scenario.goal_tolerance_position + cell)
+        passable.ravel()[s] = True
+        if g is None:
+            break
+        dist, pred = dijkstra(_grid_graph(passable, cost, cell), indices=s, return_predecessors=True)
+        if not np.isfinite(dist[g]):
+            break
+        path = _path(pred, g)
+        on_region = region.ravel()[path]
+        if on_region.all():
+            return ViewPlan(True, None, 0.0, 0.0, "the optimistic route lies in the seen space")
+        # no seen route: where the route last leaves the start's seen region; a seen route: where it first does
+        last = int(np.flatnonzero(on_region).max()) if not route_seen else int(np.argmin(on_region)) - 1
+        view = centres[path[last]]
+        ahead = path[last + 1:]
+        if len(origins) == 0 or np.min(np.linalg.norm(origins - view, axis=1)) >= options.min_spacing_m:
+            steps = np.linalg.norm(np.diff(centres[path[last:]], axis=0), axis=1)
+            unknown_ahead = float(np.sum(steps * ~seen.ravel()[ahead]))
+            drive = dijkstra(_grid_graph(region, np.ones_like(cost), cell), indices=s)[path[last]]
+            return ViewPlan(route_seen, view.copy(), float(drive), unknown_ahead,
+                            "where the optimistic route leaves the seen space")
+        # too close to an earlier origin: block the route's cells off the region within min_spacing_m past the view
+        # (the shadow that origin already looked into) and try again
+        near = [k for k in ahead if np.linalg.norm(centres[k] - view) <= max(options.min_spacing_m, 2 * cell)
+                and k != g and not region.ravel()[k]]
+        passable.ravel()[near] = False
+    if route_seen:
+        return ViewPlan(True, None, 0.0, 0.0, "the seen space holds a route to the goal; no shorter one through "
+                                              "unknown space leaves it away from the earlier origins")
+    return ViewPlan(False, None, 0.0, 0.0, "no route to the goal region, even through unknown space, "
+                                           "leaves the seen space away from the earlier origins")
