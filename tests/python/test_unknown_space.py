@@ -7,6 +7,7 @@ and stay within their budget."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 
@@ -171,6 +172,12 @@ def test_cli_reports_unknown_space_and_can_leave_it_out(tmp_path):
         counts[bool(flag)] = (len(riskplan.load_scenario(out).obstacles), proc.stdout)
     assert counts[True][0] == 1 and "unknown space" not in counts[True][1]
     assert counts[False][0] > 1 and "unknown space: obstacles[1:]" in counts[False][1]
+    # ... and says where to look next: past the wall, through seen space, most of the way to the goal
+    view = re.search(r"next best view: capture from \(([-\d.]+), ([-\d.]+)\) m", counts[False][1])
+    assert view, counts[False][1]
+    x, y = float(view[1]), float(view[2])
+    assert x > 3.4 and np.hypot(x - 8.5, y - 1.0) < 0.5 * np.hypot(1.0 - 8.5, 3.0 - 1.0), (x, y)
+    assert riskplan.load_scenario(tmp_path / "s0.yaml").sdf(np.array([[x, y]]))[0] >= 0.05
     # the goal lies in the wall's shadow: no seen route, and the planner says why
     proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "plan", str(tmp_path / "s0.yaml"), "--out",
                            str(tmp_path / "plan"), "--refiner", "none", "--max-iterations", "300", "--no-progress"],
@@ -183,6 +190,7 @@ def test_cli_reports_unknown_space_and_can_leave_it_out(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert list(riskplan.load_scenario(small).workspace) == [4.0, 6.0]
+    assert "route: the seen space holds one to the goal" in proc.stdout and "next best view" not in proc.stdout
     assert len(riskplan.load_scenario(small).obstacles) < counts[False][0]
     proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "perceive", str(cloud), "--origin", "1", "3",
                            "0.6", "--goal", "2.5", "3", "--workspace", "4", "-1", "--out", str(small)],

@@ -91,7 +91,7 @@ def _run(args) -> int:
     doc = to_scenario_dict(result, args.name, start, goal, workspace=args.workspace)
     unknown = doc["obstacles"][len(result.obstacles):]
     out = writable_file(args.out)
-    scenario_from_dict(doc, source=str(out))  # the written file must load as is
+    perceived = scenario_from_dict(doc, source=str(out))  # the written file must load as is
     write_text_atomic(out, yaml.safe_dump(doc, sort_keys=False))
     print(f"{len(result.obstacles)} obstacles from {result.n_used} points ({result.n_obstacle_points} above ground)")
     print(f"sigma: from the cloud, with {rule.drift_per_m:g} x the distance from the start (localisation drift) "
@@ -107,15 +107,34 @@ def _run(args) -> int:
               f"capture saw (sigma {min(sig):.3g}-{max(sig):.3g} m; --no-unknown leaves them out)")
     elif not args.no_unknown:
         print("unknown space: none (every part of the workspace was seen)")
+    view = None if args.no_unknown else _print_route(result, perceived)
     print(f"wrote {out}")
     if args.figure:
         from riskplan.viz.perception_plot import save_perception_figure
         truth = load_scenario(args.truth) if args.truth else None
         regions = result.unknown_regions(doc["workspace"], start, goal, doc["robot"]["radius"])
         figure = save_perception_figure(pts, result, writable_file(args.figure, "--figure"), truth, origins,
-                                        unknown=regions, workspace=args.workspace)
+                                        unknown=regions, workspace=args.workspace, next_view=view)
         print(f"wrote {figure}")
     return 0
+
+
+def _print_route(result, perceived):
+    """Print whether the seen space holds a route, and if not, where to capture next
+    (riskplan.perception.next_view); returns that view (2,) m or None."""
+    from riskplan.perception.next_view import NextViewOptions, next_best_view
+
+    plan = next_best_view(result, perceived)
+    margin = NextViewOptions().clearance_m
+    if plan.route_seen:
+        print(f"route: the seen space holds one to the goal (grid check, {margin:g} m clearance)")
+    elif plan.view is not None:
+        print(f"route: none through the seen space; next best view: capture from ({plan.view[0]:.2f}, "
+              f"{plan.view[1]:.2f}) m, {plan.drive_m:.1f} m of driving through seen space "
+              f"({plan.unknown_ahead_m:.1f} m of the way on is unseen)")
+    else:
+        print(f"route: none through the seen space, and no next view would show one: {plan.reason}")
+    return plan.view
 
 
 def _read_input(args):

@@ -18,9 +18,10 @@ from riskplan.viz.figure_file import save_figure  # noqa: E402
 
 
 def save_perception_figure(points, result, out, truth=None, origins=None, max_points: int = 200_000,
-                           unknown=(), workspace=None) -> Path:
+                           unknown=(), workspace=None, next_view=None) -> Path:
     """Top view; `unknown`: the unknown-space polygons (:class:`UnknownRegion`), drawn hatched grey;
-    `workspace` (width, height) m: show only that area (default: the whole cloud)."""
+    `workspace` (width, height) m: show only that area (default: the whole cloud); `next_view` (2,) m: where
+    to capture next (:func:`riskplan.perception.next_view.next_best_view`), drawn as a star."""
     pts = np.asarray(points)
     if len(pts) > max_points:
         pts = pts[np.random.default_rng(0).choice(len(pts), max_points, replace=False)]
@@ -45,6 +46,8 @@ def save_perception_figure(points, result, out, truth=None, origins=None, max_po
     if origins is not None:
         o = np.atleast_2d(origins)
         ax.plot(o[:, 0], o[:, 1], "k^", ms=8, label="sensor")
+    if next_view is not None:
+        ax.plot(next_view[0], next_view[1], "*", color="tab:orange", mec="k", ms=14, label="next best view")
     if workspace is not None:
         ax.set_xlim(0.0, workspace[0])
         ax.set_ylim(0.0, workspace[1])
@@ -53,6 +56,6 @@ def save_perception_figure(points, result, out, truth=None, origins=None, max_po
     ax.set_ylabel("y (m)")
     ax.set_title(f"{len(result.obstacles)} obstacles (red: footprint and ±σ)"
                  + (f", {len(unknown)} unknown-space polygons (hatched)" if len(unknown) else "")
-                 + (", white: truth" if truth else ""))
+                 + (", white: truth" if truth else "") + (", star: next best view" if next_view is not None else ""))
     fig.tight_layout()
     return save_figure(fig, out)
