@@ -7,9 +7,13 @@ with the same AO-RRT settings and seeds, and both plans are validated by Monte C
 Monte Carlo error (the comparison uses the upper end of the perceived rate's interval against
 2x the true rate, and the lower end of it, to say met / not met / undecided).
 
-The perceived map carries the space no capture saw as obstacles (riskplan.perception.visibility), so where
-the seen space holds no route the perceived plan is "no plan": the rover stays where it is, which collides
-with nothing, and is counted on its own line rather than as met. ``--no-unknown`` plans on the detected
+The perceived map carries the space no capture saw as obstacles (riskplan.perception.visibility). Where the
+seen space holds no route, the rover looks again: up to ``--max-views`` more captures (default 4), each at the
+next best view (riskplan.perception.next_view: where the route that takes unknown space as free leaves the seen
+space), as riskplan.perception.explore does; the plan then starts from the start on the map of all captures.
+Where even that holds no route the perceived plan is "no plan": the rover stays where it is, which collides
+with nothing, and is counted on its own line rather than as met. ``--max-views 0`` keeps the two captures
+(the behaviour before the next best view). ``--no-unknown`` plans on the detected
 obstacles alone (the behaviour before unknown space), for comparison; ``--drift-per-m 0`` leaves out the
 localisation drift term of every sigma (the behaviour before it). Each perceived plan's own predicted collision
 probability (on the perceived map) is printed next to its Monte Carlo rate on the true map: whether the number a
@@ -24,18 +28,22 @@ user sees on a perceived map errs on the safe side.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 import riskplan
 from riskplan.evaluation import monte_carlo
+from riskplan.perception.explore import explore
+from riskplan.perception.next_view import NextViewOptions
 from riskplan.perception.pipeline import PerceptionOptions, perceive, to_scenario_dict
 from riskplan.perception.visibility import UnknownSpaceOptions
 from riskplan.perception.uncertainty import SigmaRule
-from riskplan.perception.simulate import simulate_cloud
+from riskplan.perception.simulate import StereoSensor, simulate_cloud
 from riskplan.scenario import scenario_from_dict
 from riskplan.scenario.generate import generate_scenario
 
@@ -59,6 +67,26 @@ def plan_and_validate(plan_on, truth, seed, runs):
             "min_true_clearance": float(truth.sdf(r.final.dense[:, 1:3]).min())}
 
 
+def perceived_map(name, truth, options, no_unknown, max_views, view_options):
+    """The perceived scenario (file format) of the truth from captures at its start and goal, 0.6 m up, and
+    up to max_views more at the next best view: (perception, scenario dict, views added, origins (k, 3) m,
+    unknown regions)."""
+    s, g = truth.start, truth.goal
+    origins = np.array([[s[0], s[1], 0.6], [g[0], g[1], 0.6]])
+    if no_unknown:
+        seen = perceive(simulate_cloud(truth, seed=1, origins=origins), origins, options)
+        doc = to_scenario_dict(seen, f"{name}-perceived", s, g, robot_radius=truth.robot_radius,
+                               workspace=list(truth.workspace), goal_tolerance=truth.goal_tolerance_position,
+                               unknown=())
+        return seen, doc, 0, origins, ()
+    k = itertools.count(1)   # capture k with seed k: the first two as simulate_cloud(origins=...) gives them
+    ex = explore(lambda o: simulate_cloud(truth, replace(StereoSensor(), origin=tuple(map(float, o))), seed=next(k)),
+                 origins, f"{name}-perceived", s, g, robot_radius=truth.robot_radius, workspace=truth.workspace,
+                 goal_tolerance=truth.goal_tolerance_position, max_views=max_views, options=options,
+                 view_options=view_options)
+    return ex.perception, ex.scenario, ex.views_taken, ex.origins, ex.unknown
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--generated", type=int, nargs="*", default=[41, 42, 43])
@@ -67,6 +95,10 @@ def main():
     ap.add_argument("--no-unknown", action="store_true", help="perceived maps without unknown space")
     ap.add_argument("--drift-per-m", type=float, default=SigmaRule().drift_per_m,
                     help="localisation drift per metre from the start added to every sigma (0: none)")
+    ap.add_argument("--max-views", type=int, default=4,
+                    help="captures added at the next best view while the seen space holds no route (0: none)")
+    ap.add_argument("--settle", action="store_true",
+                    help="keep looking while the route through unknown space is shorter than the seen one")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
     options = PerceptionOptions(unknown=UnknownSpaceOptions(enabled=not args.no_unknown),
@@ -74,25 +106,20 @@ def main():
     t0 = time.perf_counter()
     rows = []
     print(f"settings {SETTINGS}, seeds 1-{args.seeds}, {args.mc_runs} Monte Carlo runs on the true map per plan; "
-          f"unknown space {'off' if args.no_unknown else 'on'}; drift {args.drift_per_m:g} per m from the start")
-    print(f"{'scene':14s} {'seed':>4s} {'obst true/seen':>14s} {'unknown':>12s} {'true plan MC':>13s} "
+          f"unknown space {'off' if args.no_unknown else 'on'}; drift {args.drift_per_m:g} per m from the start; "
+          f"up to {0 if args.no_unknown else args.max_views} more views")
+    print(f"{'scene':14s} {'seed':>4s} {'obst true/seen':>14s} {'views':>5s} {'unknown':>12s} {'true plan MC':>13s} "
           f"{'perceived plan MC':>18s} {'predicted':>9s} {'clear (m)':>9s}  verdict")
     for name, truth in scenes(args.generated):
-        s, g = truth.start, truth.goal
-        origins = np.array([[s[0], s[1], 0.6], [g[0], g[1], 0.6]])
-        cloud = simulate_cloud(truth, seed=1, origins=origins)
-        seen = perceive(cloud, origins, options)
-        unknown = seen.unknown_regions(truth.workspace, s, g, truth.robot_radius)
-        doc = to_scenario_dict(seen, f"{name}-perceived", s, g, robot_radius=truth.robot_radius,
-                               workspace=list(truth.workspace), goal_tolerance=truth.goal_tolerance_position,
-                               unknown=unknown)
-        unknown_m2 = sum(u.unknown_m2 for u in unknown)
         try:
+            seen, doc, views, origins, unknown = perceived_map(name, truth, options, args.no_unknown, args.max_views,
+                                                                 NextViewOptions(settle=args.settle))
             perceived = scenario_from_dict(doc, source=f"{name} perceived")
         except riskplan.RiskplanError as e:  # e.g. a perceived footprint over the start
             print(f"{name:14s} perceived map unusable: {e}")
             rows.append({"scene": name, "error": str(e), "verdict": "n/a"})
             continue
+        unknown_m2 = sum(u.unknown_m2 for u in unknown)
         for seed in range(1, args.seeds + 1):
             a = plan_and_validate(truth, truth, seed, args.mc_runs)
             b = plan_and_validate(perceived, truth, seed, args.mc_runs)
@@ -104,7 +131,8 @@ def main():
                 verdict = "met" if b["ci95"][0] <= bound and b["collision_rate"] <= bound else \
                     ("NOT met" if b["ci95"][0] > bound else "undecided")
             rows.append({"scene": name, "seed": seed, "obstacles_true": len(truth.obstacles),
-                         "obstacles_seen": len(seen.obstacles), "unknown_regions": len(unknown),
+                         "obstacles_seen": len(seen.obstacles), "views_added": views,
+                         "origins": np.round(origins, 3).tolist(), "unknown_regions": len(unknown),
                          "unknown_m2": round(unknown_m2, 3), "true_plan": a, "perceived_plan": b, "verdict": verdict})
             fa = f"{a['collision_rate']:.3f}" if "collision_rate" in a else a["status"]
             fb = (f"{b['collision_rate']:.3f} [{b['ci95'][0]:.3f},{b['ci95'][1]:.3f}]" if "collision_rate" in b
@@ -112,7 +140,8 @@ def main():
             fp = f"{b['predicted_on_plan_map']:.3f}" if "collision_rate" in b else ""
             clear = f"{b['min_true_clearance']:9.3f}" if "min_true_clearance" in b else " " * 9
             fu = f"{len(unknown)}/{unknown_m2:.1f}m2"
-            print(f"{name:14s} {seed:4d} {len(truth.obstacles):7d}/{len(seen.obstacles):<6d} {fu:>12s} {fa:>13s} {fb:>18s} "
+            print(f"{name:14s} {seed:4d} {len(truth.obstacles):7d}/{len(seen.obstacles):<6d} {views:5d} {fu:>12s} "
+                  f"{fa:>13s} {fb:>18s} "
                   f"{fp:>9s} {clear}  {verdict}", flush=True)
     count = {v: sum(r["verdict"] == v for r in rows) for v in ("met", "no plan", "undecided", "NOT met", "n/a")}
     print(f"perceived plan within 2x the true plan's collision rate (within MC error): {count['met']} of {len(rows)}; "
@@ -126,7 +155,7 @@ def main():
           f"highest Monte Carlo rate of a perceived plan {worst:.3f}")
     if args.out:
         args.out.write_text(json.dumps({"settings": SETTINGS, "unknown_space": not args.no_unknown,
-                                        "drift_per_m": args.drift_per_m, "rows": rows},
+                                        "drift_per_m": args.drift_per_m, "max_views": args.max_views, "rows": rows},
                                        indent=1) + "\n")
 
 
