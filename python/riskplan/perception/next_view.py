@@ -70,17 +70,10 @@ class NextViewOptions:
     settle: bool = False         # also look again while a seen route exists but the optimistic route leaves it
 
     def __post_init__(self):
-        problems = []
-        if not self.grid_m > 0:
-            problems.append(f"grid_m must be > 0, got {self.grid_m}")
-        if not self.clearance_m >= 0:
-            problems.append(f"clearance_m must be >= 0, got {self.clearance_m}")
-        if not self.unknown_cost >= 1:
-            problems.append(f"unknown_cost must be >= 1, got {self.unknown_cost}")
-        if not self.min_spacing_m >= 0:
-            problems.append(f"min_spacing_m must be >= 0, got {self.min_spacing_m}")
-        if self.max_tries < 1:
-            problems.append(f"max_tries must be >= 1, got {self.max_tries}")
+        bounds = (("grid_m", ">", 0), ("clearance_m", ">=", 0), ("unknown_cost", ">=", 1), ("min_spacing_m", ">=", 0),
+                  ("max_tries", ">=", 1))
+        problems = [f"{name} must be {op} {bound}, got {getattr(self, name)}" for name, op, bound in bounds
+                    if not (getattr(self, name) > bound if op == ">" else getattr(self, name) >= bound)]
         if problems:
             raise ValueError("NextViewOptions: " + "; ".join(problems))
 
