@@ -11,6 +11,9 @@ machine). For each case, after JAX compilation:
   Jacobians + risk gradients, assembly, solve.
 - the same loop with Clarabel's default tolerance 1e-8 (the previous
   default): how much the chosen tolerance moves the final J.
+- the same loop with ``ScpOptions(curvature="bfgs")`` (exact Hessian blocks at
+  the start, then damped block BFGS; not the paper's subproblem, so not the
+  default): median of ``--repeats`` runs, iterations, final J.
 - the same loop with the subproblem built in CVXPY with Parameters (DPP).
 - Ipopt on the nonlinear problem with the exact Hessian of the Lagrangian
   (JAX), run to its own convergence; its status is printed.
@@ -103,7 +106,8 @@ def main():
           f"{args.repeats} runs; M = 9\n")
     head = (f"{'case':16s} {'K':>3s} {'total s':>7s} {'iters':>5s} {'jac ms':>6s} {'asm+solve':>9s} {'J':>9s} "
             f"{'defect':>7s} {'status':10s} | {'J tol1e-8':>9s} | {'CVXPY s':>7s} {'speed-up':>8s} | "
-            f"{'Ipopt s':>7s} {'its':>4s} {'J Ipopt':>9s} {'SCP vs Ipopt':>12s} {'Ipopt status':s}")
+            f"{'Ipopt s':>7s} {'its':>4s} {'J Ipopt':>9s} {'SCP vs Ipopt':>12s} {'Ipopt status':22s} | "
+            f"{'curv s':>6s} {'its':>3s} {'J curv':>9s} {'vs SCP':>7s} {'vs Ipopt':>8s} {'curv status':s}")
     print(head)
     rows, curves = [], []
     for name, risk_weight in CASES:
@@ -131,6 +135,12 @@ def main():
                                                + per_iteration(o, "setup_s") for o in ours) * 1e3,
                 "J": r.cost, "defect": r.max_defect, "status": r.status,
             }
+            refine_scp(scenario, x, u, n, options=ScpOptions(progress=False, max_iterations=2, curvature="bfgs"))
+            curved = [refine_scp(scenario, x, u, n, options=ScpOptions(progress=False, curvature="bfgs"))
+                      for _ in range(args.repeats)]
+            row.update(curv_total=statistics.median(o.timings["total_s"] for o in curved),
+                       curv_iters=len(curved[0].log), J_curv=curved[0].cost, curv_status=curved[0].status,
+                       curv_vs_scp=100 * (curved[0].cost - r.cost) / abs(r.cost))
             row["J_tight"] = refine_scp(scenario, x, u, n, options=ScpOptions(progress=False,
                                                                               solver_tolerance=1e-8)).cost
             if not args.no_cvxpy:
@@ -142,14 +152,17 @@ def main():
                 ip = refine_ipopt(scenario, x, u, n, options=opts)
                 row.update(ipopt=ip.timings["total_s"], ipopt_its=ip.timings["ipopt_iterations"], J_ipopt=ip.cost,
                            ipopt_status=ip.timings["ipopt_status"],
-                           gap=100 * (row["J"] - ip.cost) / abs(ip.cost))
+                           gap=100 * (row["J"] - ip.cost) / abs(ip.cost),
+                           curv_gap=100 * (row["J_curv"] - ip.cost) / abs(ip.cost))
             rows.append(row)
             nan = float("nan")
             print(f"{case:16s} {row['K']:3d} {row['total']:7.2f} {row['iters']:5d} {row['jac']:6.1f} "
                   f"{row['asm_solve']:9.1f} {row['J']:9.4f} {row['defect']:7.1e} {row['status']:10.10s} | "
                   f"{row['J_tight']:9.4f} | {row.get('cvxpy', nan):7.2f} {row.get('speedup', nan):7.2f}x | "
                   f"{row.get('ipopt', nan):7.2f} {row.get('ipopt_its', 0):4d} {row.get('J_ipopt', nan):9.4f} "
-                  f"{row.get('gap', nan):+11.2f}% {row.get('ipopt_status', '')}", flush=True)
+                  f"{row.get('gap', nan):+11.2f}% {row.get('ipopt_status', ''):22.22s} | "
+                  f"{row['curv_total']:6.2f} {row['curv_iters']:3d} {row['J_curv']:9.4f} {row['curv_vs_scp']:+6.2f}% "
+                  f"{row.get('curv_gap', nan):+7.2f}% {row['curv_status']}", flush=True)
 
     def med(key):
         vals = [r[key] for r in rows if key in r and np.isfinite(r[key])]
@@ -166,6 +179,15 @@ def main():
         print(f"Ipopt (exact Hessian): median {med('ipopt'):.2f} s; SCP final J vs Ipopt: median {med('gap'):+.2f}%, "
               f"worst {max(r['gap'] for r in rows):+.2f}%; SCP faster in "
               f"{sum(r['total'] < r['ipopt'] for r in rows)}/{len(rows)} cases")
+    curv_speedup = [r["total"] / r["curv_total"] for r in rows]
+    print(f"SCP with curvature='bfgs': median {med('curv_total'):.2f} s, {med('curv_iters'):.0f} iterations, "
+          f"{statistics.median(curv_speedup):.2f}x faster than the paper's step (faster in "
+          f"{sum(v > 1 for v in curv_speedup)}/{len(rows)}); final J against it: median {med('curv_vs_scp'):+.2f}%, "
+          f"worst {max(r['curv_vs_scp'] for r in rows):+.2f}%"
+          + (f"; against Ipopt: median {med('curv_gap'):+.2f}%, worst {max(r['curv_gap'] for r in rows):+.2f}%"
+             if not args.no_ipopt else ""))
+    print(f"curvature='bfgs' status: "
+          f"{ {s: sum(r['curv_status'] == s for r in rows) for s in sorted({r['curv_status'] for r in rows})} }")
     by_status = {}
     for r in rows:
         by_status[r["status"]] = by_status.get(r["status"], 0) + 1

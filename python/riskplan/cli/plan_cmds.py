@@ -10,6 +10,7 @@ from riskplan.cli.output import writable_dir
 
 from riskplan.end_to_end import REFINERS
 from riskplan.errors import RiskplanError
+from riskplan.refine.options import CURVATURES
 
 MAX_VALIDATION_RUNS = 1_000_000
 
@@ -49,6 +50,9 @@ def register(sub) -> None:
     p.add_argument("--refiner", default="scp", choices=REFINERS, help="refinement after AO-RRT (default scp)")
     p.add_argument("--scp-risk-weight", type=float, default=None, help="w_risk of the SCP objective")
     p.add_argument("--scp-alpha", type=float, default=None, help="CVaR tail probability of the SCP objective")
+    p.add_argument("--scp-curvature", default=None, choices=CURVATURES,
+                   help="SCP step: 'none' is the paper's subproblem (default); 'bfgs' adds an exact-then-quasi-Newton "
+                        "curvature term (docs/scp.md)")
     p.add_argument("--validate", type=int, default=0, metavar="N",
                    help="track the final plan N times on the ground-truth simulator (slip plant, obstacle boundaries "
                         "drawn from their sigma) and report the collision rate with its 95%% interval; written to "
@@ -111,6 +115,8 @@ def _plan(args) -> int:
         scp["w_risk"] = args.scp_risk_weight
     if args.scp_alpha is not None:
         scp["alpha"] = args.scp_alpha
+    if args.scp_curvature is not None:
+        scp["curvature"] = args.scp_curvature
     result = plan(scenario, args.refiner, model, conformal, aorrt=aorrt, scp=scp)
     first = result.stages["aorrt"]
     if not result.has_solution:

@@ -101,17 +101,22 @@ class _PackedEdgeMath:
         _, (before, after) = lax.scan(body, start[0], (start, control, first))
         return before, after
 
+    def _tracked_step(self, c, x0, u, f, r, w):
+        """One packed closed-loop substep from carry c (5,): restart at x0 where f, track r, disturbance w."""
+        rover = self.rover
+        x = jnp.where(f, x0, c)
+        cmd = jnp.clip(kanayama_command(self.gains, x, r, u, jnp), rover.u_min, rover.u_max)
+        nx = mj.step(rover, x, cmd, w)
+        return nx, nx[:2]
+
     def tracked(self, start, control, first, ref, w):
         """Packed closed-loop rollouts under one w: positions after each substep (L, 2)."""
-        rover, gains = self.rover, self.gains
+        _, pos = lax.scan(lambda c, inp: self._tracked_step(c, *inp, w), start[0], (start, control, first, ref))
+        return pos
 
-        def body(c, inp):
-            x0, u, f, r = inp
-            x = jnp.where(f, x0, c)
-            cmd = jnp.clip(kanayama_command(gains, x, r, u, jnp), rover.u_min, rover.u_max)
-            nx = mj.step(rover, x, cmd, w)
-            return nx, nx[:2]
-        _, pos = lax.scan(body, start[0], (start, control, first, ref))
+    def tracked_per_slot(self, start, control, first, ref, w):
+        """Packed closed-loop rollouts, slot i under disturbance w[i] (L, 2): positions after each substep (L, 2)."""
+        _, pos = lax.scan(lambda c, inp: self._tracked_step(c, *inp), start[0], (start, control, first, ref, w))
         return pos
 
     @staticmethod
@@ -193,6 +198,34 @@ class _PackedEdgeMath:
 
         return jnp.moveaxis(jax.vmap(column)(jnp.eye(7)), 0, -1)  # (count, 7, 7)
 
+    def active_hessian_blocks(self, obs, x, u, edge, first, last, disturbances, lam_f, lam_R):
+        """As :meth:`hessian_blocks`, with each edge's risk rows taken at its most-weighted disturbance:
+        the Hessian of lam_f[k] . f_edge + (sum_m lam_R[k, m]) R_{k,m*_k}, m*_k = argmax_m lam_R[k, m]. Exact
+        where one disturbance carries an edge's CVaR weight (the CVaR of M samples at alpha M <= 1 is their
+        maximum); one tracked rollout per edge instead of M."""
+        count = u.shape[0]
+        active = jnp.argmax(lam_R, axis=1)  # (count,)
+        weight = jnp.sum(lam_R, axis=1)
+        w_edge = jnp.concatenate([disturbances[active], jnp.zeros((1, 2))], axis=0)  # the empty slots: w = 0
+        w_slot = w_edge[edge]  # (lanes, length, 2)
+
+        def weighted(xx, uu):
+            start, control = self.gather(xx, uu, edge)
+            ref, after = self.lanes_reference(start, control, first)
+            f = after.reshape(-1, 5)[last]
+            pos = jax.vmap(self.tracked_per_slot)(start, control, first, ref, w_slot)
+            return jnp.sum(lam_f * f) + jnp.sum(weight * self.risks(obs, pos, edge, count))
+
+        gradient = jax.grad(weighted, argnums=(0, 1))
+
+        def column(seed):
+            dx = jnp.broadcast_to(seed[:5], x.shape)
+            du = jnp.broadcast_to(seed[5:], u.shape)
+            _, (hx, hu) = jax.jvp(gradient, (x, u), (dx, du))
+            return jnp.concatenate([hx[:count], hu], axis=1)
+
+        return jnp.moveaxis(jax.vmap(column)(jnp.eye(7)), 0, -1)  # (count, 7, 7)
+
 
 class _Compiled:
     """The jitted functions of one model, gains and beta; obstacles are their first argument. JAX compiles
@@ -205,6 +238,7 @@ class _Compiled:
         self.evaluate = jax.jit(math.evaluate, **options)
         self.linearize = jax.jit(math.linearize, **options)
         self.hessian_blocks = jax.jit(math.hessian_blocks, **options)
+        self.active_hessian_blocks = jax.jit(math.active_hessian_blocks, **options)
         self.sdf_hessian = jax.jit(math.sdf_hessian, **options)
 
 
@@ -221,6 +255,7 @@ class EdgeFunctions:
         self._linearize = compiled.linearize
         self._evaluate = compiled.evaluate
         self._hessian_blocks = compiled.hessian_blocks
+        self._active_hessian_blocks = compiled.active_hessian_blocks
         self._sdf_hessian = compiled.sdf_hessian
 
     @staticmethod
@@ -246,15 +281,18 @@ class EdgeFunctions:
         f, A, B, R, gs, gu, h, dh = out
         return Linearization(f[:K], A[:K], B[:K], R[:K], gs[:K], gu[:K], h[:K + 1], dh[:K + 1])
 
-    def hessian_blocks(self, x, u, n, disturbances, lam_f, lam_R) -> np.ndarray:
+    def hessian_blocks(self, x, u, n, disturbances, lam_f, lam_R, active_only: bool = False) -> np.ndarray:
         """(K, 7, 7): for each edge, the Hessian over (x_k, u_k) of lam_f[k] . f_edge(x_k, u_k)
-        + sum_m lam_R[k, m] R_{k,m}(x_k, u_k); lam_f (K, 5), lam_R (K, M). For Ipopt's exact Hessian."""
+        + sum_m lam_R[k, m] R_{k,m}(x_k, u_k); lam_f (K, 5), lam_R (K, M). For Ipopt's exact Hessian.
+        ``active_only``: the risk rows at each edge's most-weighted disturbance only, with the edge's total
+        weight (_PackedEdgeMath.active_hessian_blocks; for the SCP's curvature model)."""
         packing, args = self._inputs(x, u, n)
         K, extra = packing.K, packing.edges - packing.K
         lam_f = np.concatenate([np.asarray(lam_f, float), np.zeros((extra, 5))])
         lam_R = np.concatenate([np.asarray(lam_R, float), np.zeros((extra, np.shape(disturbances)[0]))])
-        return np.asarray(self._hessian_blocks(self.obstacles, *args, jnp.asarray(disturbances), jnp.asarray(lam_f),
-                                               jnp.asarray(lam_R)))[:K]
+        fn = self._active_hessian_blocks if active_only else self._hessian_blocks
+        return np.asarray(fn(self.obstacles, *args, jnp.asarray(disturbances), jnp.asarray(lam_f),
+                             jnp.asarray(lam_R)))[:K]
 
     def sdf_hessian(self, x) -> np.ndarray:
         """(K+1, 2, 2) Hessian of the true SDF h at the knots' positions (m^-1)."""

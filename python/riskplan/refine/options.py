@@ -8,6 +8,8 @@ from dataclasses import asdict, dataclass
 from riskplan import _core
 from riskplan.planning.control import DEFAULT_CONTROL
 
+CURVATURES = ("none", "bfgs")  # ScpOptions.curvature
+
 
 @dataclass(frozen=True)
 class ScpOptions:
@@ -40,6 +42,9 @@ class ScpOptions:
     rho2: float = 0.5                # accept and grow at or above rho2
     shrink: float = 2.0              # trust scale divided by this on shrink
     grow: float = 2.0                # and multiplied by this on growth
+    curvature: str = "none"          # "none": the paper's subproblem (eqs. 7-8) as written; "bfgs" adds
+                                     # 1/2 dz' H_k dz per edge over (x_k, u_k), H_k a damped block-BFGS model of the
+                                     # Lagrangian's dynamics, CVaR and SDF curvature (refine/curvature.py)
     max_iterations: int = 60
     tol: float = 1e-5                # converged when predicted reduction <= tol * max(1, |J|) ...
     defect_tol: float = 1e-6         # ... and the max true defect of the iterate is below this
@@ -74,6 +79,8 @@ class ScpOptions:
             raise ValueError(f"ScpOptions.solver_tolerance must be in (0, 1), got {self.solver_tolerance}")
         if not self.accept_deviation >= 0:
             raise ValueError(f"ScpOptions.accept_deviation must be >= 0, got {self.accept_deviation}")
+        if self.curvature not in CURVATURES:
+            raise ValueError(f"ScpOptions.curvature must be one of {CURVATURES}, got {self.curvature!r}")
         if not self.max_iterations >= 1:
             raise ValueError("ScpOptions.max_iterations must be >= 1")
 

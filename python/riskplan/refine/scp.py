@@ -17,6 +17,12 @@ improved J by less than progress_tol * |J| (the iterate creeps along the trust
 boundary), and in both cases the iterate's true max defect is below defect_tol. A solver status other than Solved/AlmostSolved ends the
 loop with that status and the last accepted iterate.
 
+``ScpOptions.curvature = "bfgs"`` adds sum_k 1/2 (z_k - zbar_k)' H_k (z_k - zbar_k)
+to every subproblem, H_k a model of the Lagrangian's curvature over edge k's
+(x_k, u_k): exact at the start, then damped block BFGS (refine/curvature.py).
+The fixed points are the same; the paper's subproblem (the default) has no
+such term.
+
 The returned trajectory is re-simulated from x_start with the final controls
 through the true edge rollouts (C++ model), so it follows the nonlinear
 dynamics exactly. ``max_defect`` is the optimised iterate's per-edge defect
@@ -39,6 +45,7 @@ from riskplan.dynamics import ConformalSet, RoverModelFile, load_conformal, load
 from riskplan.planning.control import control_effort, control_options
 from riskplan.planning.metrics import trajectory_metrics
 from riskplan.planning.tracking import TrackingGains
+from riskplan.refine.curvature import BlockBfgs, exact_blocks, lagrangian_gradient
 from riskplan.refine.linearize import edge_functions
 from riskplan.refine.options import ScpOptions
 from riskplan.refine.subproblem import ConvexSubproblem
@@ -172,6 +179,21 @@ def _solve_step(prob: "ScpProblem", lin, xbar, ubar, x_start, goal, trust_scale:
     return sol, t2 - t1
 
 
+def _observe_step(prob: "ScpProblem", bfgs: BlockBfgs, it: int, sol, lin, lin_new, xbar, ubar) -> float:
+    """Update the curvature model (ScpOptions.curvature 'bfgs', riskplan.refine.curvature) from one step: the
+    exact blocks at the start after the first subproblem, then the step's secant pair, accepted or not.
+    Returns the seconds of JAX work (the exact blocks)."""
+    duals = prob.sub.row_duals(sol.dual)
+    jax_s = 0.0
+    if it == 1:
+        t0 = time.perf_counter()
+        bfgs.H = exact_blocks(prob.fns, xbar, ubar, prob.n, prob.disturbances, duals)
+        jax_s = time.perf_counter() - t0
+    step = np.concatenate([sol.x[:-1] - xbar[:-1], sol.u - ubar], axis=1)
+    bfgs.update(step, lagrangian_gradient(lin_new, duals) - lagrangian_gradient(lin, duals))
+    return jax_s
+
+
 def _next_trust_scale(options: ScpOptions, trust_scale: float, rho: float, accepted: bool) -> float:
     """The trust-region rule: shrink on rejection or a poor model (rho < rho1), grow on a good one (>= rho2)."""
     if not accepted:
@@ -215,8 +237,22 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
     totals["jacobian_s"] += time.perf_counter() - t0
     J_bar, parts_bar = prob.cost(xbar, ubar, goal, lin)
     J0 = J_bar
+    bfgs = None
+    if options.curvature == "bfgs":
+        if subproblem is not None:
+            raise ValueError("refine_scp: ScpOptions.curvature 'bfgs' needs the built-in subproblem")
+        bfgs = BlockBfgs(prob.K)
     for it in range(1, options.max_iterations + 1):
+        if bfgs is not None:
+            t_curv = time.perf_counter()
+            prob.sub.set_curvature(bfgs.H, xbar, ubar)
+            totals["assembly_s"] += time.perf_counter() - t_curv  # the curvature model counts as assembly
         sol, assembly_s = _solve_step(prob, lin, xbar, ubar, x_start, goal, trust_scale, subproblem, totals)
+        if not sol.solved and bfgs is not None and np.any(bfgs.H):  # solve it again without the curvature term
+            bfgs.reset()
+            prob.sub.set_curvature(bfgs.H, xbar, ubar)
+            sol, more_s = _solve_step(prob, lin, xbar, ubar, x_start, goal, trust_scale, subproblem, totals)
+            assembly_s += more_s
         if not sol.solved:
             status = f"solver_{sol.status}"
             log.append(ScpIteration(it, J_bar, float("nan"), float("nan"), float("nan"), False, parts_bar["risk"],
@@ -228,6 +264,12 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
         jacobian_s = time.perf_counter() - t3
         totals["jacobian_s"] += jacobian_s
         J_new, parts_new = prob.cost(sol.x, sol.u, goal, lin_new)
+        if bfgs is not None:
+            t_curv = time.perf_counter()
+            exact_s = _observe_step(prob, bfgs, it, sol, lin, lin_new, xbar, ubar)
+            jacobian_s += exact_s  # the exact blocks are JAX derivatives; the BFGS update counts as assembly
+            totals["jacobian_s"] += exact_s
+            totals["assembly_s"] += time.perf_counter() - t_curv - exact_s
         predicted = J_bar - sol.objective
         actual = J_bar - J_new
         rho = actual / predicted if predicted > 1e-12 else (1.0 if actual >= 0 else -np.inf)
@@ -256,7 +298,10 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
             break
     if bar is not None:
         bar.close()
-    return finish(prob, scenario, model, xbar, ubar, status, J_bar, J0, tuple(log), totals, t_start, lin)
+    result = finish(prob, scenario, model, xbar, ubar, status, J_bar, J0, tuple(log), totals, t_start, lin)
+    if bfgs is not None:
+        result.metrics["curvature_resets"] = bfgs.resets  # subproblems solved again without the curvature term
+    return result
 
 
 def finish(prob: "ScpProblem", scenario, model, xbar, ubar, status, cost, initial_cost, log, totals, t_start,

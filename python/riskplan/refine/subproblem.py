@@ -63,6 +63,7 @@ class SubproblemSolution:
     solve_time_s: float
     setup_time_s: float
     iterations: int
+    dual: np.ndarray | None = None  # Clarabel's dual of every row (P z + q + A' dual = 0); see row_duals
 
 
 class Layout:
@@ -125,6 +126,8 @@ class ConvexSubproblem:
         self.pos_lo = np.full(2, robot_radius)
         self.pos_hi = np.asarray(workspace, float) - robot_radius
         self.P, self.q = self._objective(np.asarray(durations, float))
+        self.q_paper = self.q
+        self.constant = 0.0  # objective constant of the curvature term (set_curvature)
         rows = _Rows()
         self._static_rows(rows)
         self.m = rows.row
@@ -136,6 +139,8 @@ class ConvexSubproblem:
         self._solver = None
         self.refinement_retries = 0  # subproblems solved again with iterative refinement (see solve)
         self.P_triu = sparse.triu(self.P).tocsc()
+        if options.curvature != "none":
+            self._curvature_pattern()
         self.P_full = (self.P_triu + sparse.triu(self.P_triu, k=1).T).tocsc()
 
     def _objective(self, dt):
@@ -162,6 +167,57 @@ class ConvexSubproblem:
         q[L.tp:L.tm + 5] = o.w_term
         q[L.sdf_slack:L.sdf_slack + K + 1] = o.w_sdf
         return P, q
+
+    def block_indices(self) -> np.ndarray:
+        """(K, 7) positions in z of each edge's (x_k (5), u_k (2)), increasing along a row."""
+        L, K = self.L, self.K
+        return np.column_stack([L.x + 5 * np.arange(K)[:, None] + np.arange(5), L.u + 2 * np.arange(K)[:, None]
+                                + np.arange(2)])
+
+    def _curvature_pattern(self) -> None:
+        """P's structure holding the paper's entries and the upper triangle of every edge's 7x7 curvature
+        block (ScpOptions.curvature), with a map from (paper entries, block entries) to P's values."""
+        n = self.L.n
+        base = self.P_triu.tocoo()
+        idx = self.block_indices()
+        a, b = np.triu_indices(7)
+        self._block_ab = (a, b)
+        rows = np.concatenate([base.row, idx[:, a].ravel()])
+        cols = np.concatenate([base.col, idx[:, b].ravel()])
+        keys, self._P_slot = np.unique(cols.astype(np.int64) * n + rows, return_inverse=True)  # CSC order
+        self._P_base = base.data
+        self._P_rows, self._P_indptr = keys % n, np.concatenate([[0], np.cumsum(np.bincount(keys // n, minlength=n))])
+        self.P_triu = self._P_matrix(np.zeros((self.K, 7, 7)))
+
+    def _P_matrix(self, H):
+        """The paper's P plus the blocks H (K, 7, 7), upper triangle, in the curvature pattern."""
+        a, b = self._block_ab
+        values = np.concatenate([self._P_base, H[:, a, b].ravel()])
+        data = np.bincount(self._P_slot, weights=values, minlength=len(self._P_rows))
+        return sparse.csc_matrix((data, self._P_rows, self._P_indptr), shape=(self.L.n, self.L.n))
+
+    def set_curvature(self, H, xbar, ubar) -> None:
+        """Add sum_k 1/2 (z_k - zbar_k)' H_k (z_k - zbar_k) to the objective of the next solves; H (K, 7, 7)
+        symmetric PSD over (x_k, u_k) (riskplan.refine.curvature). Needs ScpOptions.curvature != "none"."""
+        if self.options.curvature == "none":
+            raise ValueError("set_curvature needs ScpOptions.curvature 'bfgs', got 'none'")
+        H = np.asarray(H, float)
+        if H.shape != (self.K, 7, 7):
+            raise ValueError(f"set_curvature: expected H ({self.K}, 7, 7), got {H.shape}")
+        zbar = np.concatenate([np.asarray(xbar, float)[:-1], np.asarray(ubar, float)], axis=1)  # (K, 7)
+        Hz = np.einsum("kij,kj->ki", H, zbar)
+        self.q = self.q_paper.copy()
+        self.q[self.block_indices()] -= Hz
+        self.constant = 0.5 * float(np.sum(zbar * Hz))
+        self.P_triu = self._P_matrix(H)
+        self.P_full = (self.P_triu + sparse.triu(self.P_triu, k=1).T).tocsc()
+
+    def row_duals(self, dual):
+        """(y (K, 5), mu (K, M), lam (K+1,)): the duals of the dynamics, CVaR and SDF rows."""
+        K, M = self.K, self.M
+        dual = np.asarray(dual, float)
+        return (dual[self.r_dyn:self.r_dyn + 5 * K].reshape(K, 5), dual[self.r_cvar:self.r_cvar + K * M].reshape(K, M),
+                dual[self.r_sdf:self.r_sdf + K + 1])
 
     def _static_rows(self, rows: "_Rows") -> None:
         """The constant entries, row by row; records each block's first row (r_start, r_goal, ...)."""
@@ -274,15 +330,17 @@ class ConvexSubproblem:
         return A, b
 
     def objective(self, z) -> float:
-        """1/2 z'Pz + q'z."""
-        return float(0.5 * z @ (self.P_full @ z) + self.q @ z)
+        """1/2 z'Pz + q'z (+ the curvature term's constant, see set_curvature)."""
+        return float(0.5 * z @ (self.P_full @ z) + self.q @ z + self.constant)
 
     def solve(self, A, b) -> SubproblemSolution:
         K, M, L = self.K, self.M, self.L
         t0 = time.perf_counter()
         if self._solver is None:
             self._solver = clarabel.DefaultSolver(self.P_triu, self.q, A, b, self.cones, self.settings)
-        else:  # same sparsity, new values: Clarabel refactors numerically only
+        elif self.options.curvature != "none":  # same sparsity, new values: Clarabel refactors numerically only
+            self._solver.update(P=self.P_triu.data, q=self.q, A=A.data, b=b)
+        else:
             self._solver.update(A=A.data, b=b)
         t1 = time.perf_counter()
         sol = self._solver.solve()
@@ -303,4 +361,5 @@ class ConvexSubproblem:
             x=z[L.x:L.u].reshape(K + 1, 5), u=z[L.u:L.var].reshape(K, 2), var=z[L.var:L.cvar_slack],
             cvar_slack=z[L.cvar_slack:L.nup].reshape(K, M) if L.cvar_slacks else np.zeros((K, M)), nu=(z[L.nup:L.num] - z[L.num:L.tp]).reshape(K, 5),
             objective=obj, z=z, solve_time_s=t2 - t1, setup_time_s=t1 - t0, iterations=int(sol.iterations),
+            dual=np.asarray(sol.z),
         )
