@@ -66,6 +66,8 @@ def test_cli_plan_walled_off_exits_3_without_traceback(tmp_path, write_yaml):
 def test_cli_plan_bad_options_are_clear(tmp_path):
     proc = _cli("plan", "paper", "--alpha", "2", "--out", tmp_path)
     assert proc.returncode == 2 and "alpha" in proc.stderr and "Traceback" not in proc.stderr
+    proc = _cli("plan", "paper", "--scp-curvature", "newton", "--out", tmp_path)
+    assert proc.returncode == 2 and "--scp-curvature" in proc.stderr and "Traceback" not in proc.stderr
 
 
 def test_onboard_tool_plans_from_json_without_python(tmp_path):

@@ -167,3 +167,5 @@ def test_a_subproblem_that_fails_with_curvature_is_solved_again_without_it(small
 def test_unknown_curvature_is_refused():
     with pytest.raises(ValueError, match="curvature"):
         ScpOptions(curvature="newton")
+    with pytest.raises(ValueError, match="curvature_refresh"):
+        ScpOptions(curvature="bfgs", curvature_refresh=-1)

@@ -14,8 +14,9 @@ convention P z + q + A' dual = 0: the dynamics rows hold -A_k, -B_k, the CVaR
 rows +g^s, +g^u, the SDF rows -grad h). The blocks are exact: l is a sum of
 per-edge terms (the arc length, the only coupling, is already quadratic).
 
-- **Start:** after the first subproblem, H_k is the exact Hessian of l_k at
-  the AO-RRT start (JAX forward-over-reverse), its risk rows at the edge's
+- **Exact blocks:** after the first subproblem (and every
+  ``ScpOptions.curvature_refresh`` iterations, and after a reset), H_k is the
+  exact Hessian of l_k at the current iterate (JAX forward-over-reverse), its risk rows at the edge's
   most-weighted disturbance (:meth:`EdgeFunctions.hessian_blocks` with
   ``active_only``: exact where one disturbance carries the edge's CVaR weight,
   as when alpha M <= 1, and about 1-2 linearisations of work instead of 7-10),

@@ -45,6 +45,9 @@ class ScpOptions:
     curvature: str = "none"          # "none": the paper's subproblem (eqs. 7-8) as written; "bfgs" adds
                                      # 1/2 dz' H_k dz per edge over (x_k, u_k), H_k a damped block-BFGS model of the
                                      # Lagrangian's dynamics, CVaR and SDF curvature (refine/curvature.py)
+    curvature_refresh: int = 10      # "bfgs": exact Hessian blocks again every this many iterations (0: only at the
+                                     # start and after a reset); 10 reached Ipopt's J within 1% on 20 of 20 benchmark
+                                     # starts, 17 of 20 with 0, at the same median iteration count (docs/scp.md)
     max_iterations: int = 60
     tol: float = 1e-5                # converged when predicted reduction <= tol * max(1, |J|) ...
     defect_tol: float = 1e-6         # ... and the max true defect of the iterate is below this
@@ -81,6 +84,8 @@ class ScpOptions:
             raise ValueError(f"ScpOptions.accept_deviation must be >= 0, got {self.accept_deviation}")
         if self.curvature not in CURVATURES:
             raise ValueError(f"ScpOptions.curvature must be one of {CURVATURES}, got {self.curvature!r}")
+        if not (isinstance(self.curvature_refresh, int) and self.curvature_refresh >= 0):
+            raise ValueError(f"ScpOptions.curvature_refresh must be an integer >= 0, got {self.curvature_refresh!r}")
         if not self.max_iterations >= 1:
             raise ValueError("ScpOptions.max_iterations must be >= 1")
 

@@ -181,11 +181,12 @@ def _solve_step(prob: "ScpProblem", lin, xbar, ubar, x_start, goal, trust_scale:
 
 def _observe_step(prob: "ScpProblem", bfgs: BlockBfgs, it: int, sol, lin, lin_new, xbar, ubar) -> float:
     """Update the curvature model (ScpOptions.curvature 'bfgs', riskplan.refine.curvature) from one step: the
-    exact blocks at the start after the first subproblem, then the step's secant pair, accepted or not.
-    Returns the seconds of JAX work (the exact blocks)."""
+    exact blocks after the first subproblem, every ``curvature_refresh`` iterations and after a reset, then the
+    step's secant pair, accepted or not. Returns the seconds of JAX work (the exact blocks)."""
     duals = prob.sub.row_duals(sol.dual)
     jax_s = 0.0
-    if it == 1:
+    refresh = prob.options.curvature_refresh
+    if it == 1 or not np.any(bfgs.H) or (refresh and (it - 1) % refresh == 0):
         t0 = time.perf_counter()
         bfgs.H = exact_blocks(prob.fns, xbar, ubar, prob.n, prob.disturbances, duals)
         jax_s = time.perf_counter() - t0
