@@ -9,24 +9,11 @@ import numpy as np
 import pytest
 
 from riskplan.dynamics import load_conformal, load_model
-from riskplan.planning import plan_aorrt
 from riskplan.refine import ScpOptions, refine_scp
 from riskplan.refine.curvature import BlockBfgs, lagrangian_gradient
 from riskplan.refine.scp import ScpProblem
 
-from test_scp import _small
-
-
-@pytest.fixture(scope="module")
-def small():
-    return _small()
-
-
-@pytest.fixture(scope="module")
-def initial(small):
-    p = plan_aorrt(small, max_iterations=3000, time_limit=60.0, seed=5, risk_weight=0.0)
-    assert p.has_solution
-    return p
+from test_scp import initial, small  # noqa: F401 - the same module-scoped fixtures: the small map, its AO-RRT start
 
 
 def _problem(small, initial, **options):

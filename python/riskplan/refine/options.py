@@ -44,7 +44,8 @@ class ScpOptions:
     grow: float = 2.0                # and multiplied by this on growth
     curvature: str = "none"          # "none": the paper's subproblem (eqs. 7-8) as written; "bfgs" adds
                                      # 1/2 dz' H_k dz per edge over (x_k, u_k), H_k a damped block-BFGS model of the
-                                     # Lagrangian's dynamics, CVaR and SDF curvature (refine/curvature.py)
+                                     # Lagrangian's dynamics, CVaR and SDF curvature (refine/curvature.py): 28
+                                     # iterations against 46, but 11-15 s more compilation in a fresh process
     curvature_refresh: int = 10      # "bfgs": exact Hessian blocks again every this many iterations (0: only at the
                                      # start and after a reset); 10 reached Ipopt's J within 1% on 20 of 20 benchmark
                                      # starts, 17 of 20 with 0, at the same median iteration count (docs/scp.md)
