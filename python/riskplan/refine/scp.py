@@ -19,7 +19,8 @@ loop with that status and the last accepted iterate.
 
 ``ScpOptions.curvature = "bfgs"`` adds sum_k 1/2 (z_k - zbar_k)' H_k (z_k - zbar_k)
 to every subproblem, H_k a model of the Lagrangian's curvature over edge k's
-(x_k, u_k): exact at the start, then damped block BFGS (refine/curvature.py).
+(x_k, u_k): exact at the start and every ``curvature_refresh`` iterations,
+damped block BFGS between (refine/curvature.py).
 The fixed points are the same; the paper's subproblem (the default) has no
 such term.
 

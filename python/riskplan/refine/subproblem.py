@@ -27,6 +27,11 @@ Inequalities (A z <= b):
 Each variable's bound box and trust box are one pair of rows holding their
 intersection (the same feasible set with 8K + 4 fewer rows).
 
+With ``ScpOptions.curvature`` other than "none", P also holds a 7x7 block over
+each edge's (x_k, u_k) for the curvature term 1/2 (z_k - zbar_k)' H_k (z_k - zbar_k)
+(``set_curvature``; riskplan.refine.curvature), and q and the objective's
+constant change with zbar; the paper's subproblem is the default, without it.
+
 The sparsity pattern (row, column of every entry) is built once per problem
 size; each iteration only fills the values, so P, A keep one CSC structure,
 and one Clarabel solver is updated in place (no new symbolic factorisation).
