@@ -188,15 +188,7 @@ class _PackedEdgeMath:
             R = self.ensemble_risks(obs, start, control, first, ref, edge, count, disturbances)
             return jnp.sum(lam_f * f) + jnp.sum(lam_R.T * R)
 
-        gradient = jax.grad(weighted, argnums=(0, 1))
-
-        def column(seed):
-            dx = jnp.broadcast_to(seed[:5], x.shape)
-            du = jnp.broadcast_to(seed[5:], u.shape)
-            _, (hx, hu) = jax.jvp(gradient, (x, u), (dx, du))
-            return jnp.concatenate([hx[:count], hu], axis=1)  # (count, 7): column of each edge's block
-
-        return jnp.moveaxis(jax.vmap(column)(jnp.eye(7)), 0, -1)  # (count, 7, 7)
+        return self._edge_blocks(weighted, x, u)
 
     def active_hessian_blocks(self, obs, x, u, edge, first, last, disturbances, lam_f, lam_R):
         """As :meth:`hessian_blocks`, with each edge's risk rows taken at its most-weighted disturbance:
@@ -216,15 +208,23 @@ class _PackedEdgeMath:
             pos = jax.vmap(self.tracked_per_slot)(start, control, first, ref, w_slot)
             return jnp.sum(lam_f * f) + jnp.sum(weight * self.risks(obs, pos, edge, count))
 
+        return self._edge_blocks(weighted, x, u)
+
+    @staticmethod
+    def _edge_blocks(weighted, x, u):
+        """(count, 7, 7) per-edge Hessian blocks over (x_k, u_k) of a scalar ``weighted(x, u)`` that is a sum of
+        per-edge terms: forward-over-reverse along the 7 unit directions, seeded on every edge at once (the
+        edges' blocks do not interact)."""
+        count = u.shape[0]
         gradient = jax.grad(weighted, argnums=(0, 1))
 
         def column(seed):
             dx = jnp.broadcast_to(seed[:5], x.shape)
             du = jnp.broadcast_to(seed[5:], u.shape)
             _, (hx, hu) = jax.jvp(gradient, (x, u), (dx, du))
-            return jnp.concatenate([hx[:count], hu], axis=1)
+            return jnp.concatenate([hx[:count], hu], axis=1)  # (count, 7): column of each edge's block
 
-        return jnp.moveaxis(jax.vmap(column)(jnp.eye(7)), 0, -1)  # (count, 7, 7)
+        return jnp.moveaxis(jax.vmap(column)(jnp.eye(7)), 0, -1)
 
 
 class _Compiled:
