@@ -1,11 +1,21 @@
 """Is a plan made on a perceived map as safe on the true map as one made on the true map? (issue #15)
 
-For each scene (the bundled ones and generated maps), a simulated stereo cloud from two captures (start and
-goal, 0.6 m up) is perceived into a scenario; both the perceived and the true scenario are planned end to end
-with the same AO-RRT settings and seeds, and both plans are validated by Monte Carlo on the *true* scenario
-(its obstacles, its sigma). The goal: the perceived plan's collision rate <= 2x the true plan's, within
-Monte Carlo error (the comparison uses the upper end of the perceived rate's interval against
-2x the true rate, and the lower end of it, to say met / not met / undecided).
+For each scene (the bundled ones and generated maps) and seed, one **world** is drawn from the true scenario
+(riskplan.evaluation.worlds: every boundary displaced by delta_i ~ N(0, sigma_i), seeded by the seed, the
+displacement the Monte Carlo draws per run). A simulated stereo cloud of that world from two captures (start and
+goal, 0.6 m up) is perceived into a scenario; both the perceived and the true scenario (the belief: nominal
+boundaries and their sigma) are planned end to end with the same AO-RRT settings and seed, and both plans are
+validated by Monte Carlo in that world: the same displacements in every run, the tracking noise drawn afresh.
+The two rovers drive in the same world; one planned on what its camera saw of it, the other on the belief it
+was drawn from. The goal: the perceived plan's collision rate <= 2x the true plan's, within Monte Carlo error.
+The bound is 2x the true plan's rate, or the upper end of its 95% interval where that is larger: "met" when
+the perceived rate is within it, "NOT met" when even the lower end of the perceived rate's interval exceeds it,
+"undecided" between.
+
+``--world nominal`` is the earlier form: the sensor sees the nominal boundaries, and the Monte Carlo draws a
+fresh displacement per run. There the camera never sees the boundary the rover meets, so a perceived sigma
+can only match the true one by chance: the true sigma is drawn per obstacle from the scenario's sigma mix,
+independently of anything a sensor sees.
 
 The perceived map carries the space no capture saw as obstacles (riskplan.perception.visibility). Where the
 seen space holds no route, the rover looks again: up to ``--max-views`` more captures (default 4), each at the
@@ -16,13 +26,14 @@ with nothing, and is counted on its own line rather than as met. ``--max-views 0
 (the behaviour before the next best view). ``--no-unknown`` plans on the detected
 obstacles alone (the behaviour before unknown space), for comparison; ``--drift-per-m 0`` leaves out the
 localisation drift term of every sigma (the behaviour before it). Each perceived plan's own predicted collision
-probability (on the perceived map) is printed next to its Monte Carlo rate on the true map: whether the number a
-user sees on a perceived map errs on the safe side.
+probability (on the perceived map) is printed next to its Monte Carlo rate: whether the number a
+user sees on a perceived map errs on the safe side (in a drawn world a rate of 0 is common, so this says less
+there than with ``--world nominal``).
 
     .venv/bin/python benchmarks/bench_perceived_plans.py --out benchmarks/results_perceived_plans.json \
         | tee benchmarks/results_perceived_plans.txt
-    .venv/bin/python benchmarks/bench_perceived_plans.py --drift-per-m 0 \
-        --out benchmarks/results_perceived_plans_no_drift.json | tee benchmarks/results_perceived_plans_no_drift.txt
+    .venv/bin/python benchmarks/bench_perceived_plans.py --world nominal \
+        --out benchmarks/results_perceived_plans_nominal.json | tee benchmarks/results_perceived_plans_nominal.txt
 """
 
 from __future__ import annotations
@@ -37,7 +48,7 @@ from pathlib import Path
 import numpy as np
 
 import riskplan
-from riskplan.evaluation import monte_carlo
+from riskplan.evaluation import draw_displacements, monte_carlo, realized_world
 from riskplan.perception.explore import explore
 from riskplan.perception.next_view import NextViewOptions
 from riskplan.perception.pipeline import PerceptionOptions, perceive, to_scenario_dict
@@ -57,20 +68,25 @@ def scenes(generated):
         yield f"generated-{s}", scenario_from_dict(generate_scenario(s), source=f"generated-{s}")
 
 
-def plan_and_validate(plan_on, truth, seed, runs):
-    r = riskplan.plan(plan_on, aorrt=dict(SETTINGS, seed=seed), scp={"progress": False})
+def plan_on(scenario, seed):
+    return riskplan.plan(scenario, aorrt=dict(SETTINGS, seed=seed), scp={"progress": False})
+
+
+def validate(r, truth, seed, runs, displacement=None):
+    """Plan result ``r`` validated on ``truth``: in one world (``displacement`` (n,) m) or over its belief."""
     if not r.has_solution:
         return {"status": r.status}
-    mc = monte_carlo(truth, r.final.dense, runs=runs, seed=seed)
+    mc = monte_carlo(truth, r.final.dense, runs=runs, seed=seed, displacement=displacement)
     return {"status": r.status, "collision_rate": mc.collision_rate, "ci95": list(mc.ci95),
             "predicted_on_plan_map": r.final.metrics["collision_probability"],
-            "min_true_clearance": float(truth.sdf(r.final.dense[:, 1:3]).min())}
+            "min_true_clearance": float(np.min(truth.sdf(r.final.dense[:, 1:3], per_obstacle=True)
+                                               - (0.0 if displacement is None else displacement)))}
 
 
 def perceived_map(name, truth, options, no_unknown, max_views, view_options):
-    """The perceived scenario (file format) of the truth from captures at its start and goal, 0.6 m up, and
-    up to max_views more at the next best view: (perception, scenario dict, views added, origins (k, 3) m,
-    unknown regions)."""
+    """The perceived scenario (file format) of the world ``truth`` (the one the sensor sees) from captures at its
+    start and goal, 0.6 m up, and up to max_views more at the next best view: (perception, scenario dict, views
+    added, origins (k, 3) m, unknown regions)."""
     s, g = truth.start, truth.goal
     origins = np.array([[s[0], s[1], 0.6], [g[0], g[1], 0.6]])
     if no_unknown:
@@ -99,30 +115,46 @@ def main():
                     help="captures added at the next best view while the seen space holds no route (0: none)")
     ap.add_argument("--settle", action="store_true",
                     help="keep looking while the route through unknown space is shorter than the seen one")
+    ap.add_argument("--world", choices=("realized", "nominal"), default="realized",
+                    help="realized: the sensor sees one drawn world per seed, the rover drives in it (default); "
+                         "nominal: the sensor sees the nominal boundaries, the Monte Carlo draws them per run")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args()
+    realized = args.world == "realized"
     options = PerceptionOptions(unknown=UnknownSpaceOptions(enabled=not args.no_unknown),
                                 sigma_rule=SigmaRule(drift_per_m=args.drift_per_m))
     t0 = time.perf_counter()
     rows = []
-    print(f"settings {SETTINGS}, seeds 1-{args.seeds}, {args.mc_runs} Monte Carlo runs on the true map per plan; "
+    print(f"settings {SETTINGS}, seeds 1-{args.seeds}, {args.mc_runs} Monte Carlo runs on the true map per plan, "
+          + ("in one world drawn per seed (the sensor sees it); " if realized else
+             "boundaries drawn per run (the sensor sees the nominal ones); ") +
           f"unknown space {'off' if args.no_unknown else 'on'}; drift {args.drift_per_m:g} per m from the start; "
           f"up to {0 if args.no_unknown else args.max_views} more views")
-    print(f"{'scene':14s} {'seed':>4s} {'obst true/seen':>14s} {'views':>5s} {'unknown':>12s} {'true plan MC':>13s} "
+    print(f"{'scene':14s} {'seed':>4s} {'obst true/seen':>14s} {'views':>5s} {'unknown':>12s} {'true plan MC (belief)':>21s} "
           f"{'perceived plan MC':>18s} {'predicted':>9s} {'clear (m)':>9s}  verdict")
     for name, truth in scenes(args.generated):
-        try:
-            seen, doc, views, origins, unknown = perceived_map(name, truth, options, args.no_unknown, args.max_views,
-                                                                 NextViewOptions(settle=args.settle))
-            perceived = scenario_from_dict(doc, source=f"{name} perceived")
-        except riskplan.RiskplanError as e:  # e.g. a perceived footprint over the start
-            print(f"{name:14s} perceived map unusable: {e}")
-            rows.append({"scene": name, "error": str(e), "verdict": "n/a"})
-            continue
-        unknown_m2 = sum(u.unknown_m2 for u in unknown)
         for seed in range(1, args.seeds + 1):
-            a = plan_and_validate(truth, truth, seed, args.mc_runs)
-            b = plan_and_validate(perceived, truth, seed, args.mc_runs)
+            if seed == 1 or realized:   # one perceived map per scene of the nominal world, one per drawn world
+                delta = draw_displacements(truth, seed) if realized else None
+                world = realized_world(truth, delta) if realized else truth
+                try:
+                    seen, doc, views, origins, unknown = perceived_map(name, world, options, args.no_unknown,
+                                                                         args.max_views,
+                                                                         NextViewOptions(settle=args.settle))
+                    perceived = scenario_from_dict(doc, source=f"{name} perceived")
+                except riskplan.RiskplanError as e:  # e.g. a perceived footprint over the start
+                    print(f"{name:14s} {seed:4d} perceived map unusable: {e}")
+                    perceived, error = None, str(e)
+                else:
+                    unknown_m2 = sum(u.unknown_m2 for u in unknown)
+            if perceived is None:
+                rows.append({"scene": name, "seed": seed, "error": error, "verdict": "n/a"})
+                continue
+            true_plan = plan_on(truth, seed)
+            a = validate(true_plan, truth, seed, args.mc_runs, delta)
+            if realized and "collision_rate" in a:   # the same plan over the belief, for reference
+                a["belief_collision_rate"] = validate(true_plan, truth, seed, args.mc_runs)["collision_rate"]
+            b = validate(plan_on(perceived, seed), truth, seed, args.mc_runs, delta)
             verdict = "n/a"
             if "collision_rate" in a and b["status"] == "no_solution":
                 verdict = "no plan"
@@ -130,18 +162,21 @@ def main():
                 bound = max(2 * a["collision_rate"], a["ci95"][1])  # 2x, or the true plan's MC error
                 verdict = "met" if b["ci95"][0] <= bound and b["collision_rate"] <= bound else \
                     ("NOT met" if b["ci95"][0] > bound else "undecided")
-            rows.append({"scene": name, "seed": seed, "obstacles_true": len(truth.obstacles),
+            rows.append({"scene": name, "seed": seed, "world_displacement_m": None if delta is None else
+                         np.round(delta, 4).tolist(), "obstacles_true": len(truth.obstacles),
                          "obstacles_seen": len(seen.obstacles), "views_added": views,
                          "origins": np.round(origins, 3).tolist(), "unknown_regions": len(unknown),
                          "unknown_m2": round(unknown_m2, 3), "true_plan": a, "perceived_plan": b, "verdict": verdict})
             fa = f"{a['collision_rate']:.3f}" if "collision_rate" in a else a["status"]
+            if "belief_collision_rate" in a:
+                fa += f" ({a['belief_collision_rate']:.3f})"
             fb = (f"{b['collision_rate']:.3f} [{b['ci95'][0]:.3f},{b['ci95'][1]:.3f}]" if "collision_rate" in b
                   else b["status"])
             fp = f"{b['predicted_on_plan_map']:.3f}" if "collision_rate" in b else ""
             clear = f"{b['min_true_clearance']:9.3f}" if "min_true_clearance" in b else " " * 9
             fu = f"{len(unknown)}/{unknown_m2:.1f}m2"
             print(f"{name:14s} {seed:4d} {len(truth.obstacles):7d}/{len(seen.obstacles):<6d} {views:5d} {fu:>12s} "
-                  f"{fa:>13s} {fb:>18s} "
+                  f"{fa:>21s} {fb:>18s} "
                   f"{fp:>9s} {clear}  {verdict}", flush=True)
     count = {v: sum(r["verdict"] == v for r in rows) for v in ("met", "no plan", "undecided", "NOT met", "n/a")}
     print(f"perceived plan within 2x the true plan's collision rate (within MC error): {count['met']} of {len(rows)}; "
@@ -154,7 +189,7 @@ def main():
           f"map) is at least their Monte Carlo rate on the true map (its 95% lower bound): {covered} of {len(planned)}; "
           f"highest Monte Carlo rate of a perceived plan {worst:.3f}")
     if args.out:
-        args.out.write_text(json.dumps({"settings": SETTINGS, "unknown_space": not args.no_unknown,
+        args.out.write_text(json.dumps({"settings": SETTINGS, "world": args.world, "unknown_space": not args.no_unknown,
                                         "drift_per_m": args.drift_per_m, "max_views": args.max_views, "rows": rows},
                                        indent=1) + "\n")
 

@@ -4,7 +4,8 @@ Each of N runs tracks the plan's dense nominal reference in closed loop on
 the *true* slip plant (riskplan.dynamics.simulator.SlipTerrain, not the
 learned model), with its coloured process noise drawn afresh per run, and
 with every obstacle's boundary displaced by delta_i ~ N(0, sigma_i) (its
-clearance becomes d_i - delta_i). A run collides when the rover disc meets a
+clearance becomes d_i - delta_i), or by one world's fixed displacements
+(riskplan.evaluation.worlds). A run collides when the rover disc meets a
 displaced obstacle at any step.
 
 Tracking: the Kanayama controller (riskplan.planning.tracking, gains as the
@@ -111,10 +112,20 @@ def _check(dense, runs: int) -> np.ndarray:
 
 
 def monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, model=None, terrain: SlipTerrain = SlipTerrain(),
-                gains: TrackingGains | None = None, sub_steps: int = 5, progress: bool = False) -> MonteCarloResult:
+                gains: TrackingGains | None = None, sub_steps: int = 5, progress: bool = False,
+                displacement=None) -> MonteCarloResult:
     """Validate a plan's dense reference (T, 6) [t, x, y, theta, v_x, omega] over ``runs`` runs; ``gains``
-    default to the planners' (riskplan._core.ControlOptions)."""
+    default to the planners' (riskplan._core.ControlOptions).
+
+    ``displacement`` (n,) m: one world's boundary displacements, the same in every run
+    (:func:`riskplan.evaluation.worlds.draw_displacements`), so the tracking noise is the only randomness (the
+    same noise as without it, for the same seed); None (the default) draws delta ~ N(0, sigma) afresh per run."""
     dense = _check(dense, runs)
+    if displacement is not None:
+        displacement = np.asarray(displacement, dtype=float)
+        if displacement.shape != (len(scenario.obstacles),) or not np.all(np.isfinite(displacement)):
+            raise ValueError(f"monte_carlo: displacement must be finite, shape ({len(scenario.obstacles)},), "
+                             f"got shape {displacement.shape}")
     model = model if model is not None else load_model()
     gains = gains if gains is not None else TrackingGains()
     p = model.rover
@@ -125,7 +136,9 @@ def monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, model=None, te
     ff = slip_adjusted_feedforward(model, dense)
     # per-run boundary displacements and process noise
     sig = scenario.sigmas
-    delta = rng.normal(0.0, 1.0, (N, len(sig))) * sig
+    delta = rng.normal(0.0, 1.0, (N, len(sig))) * sig   # drawn either way: a fixed world keeps the same noise
+    if displacement is not None:
+        delta = np.tile(displacement, (N, 1))
     decay = math.exp(-h / terrain.noise_corr_time)
     kick = np.array([terrain.noise_v, terrain.noise_omega]) * math.sqrt(1 - decay ** 2)
     x = np.tile(dense[0, 1:], (N, 1))
