@@ -22,7 +22,9 @@ seen space holds no route, the rover looks again: up to ``--max-views`` more cap
 next best view (riskplan.perception.next_view: where the route that takes unknown space as free leaves the seen
 space), as riskplan.perception.explore does; the plan then starts from the start on the map of all captures.
 Where even that holds no route the perceived plan is "no plan": the rover stays where it is, which collides
-with nothing, and is counted on its own line rather than as met. ``--max-views 0`` keeps the two captures
+with nothing, and is counted on its own line rather than as met. Where the planned route skims unknown space,
+the rover looks again on it, before the skim, within the same budget of views
+(riskplan.perception.next_view.route_view; ``--no-route-views`` leaves that out). ``--max-views 0`` keeps the two captures
 (the behaviour before the next best view). ``--no-unknown`` plans on the detected
 obstacles alone (the behaviour before unknown space), for comparison; ``--drift-per-m 0`` leaves out the
 localisation drift term of every sigma (the behaviour before it). Each perceived plan's own predicted collision
@@ -83,7 +85,25 @@ def validate(r, truth, seed, runs, displacement=None):
                                                - (0.0 if displacement is None else displacement)))}
 
 
-def perceived_map(name, truth, options, no_unknown, max_views, view_options):
+class RoutePlanner:
+    """explore's ``route``: the benchmark's plan on a perceived scenario, kept so the last one is not planned
+    twice."""
+
+    def __init__(self, seed):
+        self.seed, self.plans = seed, {}
+
+    def result(self, scenario):
+        key = json.dumps(scenario.to_dict(), sort_keys=True)
+        if key not in self.plans:
+            self.plans[key] = plan_on(scenario, self.seed)
+        return self.plans[key]
+
+    def __call__(self, scenario):
+        r = self.result(scenario)
+        return r.final.dense[:, 1:3] if r.has_solution else None
+
+
+def perceived_map(name, truth, options, no_unknown, max_views, view_options, route=None):
     """The perceived scenario (file format) of the world ``truth`` (the one the sensor sees) from captures at its
     start and goal, 0.6 m up, and up to max_views more at the next best view: (perception, scenario dict, views
     added, origins (k, 3) m, unknown regions)."""
@@ -99,7 +119,7 @@ def perceived_map(name, truth, options, no_unknown, max_views, view_options):
     ex = explore(lambda o: simulate_cloud(truth, replace(StereoSensor(), origin=tuple(map(float, o))), seed=next(k)),
                  origins, f"{name}-perceived", s, g, robot_radius=truth.robot_radius, workspace=truth.workspace,
                  goal_tolerance=truth.goal_tolerance_position, max_views=max_views, options=options,
-                 view_options=view_options)
+                 view_options=view_options, route=route)
     return ex.perception, ex.scenario, ex.views_taken, ex.origins, ex.unknown
 
 
@@ -113,6 +133,8 @@ def main():
                     help="localisation drift per metre from the start added to every sigma (0: none)")
     ap.add_argument("--max-views", type=int, default=4,
                     help="captures added at the next best view while the seen space holds no route (0: none)")
+    ap.add_argument("--no-route-views", action="store_true",
+                    help="do not look again where the planned route skims unknown space (the behaviour before)")
     ap.add_argument("--settle", action="store_true",
                     help="keep looking while the route through unknown space is shorter than the seen one")
     ap.add_argument("--world", choices=("realized", "nominal"), default="realized",
@@ -129,18 +151,22 @@ def main():
           + ("in one world drawn per seed (the sensor sees it); " if realized else
              "boundaries drawn per run (the sensor sees the nominal ones); ") +
           f"unknown space {'off' if args.no_unknown else 'on'}; drift {args.drift_per_m:g} per m from the start; "
-          f"up to {0 if args.no_unknown else args.max_views} more views")
+          f"up to {0 if args.no_unknown else args.max_views} more views"
+          + ("" if args.no_unknown or args.no_route_views else ", also where the planned route skims unknown space"))
     print(f"{'scene':14s} {'seed':>4s} {'obst true/seen':>14s} {'views':>5s} {'unknown':>12s} {'true plan MC (belief)':>21s} "
           f"{'perceived plan MC':>18s} {'predicted':>9s} {'clear (m)':>9s}  verdict")
     for name, truth in scenes(args.generated):
         for seed in range(1, args.seeds + 1):
-            if seed == 1 or realized:   # one perceived map per scene of the nominal world, one per drawn world
+            planner = RoutePlanner(seed)
+            route_views = not (args.no_route_views or args.no_unknown)
+            if seed == 1 or realized or route_views:   # the views depend on the world, and on the planned route
                 delta = draw_displacements(truth, seed) if realized else None
                 world = realized_world(truth, delta) if realized else truth
                 try:
                     seen, doc, views, origins, unknown = perceived_map(name, world, options, args.no_unknown,
                                                                          args.max_views,
-                                                                         NextViewOptions(settle=args.settle))
+                                                                         NextViewOptions(settle=args.settle),
+                                                                         planner if route_views else None)
                     perceived = scenario_from_dict(doc, source=f"{name} perceived")
                 except riskplan.RiskplanError as e:  # e.g. a perceived footprint over the start
                     print(f"{name:14s} {seed:4d} perceived map unusable: {e}")
@@ -154,7 +180,7 @@ def main():
             a = validate(true_plan, truth, seed, args.mc_runs, delta)
             if realized and "collision_rate" in a:   # the same plan over the belief, for reference
                 a["belief_collision_rate"] = validate(true_plan, truth, seed, args.mc_runs)["collision_rate"]
-            b = validate(plan_on(perceived, seed), truth, seed, args.mc_runs, delta)
+            b = validate(planner.result(perceived), truth, seed, args.mc_runs, delta)
             verdict = "n/a"
             if "collision_rate" in a and b["status"] == "no_solution":
                 verdict = "no plan"
@@ -190,6 +216,7 @@ def main():
           f"highest Monte Carlo rate of a perceived plan {worst:.3f}")
     if args.out:
         args.out.write_text(json.dumps({"settings": SETTINGS, "world": args.world, "unknown_space": not args.no_unknown,
+                                        "route_views": not (args.no_route_views or args.no_unknown),
                                         "drift_per_m": args.drift_per_m, "max_views": args.max_views, "rows": rows},
                                        indent=1) + "\n")
 

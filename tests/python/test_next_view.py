@@ -15,7 +15,7 @@ import pytest
 import riskplan
 from riskplan.perception import PerceptionOptions, StereoSensor, UnknownSpaceOptions, perceive, simulate_cloud
 from riskplan.perception.explore import explore
-from riskplan.perception.next_view import NextViewOptions, next_best_view
+from riskplan.perception.next_view import NextViewOptions, next_best_view, route_view
 from riskplan.perception.pipeline import to_scenario_dict
 
 SENSOR = StereoSensor(azimuth_step_deg=0.5, elevation_step_deg=0.5, max_range=4.0)   # sees about 3.9 m
@@ -132,3 +132,56 @@ def test_settle_looks_again_where_a_shorter_route_through_unknown_space_leaves_t
     # at the default unknown_cost 2 the dog-leg is the optimistic route too: nothing to settle
     settled = next_best_view(res, seen, NextViewOptions(settle=True))
     assert settled.route_seen and settled.view is None and "optimistic route lies in the seen space" in settled.reason
+
+
+def _line(y, x0=1.0, x1=11.0, n=200):
+    return np.stack([np.linspace(x0, x1, n), np.full(n, y)], axis=1)
+
+
+def test_route_view_looks_before_the_route_skims_unknown_space():
+    res, seen = _two_wedges()
+    inside = np.stack([np.linspace(1.0, 1.6, 20), np.full(20, 3.0)], axis=1)   # in the start's seen disc
+    keep = route_view(res, seen, inside)
+    assert keep.view is None and "keeps" in keep.reason
+    straight = _line(3.0, 1.0, 9.0)                       # into the unknown middle
+    n = len(res.obstacles)
+    first = np.argmax(seen.sdf(straight, per_obstacle=True)[:, n:].min(axis=1) < NextViewOptions().skim_m)
+    skim_x = straight[first, 0]
+    plan = route_view(res, seen, straight, NextViewOptions(min_spacing_m=0.0))
+    assert plan.view is not None and plan.view[1] == pytest.approx(3.0)
+    assert plan.view[0] == pytest.approx(skim_x - 1.0, abs=1e-9) and plan.drive_m == pytest.approx(skim_x - 2.0)
+    assert plan.unknown_ahead_m > 4.0                     # the stretch it skims runs to near the goal's seen disc
+    # 1 m before, and half of it, lie within 1 m of the start's origin: the view moves to the stretch itself
+    spaced = route_view(res, seen, straight)
+    assert spaced.view[0] == pytest.approx(skim_x, abs=1e-9)
+    assert np.min(np.linalg.norm(res.visibility.origins - spaced.view, axis=1)) >= 1.0
+    none = route_view(res, seen, straight, NextViewOptions(min_spacing_m=20.0))
+    assert none.view is None and "from nearby already" in none.reason
+    with pytest.raises(ValueError, match="route"):
+        route_view(res, seen, straight[:1])
+    with pytest.raises(ValueError, match="skim_m"):
+        NextViewOptions(skim_m=-0.1)
+
+
+def test_exploring_with_the_planner_looks_where_its_route_skims_unknown_space():
+    # four captures see the whole line; the rock above it keeps its surface and its shadow unknown
+    truth = _field([{"circle": {"center": [6.0, 3.0], "radius": 0.4}, "sigma": 0.05}])
+    s, g = truth.start, truth.goal
+    kwargs = dict(robot_radius=truth.robot_radius, workspace=truth.workspace,
+                  goal_tolerance=truth.goal_tolerance_position)
+    origins = [[1.0, 2.0, 0.6], [4.5, 2.0, 0.6], [8.0, 2.0, 0.6], [11.0, 2.0, 0.6]]
+    calls = []
+
+    def route(scenario):
+        calls.append(scenario)
+        return _line(2.3)                                  # passes the rock's face 0.1 m off, rover disc included
+
+    plain = explore(_capture(truth), origins, "p", s, g, max_views=4, **kwargs)
+    assert plain.route_seen and plain.views_taken == 0
+    ex = explore(_capture(truth), origins, "p", s, g, max_views=4, route=route, **kwargs)
+    assert ex.views_taken == 1 and len(calls) == 2        # looked once; from there every skim was seen nearby
+    view = ex.origins[-1]
+    assert view[1] == pytest.approx(2.3) and 4.5 < view[0] < 6.0   # on the route, before the rock
+    assert "from nearby already" in ex.views[-1].reason
+    budget = explore(_capture(truth), origins, "p", s, g, max_views=0, route=route, **kwargs)
+    assert budget.views_taken == 0 and len(calls) == 2    # no view left: the planner is not asked

@@ -80,16 +80,60 @@ def test_every_true_rock_of_a_cluttered_map_lies_inside_the_perceived_map(seed):
     # what two captures miss (rocks in shadows, corners a fitted circle cuts short) is unknown space
     truth = riskplan.scenario_from_dict(generate_scenario(seed), source=f"generated-{seed}")
     origins = np.array([[truth.start[0], truth.start[1], 0.6], [truth.goal[0], truth.goal[1], 0.6]])
-    cloud = simulate_cloud(truth, seed=3, origins=origins)
+    clouds = [simulate_cloud(truth, seed=3 + i, origins=o[None]) for i, o in enumerate(origins)]
+    cloud = np.concatenate(clouds)
+    capture = np.concatenate([np.full(len(c), i) for i, c in enumerate(clouds)])
     beyond = {}
-    for enabled in (True, False):
-        res = perceive(cloud, origins, PerceptionOptions(unknown=UnknownSpaceOptions(enabled=enabled)))
+    for enabled, known in ((True, False), (True, True), (False, False)):   # known: each point's capture is given
+        res = perceive(cloud, origins, PerceptionOptions(unknown=UnknownSpaceOptions(enabled=enabled)),
+                       capture=capture if known else None)
         seen = riskplan.scenario_from_dict(to_scenario_dict(res, "p", truth.start, truth.goal, truth.robot_radius,
                                                             list(truth.workspace), truth.goal_tolerance_position))
-        beyond[enabled] = max(float(np.max(seen.sdf(obstacle_outline(ob, 0.0, 100)) + seen.robot_radius))
-                              for ob in truth.obstacles)   # how far a true boundary point lies outside
+        beyond[enabled, known] = max(float(np.max(seen.sdf(obstacle_outline(ob, 0.0, 100)) + seen.robot_radius))
+                                     for ob in truth.obstacles)   # how far a true boundary point lies outside
         assert len(res.obstacles) < len(truth.obstacles)   # some rocks were never seen
-    assert beyond[True] <= 0.02 and beyond[False] > 0.1, beyond
+    assert beyond[True, False] <= 0.02 and beyond[True, True] <= 0.02 and beyond[False, False] > 0.1, beyond
+
+
+def _crossed(hit_noise, near_range=3.0):
+    """A return at (5.05, 0.05) m with depth sigma hit_noise (m), and a seen ray from (5.05, 1.55) m straight down
+    through its cell for near_range (m), its end's sigma 0.004 near_range^2: is the return's cell seen?"""
+    bearings = np.full((2, 2), np.nan)
+    bearings[0, 0], bearings[1, 0] = 0.0, -np.pi / 2
+    ranges = np.array([[4.5, 0.0], [near_range, 0.0]])
+    vis = Visibility(np.array([[0.0, 0.0], [5.05, 1.55]]), bearings, ranges, hits=np.array([[5.05, 0.05]]),
+                     hit_noise=None if hit_noise is None else np.array([hit_noise]), depth_noise_per_m2=0.004)
+    return bool(vis.seen_mask((8.0, 3.0), 0.1)[50, 0])
+
+
+def test_a_far_captures_noisy_return_is_overruled_by_a_precise_ray_through_its_cell():
+    assert _crossed(0.1)              # 0.1 m (a capture 5 m away) against 0.036 m: the precise ray wins
+    assert not _crossed(None)         # the return's capture is not known: occupied wins
+    assert not _crossed(0.05)         # not twice as precise as the return: occupied wins
+    assert not _crossed(0.1, 1.56)    # the ray ends 1 cm past the cell: within its noise and a cell, it shows nothing
+    # a single capture implies its points' capture; its rays never overrule its own returns
+    truth = _wall_and_hidden_rock()
+    o = np.array([[1.0, 3.0, 0.6]])
+    cloud = simulate_cloud(truth, seed=2, origins=o)
+    res = perceive(cloud, o)
+    assert res.visibility.hit_noise is not None
+    from dataclasses import replace
+    np.testing.assert_array_equal(res.visibility.seen_mask(truth.workspace, 0.1),
+                                  replace(res.visibility, hit_noise=None).seen_mask(truth.workspace, 0.1))
+
+
+def test_perceive_refuses_bad_capture_indices():
+    o = np.array([[1.0, 3.0, 0.6], [8.0, 3.0, 0.6]])
+    cloud = simulate_cloud(_wall_and_hidden_rock(), seed=2, origins=o)
+    for bad in (np.zeros(len(cloud) - 1, dtype=int), np.full(len(cloud), 2), np.zeros(len(cloud))):
+        with pytest.raises(riskplan.RiskplanError, match="capture"):
+            perceive(cloud, o, capture=bad)
+    # the capture indices follow the points a voxel grid keeps
+    half = len(cloud) // 2
+    capture = (np.arange(len(cloud)) >= half).astype(int)
+    res = perceive(cloud, o, PerceptionOptions(max_points=half // 2), capture=capture)
+    vis = res.visibility
+    assert res.voxel_m > 0 and len(vis.hit_noise) == len(vis.hits) > 0 and np.all(np.isfinite(vis.hit_noise))
 
 
 def test_polygons_are_convex_cover_every_unknown_cell_and_keep_clear_of_start_and_goal():

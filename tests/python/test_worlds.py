@@ -11,7 +11,8 @@ import pytest
 
 import riskplan
 from riskplan.evaluation import draw_displacements, monte_carlo, realized_world
-from riskplan.evaluation.worlds import MIN_INRADIUS, inradius
+from riskplan.evaluation.worlds import MIN_INRADIUS
+from riskplan.scenario.outline import inradius
 from riskplan.scenario.model import CircleObstacle
 
 

@@ -8,7 +8,11 @@ to the goal, drive to the next best view
 there, at most ``max_views`` times. Each capture comes from ``capture``, a
 callable that returns the cloud seen from a sensor origin: the rover's
 stereo camera, or :func:`~riskplan.perception.simulate.simulate_cloud` in a
-benchmark. New views keep the height of the first origin.
+benchmark. New views keep the height of the first origin. Each point's
+capture is passed on to the perception, so the unknown space weighs each
+return by its own capture's range noise. Given the planner (``route``), the
+loop also looks again where the planned route skims unknown space, as a
+rover that drives a stretch, looks and replans.
 
 The result is the perception of all captures together and the scenario it
 gives (start and goal as asked: the map after exploring, to plan from the
@@ -22,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from riskplan.perception.next_view import NextViewOptions, ViewPlan, next_best_view
+from riskplan.perception.next_view import NextViewOptions, ViewPlan, next_best_view, route_view
 from riskplan.perception.pipeline import PerceptionOptions, PerceptionResult, perceive, to_scenario_dict
 from riskplan.scenario import scenario_from_dict
 
@@ -48,10 +52,15 @@ class Exploration:
 
 def explore(capture, origins, name: str, start, goal, *, robot_radius: float, workspace,
             goal_tolerance: float = 0.25, max_views: int = 4, options: PerceptionOptions = PerceptionOptions(),
-            view_options: NextViewOptions = NextViewOptions()) -> Exploration:
+            view_options: NextViewOptions = NextViewOptions(), route=None) -> Exploration:
     """Perceive the captures from ``origins`` (k, 3) m, taking up to ``max_views`` more where the seen
     space ends (see the module docstring). ``capture(origin)``: the cloud (N, 3) m seen from origin (3,) m.
-    start, goal: states (x, y, ... in metres); workspace: (width, height) m."""
+    start, goal: states (x, y, ... in metres); workspace: (width, height) m.
+
+    ``route(scenario)``: the planner, returning its route (T, >= 2) m [x, y, ...] on a perceived
+    :class:`~riskplan.scenario.Scenario`, or None where it finds none. Given, a seen route does not end the
+    loop: while the planned route skims unknown space, the next capture is taken on it, before the skim
+    (:func:`~riskplan.perception.next_view.route_view`), within the same ``max_views``."""
     if max_views < 0:
         raise ValueError(f"explore: max_views must be >= 0, got {max_views}")
     if not options.unknown.enabled:
@@ -61,11 +70,17 @@ def explore(capture, origins, name: str, start, goal, *, robot_radius: float, wo
     height = float(taken[0][2])
     views: list[ViewPlan] = []
     while True:
-        result = perceive(np.concatenate(clouds), np.array(taken), options)
+        result = perceive(np.concatenate(clouds), np.array(taken), options,
+                          capture=np.concatenate([np.full(len(c), i) for i, c in enumerate(clouds)]))
         unknown = result.unknown_regions(workspace, start, goal, robot_radius)
         doc = to_scenario_dict(result, name, start, goal, robot_radius=robot_radius, workspace=list(workspace),
                                goal_tolerance=goal_tolerance, unknown=unknown)
-        plan = next_best_view(result, scenario_from_dict(doc, source=name), view_options)
+        scenario = scenario_from_dict(doc, source=name)
+        plan = next_best_view(result, scenario, view_options)
+        if plan.view is None and plan.route_seen and route is not None and len(views) < max_views:
+            path = route(scenario)
+            if path is not None:
+                plan = route_view(result, scenario, path, view_options)
         views.append(plan)
         if plan.view is None or len(views) > max_views:
             return Exploration(result, doc, np.array(taken), tuple(views), tuple(unknown))

@@ -35,6 +35,14 @@ unknown as in :meth:`~riskplan.perception.visibility.Visibility.seen_mask`):
    it are then taken as blocked and the optimistic route is found again, at
    most ``max_tries`` times.
 
+**Looking at what a planned route skims** (:func:`route_view`). A seen route
+can still pass close to unknown space: a rock hidden just inside it would be
+met with no margin. Given the planner's route, the view is a point on it
+``lookback_m`` before the first stretch that comes within ``skim_m`` of an
+unknown-space polygon (then half that, then the stretch itself, where an
+earlier origin lies within ``min_spacing_m``; then the next stretch). The
+rover drives its own route there, looks, and plans again.
+
 With ``settle``, a seen route does not end the search: while the optimistic
 route still leaves the safe seen region (a shorter way through unknown
 space may exist), the next view is where it *first* leaves it. Off by
@@ -68,10 +76,12 @@ class NextViewOptions:
     min_spacing_m: float = 1.0   # a view this close to an earlier origin is not taken (m)
     max_tries: int = 8           # optimistic routes tried before giving up
     settle: bool = False         # also look again while a seen route exists but the optimistic route leaves it
+    skim_m: float = 0.2          # route_view: a planned route this close to unknown space (rover clearance, m) skims it
+    lookback_m: float = 1.0      # route_view: look from this far (m, along the route) before the skimming stretch
 
     def __post_init__(self):
         bounds = (("grid_m", ">", 0), ("clearance_m", ">=", 0), ("unknown_cost", ">=", 1), ("min_spacing_m", ">=", 0),
-                  ("max_tries", ">=", 1))
+                  ("max_tries", ">=", 1), ("skim_m", ">=", 0), ("lookback_m", ">=", 0))
         problems = [f"{name} must be {op} {bound}, got {getattr(self, name)}" for name, op, bound in bounds
                     if not (getattr(self, name) > bound if op == ">" else getattr(self, name) >= bound)]
         if problems:
@@ -205,3 +215,37 @@ def next_best_view(result, scenario, options: NextViewOptions = NextViewOptions(
                                               "unknown space leaves it away from the earlier origins")
     return ViewPlan(False, None, 0.0, 0.0, "no route to the goal region, even through unknown space, "
                                            "leaves the seen space away from the earlier origins")
+
+
+def route_view(result, scenario, route, options: NextViewOptions = NextViewOptions()) -> ViewPlan:
+    """Where to look again before driving a planned ``route`` (T, >= 2) m [x, y, ...] that skims unknown space
+    (see the module docstring); ``view`` None when it keeps ``skim_m`` off every unknown-space polygon, or every
+    skimming stretch was looked at from nearby already. ``drive_m``: the route's length up to the view (m);
+    ``unknown_ahead_m``: the length of the stretch it skims (m).
+
+    result, scenario: as for :func:`next_best_view` (the scenario's obstacles after the detected ones are the
+    unknown-space polygons)."""
+    if result.visibility is None:
+        raise ValueError("route_view: the perception ran without unknown space (UnknownSpaceOptions.enabled is False)")
+    path = np.asarray(route, dtype=float)
+    if path.ndim != 2 or path.shape[1] < 2 or len(path) < 2 or not np.all(np.isfinite(path[:, :2])):
+        raise ValueError(f"route_view: route must be finite (T >= 2, >= 2) [x, y, ...] m, got shape {path.shape}")
+    p = path[:, :2]
+    n = len(result.obstacles)
+    if len(scenario.obstacles) <= n:
+        return ViewPlan(True, None, 0.0, 0.0, "the map holds no unknown space")
+    skim = scenario.sdf(p, per_obstacle=True)[:, n:].min(axis=1) < options.skim_m
+    if not skim.any():
+        return ViewPlan(True, None, 0.0, 0.0, f"the route keeps {options.skim_m:g} m off unknown space")
+    along = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))]
+    origins = np.asarray(result.visibility.origins, dtype=float)
+    edges = np.flatnonzero(np.diff(np.r_[0, skim.astype(int), 0]))   # [start, end) of each skimming stretch
+    for a, b in zip(edges[::2], edges[1::2]):
+        for back in (options.lookback_m, 0.5 * options.lookback_m, 0.0):
+            at = max(0.0, along[a] - back)
+            view = np.array([np.interp(at, along, p[:, 0]), np.interp(at, along, p[:, 1])])
+            if len(origins) == 0 or np.min(np.linalg.norm(origins - view, axis=1)) >= options.min_spacing_m:
+                return ViewPlan(True, view, float(at), float(along[b - 1] - along[a]),
+                                "before the planned route skims unknown space")
+    return ViewPlan(True, None, 0.0, 0.0, "every stretch of the route that skims unknown space was looked at "
+                                          "from nearby already")

@@ -97,38 +97,53 @@ class PerceptionResult:
         return unknown_regions(self.visibility, workspace, keep_out, self.unknown_options)
 
 
-def voxel_downsample(pts: np.ndarray, max_points: int, voxel: float):
-    """(points, voxel size used, 0 if none)."""
-    if len(pts) <= max_points:
-        return pts, 0.0
-    lo = pts.min(axis=0)
+def voxel_downsample(pts: np.ndarray, max_points: int, voxel: float, return_index: bool = False):
+    """(points, voxel size used, 0 if none); with ``return_index`` also the indices (n,) of the points kept,
+    the first point of each voxel."""
+    index = np.arange(len(pts))
+    v = 0.0
+    if len(pts) > max_points:
+        lo = pts.min(axis=0)
 
-    def thin(v):
-        k = np.floor((pts - lo) / v).astype(np.int64)
-        span = k.max(axis=0) + 1
-        key = (k[:, 0] * span[1] + k[:, 1]) * span[2] + k[:, 2]  # one int64 key per voxel: a 1-D unique
-        _, first = np.unique(key, return_index=True)
-        return np.sort(first)
+        def thin(v):
+            k = np.floor((pts - lo) / v).astype(np.int64)
+            span = k.max(axis=0) + 1
+            key = (k[:, 0] * span[1] + k[:, 1]) * span[2] + k[:, 2]  # one int64 key per voxel: a 1-D unique
+            _, first = np.unique(key, return_index=True)
+            return np.sort(first)
 
-    v = voxel
-    if max_points <= 0:  # one fixed voxel size
-        return pts[thin(v)], v
-    while True:
-        first = thin(v)
-        if len(first) <= max_points:
-            return pts[first], v
-        v *= 1.5
+        v = voxel
+        index = thin(v)
+        while max_points > 0 and len(index) > max_points:  # max_points <= 0: one fixed voxel size
+            v *= 1.5
+            index = thin(v)
+    return (pts[index], v, index) if return_index else (pts[index], v)
 
 
 def perceive(points: np.ndarray, origin, options: PerceptionOptions = PerceptionOptions(),
-             dropped_nonfinite: int = 0) -> PerceptionResult:
+             dropped_nonfinite: int = 0, capture=None) -> PerceptionResult:
     """Obstacles with sigma from a cloud (N, 3) seen from sensor `origin`: (3,) or, for merged
-    captures, (k, 3) origins in metres (the range of an obstacle is to its nearest origin)."""
+    captures, (k, 3) origins in metres (the range of an obstacle is to its nearest origin).
+
+    ``capture`` (N,) int: the origin each point came from, where it is known; it lets the unknown space weigh
+    each return by its own capture's range noise (riskplan.perception.visibility). A single origin implies it."""
     pts = np.asarray(points, dtype=float)
     if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
         raise CloudError(f"cloud: expected a non-empty N x 3 array, got shape {pts.shape}")
+    origins = np.atleast_2d(np.asarray(origin, dtype=float))
+    if origins.shape[1] != 3:
+        raise CloudError(f"sensor origin: expected x, y, z (m), got {origins.shape[1]} values")
+    if capture is None and len(origins) == 1:
+        capture = np.zeros(len(pts), dtype=int)
+    if capture is not None:
+        capture = np.asarray(capture)
+        if capture.shape != (len(pts),) or not np.issubdtype(capture.dtype, np.integer) or (
+                len(capture) and (capture.min() < 0 or capture.max() >= len(origins))):
+            raise CloudError(f"capture: expected {len(pts)} integer origin indices in [0, {len(origins) - 1}], "
+                             f"got shape {capture.shape}, dtype {capture.dtype}")
     n_input = len(pts)
-    pts, voxel = voxel_downsample(pts, options.max_points, options.voxel_m)
+    pts, voxel, kept = voxel_downsample(pts, options.max_points, options.voxel_m, return_index=True)
+    capture = capture[kept] if capture is not None else None
     ground = fit_ground(pts, options.ground_inlier_m, options.max_tilt_deg, options.ransac_iterations, options.seed)
     if ground is None:
         raise CloudError("cloud: no ground plane found (no roughly horizontal surface within "
@@ -139,9 +154,6 @@ def perceive(points: np.ndarray, origin, options: PerceptionOptions = Perception
     # very dense, and DBSCAN's cost grows with neighbours per point
     obst, _ = voxel_downsample(obst, 0, 0.02) if len(obst) else (obst, 0.0)
     labels = cluster_points(obst[:, :2], options.cluster_eps_m, options.cluster_min_points)
-    origins = np.atleast_2d(np.asarray(origin, dtype=float))
-    if origins.shape[1] != 3:
-        raise CloudError(f"sensor origin: expected x, y, z (m), got {origins.shape[1]} values")
     rule = options.sigma_rule
     found = []
     for lab in sorted(set(labels.tolist()) - {-1}):
@@ -161,7 +173,9 @@ def perceive(points: np.ndarray, origin, options: PerceptionOptions = Perception
     if options.unknown.enabled:
         below = h < options.max_height_m
         visibility = compute_visibility(pts[below, :2], origins[:, :2], [o.footprint for o in found], options.unknown,
-                                        on_obstacle=h[below] > options.min_height_m)
+                                        on_obstacle=h[below] > options.min_height_m,
+                                        capture=None if capture is None else capture[below],
+                                        depth_noise_per_m2=rule.k_range)
     return PerceptionResult(tuple(found), ground, n_input, len(pts), dropped_nonfinite, len(obst), voxel,
                             np.array([pts[:, :2].min(axis=0), pts[:, :2].max(axis=0)]), visibility, options.unknown,
                             options.sigma_rule)

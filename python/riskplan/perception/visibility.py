@@ -24,6 +24,20 @@ surface stay unknown, and a footprint that underfits its points (a circle
 through a half-seen triangle, one circle over two merged rocks) is covered
 there too.
 
+**Which evidence is more precise.** A stereo return's depth error grows with
+the square of its range (sigma = k range^2, the sigma rule's ``k_range``), so
+a rock seen from 6 m scatters returns 0.1-0.3 m in front of its face, into
+free space; a closer capture then sees that space free, precisely. Where the
+capture of each point is known (``perceive(..., capture=...)``, as
+:func:`riskplan.perception.explore.explore` and a single capture give it), the
+occupied evidence of a cell is overruled by a seen ray that crosses it
+confidently (it runs on for three of its end's depth sigma plus a cell) and
+whose end is at least ``overrule_ratio`` times more precise than the cell's
+most precise return. Returns of one capture never overrule each other that
+way (its rays through a return's cell end further out, so less precisely), so
+a single capture, or a merged cloud whose captures are not known, keeps
+"occupied wins".
+
 **Unknown regions.** The cells of the workspace that were not seen (the
 inside of a detected obstacle included: a polygon may overlap a footprint,
 which costs nothing and keeps the polygons few), in connected groups of at
@@ -68,12 +82,15 @@ class UnknownSpaceOptions:
     max_vertices: int = 8           # per polygon
     sigma_m: float = 0.05           # boundary uncertainty given to each unknown polygon (m)
     keep_clear_m: float = 0.2       # cleared around start and goal beyond the rover radius (m)
+    overrule_ratio: float = 2.0     # free evidence this many times more precise overrules a return's cell (-)
 
     def __post_init__(self):
         problems = []
         for name in ("cell_m", "sigma_m", "min_region_m2"):
             if not getattr(self, name) > 0:
                 problems.append(f"{name} must be > 0, got {getattr(self, name)}")
+        if not self.overrule_ratio >= 1:
+            problems.append(f"overrule_ratio must be >= 1, got {self.overrule_ratio}")
         for name in ("surface_tol_m", "keep_clear_m", "max_overreach_m"):
             if not getattr(self, name) >= 0:
                 problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
@@ -94,19 +111,27 @@ class UnknownSpaceOptions:
 class Visibility:
     """The seen rays of each sensor origin: along ``bearings[i, j]`` (rad) free from ``origins[i]`` up to
     ``ranges[i, j]`` (m); NaN bearings are bins without returns. ``hits``: obstacle-band returns, whose
-    cells are never free."""
+    cells are not free unless more precise free evidence overrules them (module docstring).
+    ``depth_noise_per_m2``: the stereo depth sigma per squared range (1/m), k in sigma = k range^2.
+    ``hit_noise``: each hit's depth sigma (m) from its own capture; inf where its capture is not known."""
 
     origins: np.ndarray      # (k, 2) m
     bearings: np.ndarray     # (k, bins) rad
     ranges: np.ndarray       # (k, bins) m
     hits: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))   # (h, 2) m
+    hit_noise: np.ndarray | None = None    # (h,) m; None: every capture unknown (inf)
+    depth_noise_per_m2: float = 0.0        # 1/m
+    overrule_ratio: float = 2.0            # -
 
     def seen_mask(self, workspace, cell: float) -> np.ndarray:
-        """(nx, ny) bool over the workspace (width, height) m from (0, 0): the cells a seen ray crosses;
-        cell [i, j] spans [i, i + 1] x [j, j + 1] * cell."""
+        """(nx, ny) bool over the workspace (width, height) m from (0, 0): the cells a seen ray crosses, less
+        those holding a return that no more precise seen ray overrules; cell [i, j] spans
+        [i, i + 1] x [j, j + 1] * cell."""
         nx, ny = (int(np.ceil(w / cell)) for w in workspace)
         mask = np.zeros((nx, ny), dtype=bool)
+        free_noise = np.full((nx, ny), np.inf)   # per cell, the depth sigma of the most precise confident ray (m)
         step = 0.5 * cell
+        k = self.depth_noise_per_m2
         for o, bear, rng in zip(self.origins, self.bearings, self.ranges):
             ok = np.isfinite(bear) & (rng > 0)
             bear, rng = bear[ok], rng[ok]
@@ -118,10 +143,18 @@ class Visibility:
             i, j = np.floor(x / cell).astype(int), np.floor(y / cell).astype(int)
             inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
             mask[i[inside], j[inside]] = True
+            end_noise = k * rng[ray] ** 2
+            sure = inside & (t <= rng[ray] - 3.0 * end_noise - cell)   # the ray surely ran on past this cell
+            np.minimum.at(free_noise, (i[sure], j[sure]), end_noise[sure])
         if len(self.hits):
             i, j = np.floor(self.hits[:, 0] / cell).astype(int), np.floor(self.hits[:, 1] / cell).astype(int)
             inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
-            mask[i[inside], j[inside]] = False
+            hit_noise = np.full((nx, ny), -1.0)   # per cell with returns, its most precise return's sigma (m)
+            noise = np.full(len(self.hits), np.inf) if self.hit_noise is None else self.hit_noise
+            hit_noise[i[inside], j[inside]] = np.inf
+            np.minimum.at(hit_noise, (i[inside], j[inside]), noise[inside])
+            overruled = np.isfinite(hit_noise) & (free_noise * self.overrule_ratio <= hit_noise)
+            mask[(hit_noise >= 0) & ~overruled] = False
         return mask
 
 
@@ -141,10 +174,12 @@ def _unit(angle: np.ndarray) -> np.ndarray:
 
 
 def compute_visibility(points_xy: np.ndarray, origins_xy: np.ndarray, footprints,
-                       options: UnknownSpaceOptions = UnknownSpaceOptions(), on_obstacle=None) -> Visibility:
+                       options: UnknownSpaceOptions = UnknownSpaceOptions(), on_obstacle=None, capture=None,
+                       depth_noise_per_m2: float = 0.0) -> Visibility:
     """Seen rays from the returns points_xy (N, 2) m, origins_xy (k, 2) m and the detected
     footprints (objects with kind, center, radius, vertices). on_obstacle (N,) bool: the returns from
-    the obstacle band, whose cells are occupied."""
+    the obstacle band, whose cells are occupied. capture (N,) int: the origin each return came from, or None
+    (not known); depth_noise_per_m2 (1/m): k in the depth sigma k range^2."""
     nb = options.bearing_bins
     centres = (np.arange(nb) + 0.5) / nb * 2 * np.pi - np.pi
     pts = np.asarray(points_xy, dtype=float)
@@ -169,8 +204,13 @@ def compute_visibility(points_xy: np.ndarray, origins_xy: np.ndarray, footprints
         own = _first_hits(o, _unit(ang[last]), footprints)  # cut at a footprint on the return's own bearing
         bearings[i, b[last]] = ang[last]
         ranges[i, b[last]] = np.minimum(d[last], own)
-    hits = pts[np.asarray(on_obstacle, dtype=bool)] if on_obstacle is not None else np.zeros((0, 2))
-    return Visibility(origins, bearings, ranges, hits)
+    band = np.asarray(on_obstacle, dtype=bool) if on_obstacle is not None else np.zeros(len(pts), dtype=bool)
+    hits = pts[band]
+    hit_noise = None
+    if capture is not None:
+        own = origins[np.asarray(capture)[band]]
+        hit_noise = depth_noise_per_m2 * np.sum((hits - own) ** 2, axis=1)
+    return Visibility(origins, bearings, ranges, hits, hit_noise, float(depth_noise_per_m2), options.overrule_ratio)
 
 
 @dataclass(frozen=True)
