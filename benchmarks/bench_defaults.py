@@ -144,7 +144,7 @@ def main():
     reused = reusable(args.reuse, maps, grid, args.iterations, args.seed) if args.reuse else {}
     budget = {"max_iterations": args.iterations, "time_limit": 300.0, "seed": args.seed}
     cases = [PlanCase(label=c, seed=args.seed, scenario=doc, aorrt={**budget, **over}, refiner="scp",
-                      scp={"progress": False}, mc_runs=0, tag={"map": m, "config": c})
+                      refine={"progress": False}, mc_runs=0, tag={"map": m, "config": c})
              for m, doc in maps.items() for c, over in grid.items() if c not in reused]
     stored_default = reused.pop("stored default", None)
     t0 = time.perf_counter()

@@ -26,7 +26,7 @@ def cases(n: int) -> list:
     s = riskplan.load_scenario("paper").to_dict()
     return [PlanCase("bench", seed, s, aorrt={"max_iterations": 4000, "time_limit": 300.0, "risk_weight": 50.0,
                                                "alpha": 0.01},
-                     scp={"max_iterations": 5}, mc_runs=300, mc_seed=seed) for seed in range(1, n + 1)]
+                     refine={"stop": {"max_iterations": 5}}, mc_runs=300, mc_seed=seed) for seed in range(1, n + 1)]
 
 
 def key(run) -> list:

@@ -71,7 +71,7 @@ def scenes(generated):
 
 
 def plan_on(scenario, seed):
-    return riskplan.plan(scenario, aorrt=dict(SETTINGS, seed=seed), scp={"progress": False})
+    return riskplan.plan(scenario, aorrt=dict(SETTINGS, seed=seed), refine={"progress": False})
 
 
 def validate(r, truth, seed, runs, displacement=None):

@@ -11,7 +11,7 @@ machine). For each case, after JAX compilation:
   Jacobians + risk gradients, assembly, solve.
 - the same loop with Clarabel's default tolerance 1e-8 (the previous
   default): how much the chosen tolerance moves the final J.
-- the same loop with ``ScpOptions(curvature="bfgs")`` (exact Hessian blocks at
+- the same loop with ``step.curvature = "bfgs"`` (exact Hessian blocks at
   the start, then damped block BFGS; not the paper's subproblem, so not the
   default): median of ``--repeats`` runs, iterations, final J.
 - the same loop with the subproblem built in CVXPY with Parameters (DPP).
@@ -40,22 +40,25 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).parent))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-import riskplan  # noqa: E402
-from riskplan.planning import plan_aorrt  # noqa: E402
-from riskplan.refine import ScpOptions, refine_scp  # noqa: E402
+import riskplan
+from riskplan.planning import plan_aorrt
+from riskplan.refine import RefineOptions, refine_scp
 
 CASES = (("paper", 0.0), ("paper", 5.0), ("corridor", 5.0), ("boulders", 5.0))
 AORRT_ITERATIONS = 6000
+def options(**nested) -> RefineOptions:
+    """RefineOptions without a progress bar, with nested overrides."""
+    return RefineOptions.from_overrides({"progress": False, **nested})
+
+
 START_ALPHA = 0.1  # AO-RRT alpha of the starts: its default before w_risk 100 / alpha 0.01, kept so the cases stay the same
 
 _FRESH = """
 import sys, time, numpy as np, riskplan
 from riskplan.planning import plan_aorrt
-from riskplan.refine import ScpOptions, refine_scp
+from riskplan.refine import RefineOptions, refine_scp
 s = riskplan.load_scenario("paper")
 p = plan_aorrt(s, max_iterations=%d, time_limit=300.0, risk_weight=0.0, seed=1)
 if sys.argv[1] == "moved":  # another map of the same size: every obstacle moved by 0.1 m, sigmas changed
@@ -68,7 +71,7 @@ if sys.argv[1] == "moved":  # another map of the same size: every obstacle moved
             o["polygon"] = [[x + 0.1, y - 0.1] for x, y in o["polygon"]]
     s = riskplan.scenario_from_dict(d)
 t = time.perf_counter()
-refine_scp(s, p.states, p.controls, p.substeps, options=ScpOptions(progress=False, max_iterations=1))
+refine_scp(s, p.states, p.controls, p.substeps, options=RefineOptions.from_overrides({"progress": False, "stop": {"max_iterations": 1}}))
 print(time.perf_counter() - t)
 """ % AORRT_ITERATIONS
 
@@ -97,7 +100,7 @@ def main():
     ap.add_argument("--curves", type=Path, default=Path(__file__).parent / "results_scp_convergence.csv")
     args = ap.parse_args()
     if not args.no_cvxpy:
-        import cvxpy_subproblem as cvx
+        from riskplan.refine import cvxpy_oracle as cvx
 
     cold, warm, moved = fresh_process_compile()
     print(f"fresh process, first refinement (paper, 1 iteration): {cold:.1f} s with an empty JAX cache, "
@@ -119,8 +122,8 @@ def main():
                 print(f"{name}/w{risk_weight:g}/s{seed}: AO-RRT found no solution, skipped")
                 continue
             x, u, n = start.states, start.controls, start.substeps
-            opts = ScpOptions(progress=False)
-            refine_scp(scenario, x, u, n, options=ScpOptions(progress=False, max_iterations=1))  # compile this size
+            opts = options()
+            refine_scp(scenario, x, u, n, options=options(stop={"max_iterations": 1}))  # compile this size
             ours = [refine_scp(scenario, x, u, n, options=opts) for _ in range(args.repeats)]
             r = ours[0]
             case = f"{name}/w{risk_weight:g}/s{seed}"
@@ -135,14 +138,13 @@ def main():
                                                + per_iteration(o, "setup_s") for o in ours) * 1e3,
                 "J": r.cost, "defect": r.max_defect, "status": r.status,
             }
-            refine_scp(scenario, x, u, n, options=ScpOptions(progress=False, max_iterations=2, curvature="bfgs"))
-            curved = [refine_scp(scenario, x, u, n, options=ScpOptions(progress=False, curvature="bfgs"))
+            refine_scp(scenario, x, u, n, options=options(stop={"max_iterations": 2}, step={"curvature": "bfgs"}))
+            curved = [refine_scp(scenario, x, u, n, options=options(step={"curvature": "bfgs"}))
                       for _ in range(args.repeats)]
             row.update(curv_total=statistics.median(o.timings["total_s"] for o in curved),
                        curv_iters=len(curved[0].log), J_curv=curved[0].cost, curv_status=curved[0].status,
                        curv_vs_scp=100 * (curved[0].cost - r.cost) / abs(r.cost))
-            row["J_tight"] = refine_scp(scenario, x, u, n, options=ScpOptions(progress=False,
-                                                                              solver_tolerance=1e-8)).cost
+            row["J_tight"] = refine_scp(scenario, x, u, n, options=options(solver={"tolerance": 1e-8})).cost
             if not args.no_cvxpy:
                 c = refine_scp(scenario, x, u, n, options=opts, subproblem=cvx.parametrised())
                 row["cvxpy"] = c.timings["total_s"]

@@ -1,6 +1,8 @@
 # The Python-free core: a static, position-independent library linked by the
 # pybind11 module, by the ctest executables and by the on-board tools.
 add_library(riskplan_core STATIC
+  src/base/option_domain.cpp
+  src/base/json_file.cpp
   src/geometry/shapes.cpp
   src/risk/risk_fields.cpp
   src/collision/footprint_checker.cpp
@@ -11,11 +13,13 @@ add_library(riskplan_core STATIC
   src/planning/problem.cpp
   src/planning/edge_evaluator.cpp
   src/planning/state_cost_nearest.cpp
+  src/planning/control_options.cpp
   src/planning/aorrt_options.cpp
   src/planning/aorrt.cpp
   src/planning/path_score.cpp
   src/planning/trajectory_metrics.cpp
   src/planning/collision_probability.cpp
+  src/planning/stage_metrics.cpp
   src/io/json_io.cpp
 )
 add_library(riskplan::core ALIAS riskplan_core)
@@ -43,7 +47,8 @@ if(RISKPLAN_WITH_OMPL OR RISKPLAN_BUILD_PYTHON)
   # The OMPL bridge: AO-RRT as an ompl::base::Planner, and OMPL's SST and RRT on
   # the same problem (comparison peers). A separate library so the on-board
   # planner need not link OMPL.
-  add_library(riskplan_ompl STATIC src/ompl_bridge/ompl_problem.cpp)
+  add_library(riskplan_ompl STATIC src/ompl_bridge/ompl_problem.cpp src/ompl_bridge/ompl_state.cpp
+              src/ompl_bridge/aorrt_ompl_planner.cpp)
   add_library(riskplan::ompl ALIAS riskplan_ompl)
   target_include_directories(riskplan_ompl SYSTEM PUBLIC ${OMPL_INCLUDE_DIRS})
   target_link_libraries(riskplan_ompl PUBLIC riskplan_core ${OMPL_LIBRARIES})

@@ -16,4 +16,6 @@ fi
 cmake --build build/cpp-native -- -j2 >/dev/null || cmake --build build/cpp-native -- -j1
 ctest --test-dir build/cpp-native --output-on-failure
 echo "== pytest =="
-python -m pytest tests/python -q "$@"
+# -rs lists every skip, and RISKPLAN_NO_SKIPS makes one fail the run: the test extra installs every optional
+# dependency, so a skip means a check did not run (tests/python/conftest.py)
+RISKPLAN_NO_SKIPS=1 python -m pytest tests/python -q -rs "$@"

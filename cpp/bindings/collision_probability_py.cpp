@@ -47,7 +47,7 @@ void bind_collision_probability(py::module_& m) {
       [](const dynamics::RoverModel& model, const ControlOptions& control, const DenseTrajectory& dense,
          const Eigen::Vector2d& w) {
         if (dense.rows() < 2) throw std::invalid_argument("track_reference: expected at least 2 dense rows");
-        return trackReference(model, control.gains(), dense, slipAdjustedFeedforward(model, dense), w);
+        return trackReference(model, control, dense, slipAdjustedFeedforward(model, dense), w);
       },
       py::arg("model"), py::arg("control"), py::arg("dense"), py::arg("w"),
       "(T, 5) closed-loop states at the dense rows under constant disturbance w, slip-adjusted feed-forward.");
@@ -56,7 +56,7 @@ void bind_collision_probability(py::module_& m) {
       [](const PlanningProblem& problem, const ControlOptions& control, const DenseTrajectory& dense,
          const TrackingSpread& spread) {
         py::gil_scoped_release release;
-        return collisionProbability(problem, control.gains(), dense, spread);
+        return collisionProbability(problem, control, dense, spread);
       },
       py::arg("problem"), py::arg("control"), py::arg("dense"), py::arg("spread"),
       "P(collision) of a dense plan (T, 6) tracked under the spread (planning/collision_probability.hpp).");

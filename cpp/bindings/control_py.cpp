@@ -4,8 +4,10 @@
 #include <pybind11/stl.h>
 
 #include "bindings.hpp"
+#include "options_binding.hpp"
 #include "riskplan/geometry/angles.hpp"
 #include "riskplan/planning/control_options.hpp"
+#include "riskplan/base/option_domain.hpp"
 #include "riskplan/planning/tracking_controller.hpp"
 #include "riskplan/planning/trajectory_metrics.hpp"
 
@@ -15,25 +17,14 @@ using namespace riskplan::planning;
 namespace riskplan::bindings {
 
 void bind_control(py::module_& m) {
-  const ControlOptions defaults;
-  py::class_<ControlOptions>(m, "ControlOptions",
-                             "Kanayama tracking gains and effort weights: their one definition (defaults here).")
-      .def(py::init([](double k_x, double k_y, double k_theta, double effort_weight_v, double effort_weight_omega) {
-             return ControlOptions{k_x, k_y, k_theta, effort_weight_v, effort_weight_omega};
-           }),
-           py::arg("k_x") = defaults.k_x, py::arg("k_y") = defaults.k_y, py::arg("k_theta") = defaults.k_theta,
-           py::arg("effort_weight_v") = defaults.effort_weight_v,
-           py::arg("effort_weight_omega") = defaults.effort_weight_omega)
-      .def_readonly("k_x", &ControlOptions::k_x, "1/s, along-track gain")
-      .def_readonly("k_y", &ControlOptions::k_y, "1/m^2, cross-track gain")
-      .def_readonly("k_theta", &ControlOptions::k_theta, "1/m, heading gain")
-      .def_readonly("effort_weight_v", &ControlOptions::effort_weight_v, "R_v, s/m^2")
-      .def_readonly("effort_weight_omega", &ControlOptions::effort_weight_omega, "R_omega, s/rad^2")
-      .def("__repr__", [](const ControlOptions& c) {
-        return "ControlOptions(k_x=" + std::to_string(c.k_x) + ", k_y=" + std::to_string(c.k_y) +
-               ", k_theta=" + std::to_string(c.k_theta) + ", effort_weight_v=" + std::to_string(c.effort_weight_v) +
-               ", effort_weight_omega=" + std::to_string(c.effort_weight_omega) + ")";
-      });
+  py::class_<ControlOptions> control(
+      m, "ControlOptions",
+      "Kanayama tracking gains and effort weights: their one definition (keyword constructor; "
+      "ControlOptions.fields() lists defaults, domains, units and meaning).");
+  RISKPLAN_BIND_OPTIONS(control, ControlOptions, RISKPLAN_CONTROL_OPTIONS_FIELDS, controlOptionsFromJson);
+  m.def("domain_problem", &base::domainProblem, py::arg("domain"), py::arg("value"),
+        "'' when value lies in the interval domain ('[0, 1]', '(0, inf)', ...), else 'must be in <domain>, got "
+        "<value>': the one domain check of every options table (C++ and Python).");
 
   m.def("wrap_angle", &geometry::wrapAngle, py::arg("a"), "a (rad) wrapped to (-pi, pi].");
   m.def(
@@ -52,7 +43,7 @@ void bind_control(py::module_& m) {
   m.def(
       "kanayama_command",
       [](const ControlOptions& c, const Eigen::Vector3d& pose, const Eigen::Vector3d& ref, const Eigen::Vector2d& u_ff) {
-        return kanayamaCommand(c.gains(), pose[0], pose[1], pose[2], ref[0], ref[1], ref[2], u_ff[0], u_ff[1]);
+        return kanayamaCommand(c, pose[0], pose[1], pose[2], ref[0], ref[1], ref[2], u_ff[0], u_ff[1]);
       },
       py::arg("control"), py::arg("pose"), py::arg("reference"), py::arg("u_ff"),
       "Tracking command (v, omega) for pose (x, y, theta) against reference pose, feed-forward u_ff (unclipped).");

@@ -19,9 +19,7 @@ void bind_dynamics(py::module_& m) {
   py::class_<RoverParams> params(m, "RoverParams",
                                  "Rover parameters (one definition, shared with C++). Keyword constructor; "
                                  "see RoverParams.fields() for units and meaning.");
-  RISKPLAN_BIND_OPTIONS(params, RoverParams, RISKPLAN_ROVER_PARAMS_FIELDS);
-  params.def(py::pickle([](const RoverParams& p) { return toJson(p).dump(); },
-                        [](const std::string& s) { return roverParamsFromJson(nlohmann::json::parse(s)); }));
+  RISKPLAN_BIND_OPTIONS(params, RoverParams, RISKPLAN_ROVER_PARAMS_FIELDS, roverParamsFromJson);
 
   py::class_<ResidualNetwork>(m, "ResidualNetwork", "The learned residual Phi(v) (Eigen forward pass).")
       .def_static("zero", &ResidualNetwork::zero)
@@ -63,6 +61,9 @@ void bind_dynamics(py::module_& m) {
           [](const RoverModel& model, const State& x0, const Eigen::Ref<const Eigen::MatrixX2d>& controls,
              const Eigen::Ref<const Eigen::MatrixX2d>& disturbances) {
             // controls (n, 2) applied one per step; disturbances (M, 2); returns (M, n + 1, 5) flattened to (M*(n+1), 5)
+            requireFinite("rollout_controls: x0", x0);
+            requireFinite("rollout_controls: controls", controls);
+            requireFinite("rollout_controls: disturbances", disturbances);
             const Eigen::Index n = controls.rows(), M = disturbances.rows();
             Traj out(M * (n + 1), 5);
             py::gil_scoped_release release;
@@ -75,6 +76,7 @@ void bind_dynamics(py::module_& m) {
                 out.row(m * (n + 1) + i + 1) = x.transpose();
               }
             }
+            if (!out.allFinite()) throw std::invalid_argument("rollout_controls: the rollout diverged (non-finite states)");
             return out;
           },
           py::arg("x0"), py::arg("controls"), py::arg("disturbances"),

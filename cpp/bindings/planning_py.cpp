@@ -3,11 +3,13 @@
 #include <pybind11/stl.h>
 
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "bindings.hpp"
 #include "options_binding.hpp"
 #include "riskplan/planning/aorrt.hpp"
 #include "riskplan/planning/path_score.hpp"
+#include "riskplan/planning/stage_metrics.hpp"
 #include "riskplan/risk/cvar.hpp"
 
 namespace py = pybind11;
@@ -41,10 +43,7 @@ void bindOptions(py::module_& m) {
   py::class_<AoRrtOptions> opts(m, "AoRrtOptions",
                                 "Options of risk-aware AO-RRT (keyword constructor; AoRrtOptions.fields() lists "
                                 "defaults, units and meaning).");
-  RISKPLAN_BIND_OPTIONS(opts, AoRrtOptions, RISKPLAN_AORRT_OPTIONS_FIELDS);
-  opts.def(py::pickle([](const AoRrtOptions& o) { return toJson(o).dump(); },
-                      [](const std::string& s) { return aorrtOptionsFromJson(nlohmann::json::parse(s)); }));
-  opts.def("control", &AoRrtOptions::control, "The gains and effort weights of these options (ControlOptions).");
+  RISKPLAN_BIND_OPTIONS(opts, AoRrtOptions, RISKPLAN_AORRT_OPTIONS_FIELDS, aorrtOptionsFromJson);
 }
 
 void bindProblem(py::module_& m) {
@@ -64,19 +63,14 @@ void bindProblem(py::module_& m) {
 }
 
 void bindEdgeEvaluator(py::module_& m) {
-  const ControlOptions defaults;
   py::class_<EnsembleResult>(m, "EnsembleResult")
       .def_readonly("violation", &EnsembleResult::violation)
       .def_readonly("cvar", &EnsembleResult::cvar)
       .def_readonly("tracked", &EnsembleResult::tracked);
 
   py::class_<EdgeEvaluator>(m, "EdgeEvaluator", "One edge: nominal reference and closed-loop tracking under M.")
-      .def(py::init([](const PlanningProblem& p, double k_x, double k_y, double k_theta, double alpha,
-                       double clearance_margin) {
-             return EdgeEvaluator(p, TrackingGains{k_x, k_y, k_theta}, alpha, clearance_margin);
-           }),
-           py::arg("problem"), py::arg("k_x") = defaults.k_x, py::arg("k_y") = defaults.k_y,
-           py::arg("k_theta") = defaults.k_theta, py::arg("alpha") = 0.1, py::arg("clearance_margin") = 0.0,
+      .def(py::init<const PlanningProblem&, const ControlOptions&, double, double>(), py::arg("problem"),
+           py::arg("control") = ControlOptions{}, py::arg("alpha") = 0.1, py::arg("clearance_margin") = 0.0,
            py::keep_alive<1, 2>())
       .def(
           "reference",
@@ -178,6 +172,38 @@ void bindPathScore(py::module_& m) {
         "Re-simulate and cost a control path with AO-RRT's edge cost (the one score for every planner).");
 }
 
+void bindStageMetrics(py::module_& m) {
+  m.def(
+      "stage_metrics",
+      [](const PlanningProblem& problem, const Eigen::MatrixXd& states, const Eigen::MatrixXd& controls,
+         const Eigen::VectorXi& substeps, const Eigen::VectorXd& durations, const DenseTrajectory& dense,
+         const AoRrtOptions& scoring, std::optional<Eigen::VectorXd> edge_cvar,
+         std::optional<TrackingSpread> spread) {
+        StageMetrics s;
+        {
+          py::gil_scoped_release release;
+          s = stageMetrics(problem, states, controls, substeps, durations, dense, scoring,
+                           edge_cvar ? &*edge_cvar : nullptr, spread ? &*spread : nullptr);
+        }
+        py::dict d;
+        d["joint_collision_risk"] = s.trajectory.joint_collision_risk;
+        d["control_cost"] = s.trajectory.control_cost;
+        d["min_clearance"] = s.trajectory.min_clearance;
+        d["duration_s"] = s.trajectory.duration_s;
+        d["knots"] = s.trajectory.knots;
+        d["cvar_sum"] = s.cvar_sum;
+        d["cvar_alpha"] = s.cvar_alpha;
+        if (s.has_collision_probability) {
+          d["collision_probability"] = s.collision_probability;
+          d["collision_probability_worst"] = s.collision_probability_worst;
+        }
+        return d;
+      },
+      py::arg("problem"), py::arg("states"), py::arg("controls"), py::arg("substeps"), py::arg("durations"),
+      py::arg("dense"), py::arg("scoring"), py::arg("edge_cvar") = py::none(), py::arg("spread") = py::none(),
+      "The metrics of one stage on the scale of `scoring` (planning/stage_metrics.hpp), as a dict.");
+}
+
 }  // namespace
 
 void bind_planning(py::module_& m) {
@@ -188,6 +214,7 @@ void bind_planning(py::module_& m) {
   bindPlanResult(m);
   bindPlanner(m);
   bindPathScore(m);
+  bindStageMetrics(m);
 }
 
 }  // namespace riskplan::bindings

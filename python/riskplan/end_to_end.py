@@ -4,12 +4,16 @@
                            aorrt={"risk_weight": 50.0, "alpha": 0.01, "seed": 3})
     result.status        # "refined_scp", "aorrt_only", "fallback_aorrt", "no_solution", "cancelled"
     result.final.metrics # R_traj, control cost, min clearance, ... of the last good stage
-    result.stages        # {"aorrt": AoRrtPlan, "scp": ScpResult}
+    result.stages        # {"aorrt": AoRrtPlan, "scp": RefineResult}
+
+The scenario's C++ planning problem is built once and passed to every stage,
+and each stage's result is built once, its metrics on the scale of the AO-RRT
+stage (riskplan.planning.metrics).
 
 A refined trajectory is kept only when it is a solution (:func:`accept_refined`):
 the refiner's status is one it documents as a solution, its re-simulated
 trajectory stays in the free space and ends in the goal region, and it
-follows its optimised knots within ``ScpOptions.accept_deviation``.
+follows its optimised knots within ``RefineOptions.accept_deviation``.
 Otherwise, or when the refiner raises, the AO-RRT trajectory is kept
 (``status == "fallback_aorrt"``) with the reason in ``refiner_error``. The
 CLI's ``riskplan plan`` is this function.
@@ -21,16 +25,15 @@ from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import TYPE_CHECKING
 
-import numpy as np
-
 from riskplan.dynamics import ConformalSet, RoverModelFile, load_conformal, load_model
 from riskplan.errors import RiskplanError
-from riskplan.planning import AoRrtPlan, plan_aorrt
+from riskplan.planning import AoRrtPlan, aorrt_options, build_problem, plan_aorrt
 from riskplan.planning.trajectory_io import trajectory_document
+from riskplan.refine.options import RefineOptions
 from riskplan.scenario.model import Scenario
 
 if TYPE_CHECKING:  # the refiners import JAX; keep `riskplan --help` fast
-    from riskplan.refine import ScpOptions
+    from riskplan.refine.scp import RefineResult
 
 REFINERS = ("scp", "ipopt", "none")
 
@@ -61,7 +64,7 @@ class PlanResult:
 
     @property
     def final(self):
-        """The last good stage (AoRrtPlan or ScpResult); raises if there is none."""
+        """The last good stage (AoRrtPlan or RefineResult); raises if there is none."""
         if not self.final_stage:
             raise RiskplanError(f"{self.scenario}: no trajectory ({self.status})")
         return self.stages[self.final_stage]
@@ -83,31 +86,34 @@ class PlanResult:
         return trajectory_document(self.scenario, self.final, docs, self.status)
 
 
-def scp_options(**overrides) -> "ScpOptions":
-    from riskplan.refine import ScpOptions
-
+def refine_options(overrides: RefineOptions | dict | None = None) -> RefineOptions:
+    """RefineOptions from an instance or nested overrides ({"objective": {"w_risk": 5}}); RiskplanError if bad."""
+    if isinstance(overrides, RefineOptions):
+        return overrides
     try:
-        return ScpOptions(**overrides)
+        return RefineOptions.from_overrides(overrides)
     except (ValueError, TypeError) as e:
         raise RiskplanError(str(e)) from None
 
 
 def refine_plan(scenario: Scenario, plan: AoRrtPlan, refiner: str, model: RoverModelFile,
-                conformal: ConformalSet, options: "ScpOptions"):
-    """(refined result or None, failure note). Non-convergence is a status; an exception is a failure."""
-    from riskplan.refine import refine_scp
-    from riskplan.refine.ipopt_ref import refine_ipopt
+                conformal: ConformalSet, options: RefineOptions, problem=None):
+    """(refined result or None, failure note). Non-convergence is a status; an exception is a failure. The
+    refined stage's metrics are on the scale of ``plan`` (its AO-RRT options)."""
+    from riskplan.refine import refine_ipopt, refine_scp
 
     fn = {"scp": refine_scp, "ipopt": refine_ipopt}[refiner]
+    scoring = aorrt_options(**plan.options)
     try:
-        result = fn(scenario, plan.states, plan.controls, plan.substeps, model, conformal, options)
+        result = fn(scenario, plan.states, plan.controls, plan.substeps, model, conformal, options,
+                    problem=problem, scoring=scoring)
     except (ArithmeticError, ValueError, RuntimeError, ImportError) as e:
         return None, f"{type(e).__name__}: {e}"
-    problem = accept_refined(scenario, refiner, result, options)
-    return (None, problem) if problem else (result, "")
+    problem_text = accept_refined(scenario, refiner, result, options)
+    return (None, problem_text) if problem_text else (result, "")
 
 
-def accept_refined(scenario: Scenario, refiner: str, result, options: "ScpOptions") -> str:
+def accept_refined(scenario: Scenario, refiner: str, result, options: RefineOptions) -> str:
     """Why a refined result is not a solution ("" when it is)."""
     from riskplan.refine import SOLUTION_STATUSES
 
@@ -125,43 +131,27 @@ def accept_refined(scenario: Scenario, refiner: str, result, options: "ScpOption
     return ""
 
 
-def _common_cvar_scale(scenario: Scenario, stage, first: AoRrtPlan, model, conformal) -> None:
-    """Score a refined stage's closed-loop CVaR (``metrics["cvar_sum"]``) at the AO-RRT planner's alpha and gains,
-    so every stage of one plan is on the scale its first stage reports (``metrics["cvar_alpha"]``)."""
-    from riskplan import _core
-    from riskplan.planning import aorrt_options, build_problem
-
-    keys = ("alpha", "k_x", "k_y", "k_theta")
-    scoring = aorrt_options(**{k: first.options[k] for k in keys})
-    score = _core.score_path(build_problem(scenario, model, conformal), scoring, np.asarray(stage.controls),
-                             np.asarray(stage.substeps, dtype=np.int32))
-    stage.metrics["cvar_sum"] = float(score.cvar_sum)
-    stage.metrics["cvar_alpha"] = float(scoring.alpha)
-
-
 def plan(scenario: Scenario, refiner: str = "scp", model: RoverModelFile | None = None,
          conformal: ConformalSet | None = None, aorrt: dict | None = None,
-         scp: ScpOptions | dict | None = None) -> PlanResult:
-    """Plan ``scenario`` with AO-RRT (keyword overrides of AoRrtOptions in
-    ``aorrt``), then refine with ``refiner`` ("scp", "ipopt" or "none";
-    ``scp`` holds ScpOptions or their overrides, used by both refiners)."""
+         refine: RefineOptions | dict | None = None) -> PlanResult:
+    """Plan ``scenario`` with AO-RRT (keyword overrides of AoRrtOptions in ``aorrt``), then refine with
+    ``refiner`` ("scp", "ipopt" or "none"; ``refine`` holds RefineOptions or their nested overrides, used by
+    both refiners)."""
     if refiner not in REFINERS:
         raise RiskplanError(f"refiner: expected one of {', '.join(REFINERS)}, got {refiner!r}")
     model = model if model is not None else load_model()
     conformal = conformal if conformal is not None else load_conformal()
-    from riskplan.refine import ScpOptions
-
-    sopts = scp if isinstance(scp, ScpOptions) else scp_options(**(scp or {}))
-    first = plan_aorrt(scenario, model, conformal, **(aorrt or {}))
+    ropts = refine_options(refine)
+    problem = build_problem(scenario, model, conformal)
+    first = plan_aorrt(scenario, model, conformal, problem=problem, **(aorrt or {}))
     stages = {"aorrt": first}
-    options = {"aorrt": first.options, "refiner": refiner, "scp": sopts.to_dict()}
+    options = {"aorrt": first.options, "refiner": refiner, "refine": ropts.to_dict()}
     if not first.has_solution:
         return PlanResult(scenario.name, first.status, "", MappingProxyType(stages), refiner, options=options)
     if refiner == "none":
         return PlanResult(scenario.name, "aorrt_only", "aorrt", MappingProxyType(stages), refiner, options=options)
-    refined, note = refine_plan(scenario, first, refiner, model, conformal, sopts)
+    refined, note = refine_plan(scenario, first, refiner, model, conformal, ropts, problem)
     if refined is None:
         return PlanResult(scenario.name, "fallback_aorrt", "aorrt", MappingProxyType(stages), refiner, note, options)
     stages[refiner] = refined
-    _common_cvar_scale(scenario, refined, first, model, conformal)
     return PlanResult(scenario.name, f"refined_{refiner}", refiner, MappingProxyType(stages), refiner, options=options)

@@ -129,11 +129,19 @@ TEST(ModelFile, FixedKernelEqualsTheDynamicPass) {
     lanes_in[2 * (i % 9) + 1] = x[1];
     if (i % 9 == 8) {
       file.residual.phiLanes(lanes_in, 2, 9, lanes_out);
-      for (int m = 0; m < 9; ++m) {
+      for (int m = 0; m < 9; ++m) {  // vec(Phi) row by row: Phi00, Phi01, Phi10, Phi11
         const Eigen::Matrix2d ref = file.residual.phiDynamic({lanes_in[2 * m], lanes_in[2 * m + 1]});
-        EXPECT_NEAR(lanes_out[4 * m + 1], ref(0, 1), 1e-13);
-        EXPECT_NEAR(lanes_out[4 * m + 2], ref(1, 0), 1e-13);
+        for (int e = 0; e < 4; ++e) EXPECT_NEAR(lanes_out[4 * m + e], ref(e / 2, e % 2), 1e-13) << "entry " << e;
       }
+      // the ensemble's own layout: lanes of a 5 x M state block, v_x and omega at rows 3 and 4
+      double states[5 * 9], from_states[4 * 9];
+      for (int m = 0; m < 9; ++m) {
+        for (int r = 0; r < 5; ++r) states[5 * m + r] = 100.0 + r;  // rows the kernel must not read
+        states[5 * m + 3] = lanes_in[2 * m];
+        states[5 * m + 4] = lanes_in[2 * m + 1];
+      }
+      file.residual.phiLanes(states + 3, 5, 9, from_states);
+      for (int k = 0; k < 4 * 9; ++k) EXPECT_EQ(from_states[k], lanes_out[k]);
     }
   }
   EXPECT_LE(worst, 1e-13);

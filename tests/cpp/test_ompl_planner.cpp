@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <ompl/base/goals/GoalState.h>
+#include <ompl/base/goals/GoalStates.h>
 #include <ompl/base/ScopedState.h>
 #include <ompl/base/spaces/SE2StateSpace.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
@@ -118,4 +119,26 @@ TEST(AoRrtOmplPlanner, ReadsStartAndGoalStateFromTheProblemDefinition) {
   const auto* last = path->getStates().back()->as<ob::CompoundState>();
   const auto* se2 = last->as<ob::SE2StateSpace::StateType>(0);
   EXPECT_LE(std::hypot(se2->getX() - 1.0, se2->getY() - 0.6), 0.3 + 1e-9);
+}
+
+TEST(AoRrtOmplPlanner, RefusesAGoalTypeItCannotReadAsAGoalRegion) {
+  // ob::GoalStates is an OMPL goal region of several states: neither riskplan's region nor one GoalState
+  const auto problem = makeProblem();
+  planning::AoRrtOptions o;
+  o.max_iterations = 100;
+  const auto op = ompl_bridge::makeOmplProblem(problem, o);
+  auto pdef = std::make_shared<ob::ProblemDefinition>(op.si);
+  pdef->addStartState(op.pdef->getStartState(0));
+  auto goals = std::make_shared<ob::GoalStates>(op.si);
+  ob::ScopedState<> g(op.si->getStateSpace());
+  g = op.pdef->getStartState(0);
+  goals->addState(g);
+  pdef->setGoal(goals);
+  pdef->setOptimizationObjective(op.pdef->getOptimizationObjective());
+  auto planner = std::make_shared<ompl_bridge::AoRrtOmplPlanner>(op.si, problem, o);
+  planner->setProblemDefinition(pdef);
+  planner->setup();
+  EXPECT_EQ(planner->solve(never()), ob::PlannerStatus::UNRECOGNIZED_GOAL_TYPE);
+  EXPECT_EQ(planner->iterations(), 0);
+  EXPECT_FALSE(pdef->hasSolution());
 }

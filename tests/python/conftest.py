@@ -48,3 +48,19 @@ def _jax_cache_in_tmp(tmp_path_factory):
         os.environ.pop("JAX_COMPILATION_CACHE_DIR", None)
     else:
         os.environ["JAX_COMPILATION_CACHE_DIR"] = old
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """With RISKPLAN_NO_SKIPS=1 (scripts/test.sh sets it; the test extra installs every optional dependency),
+    a skipped test fails the run: a silent skip would hide the only independent reference of a check."""
+    import os
+
+    if os.environ.get("RISKPLAN_NO_SKIPS") != "1":
+        return
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    skipped = reporter.stats.get("skipped", []) if reporter is not None else []
+    if skipped and exitstatus == 0:
+        session.exitstatus = 1
+        if reporter is not None:
+            reporter.write_line(f"error: {len(skipped)} tests were skipped (RISKPLAN_NO_SKIPS=1): "
+                                + ", ".join(r.nodeid for r in skipped[:5]), red=True)

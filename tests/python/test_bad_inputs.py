@@ -113,7 +113,8 @@ def test_bad_model_files_in_the_onboard_tool(tmp_path, name, doc, needle):
     proc = subprocess.run([str(ONBOARD), "--scenario", scen, "--model", f, "--conformal", default_conformal_path(),
                            "--out", tmp_path / "t.json"], capture_output=True, text=True)
     assert proc.returncode == 2, proc.stderr
-    assert proc.stderr.startswith("error: ") and str(f) in proc.stderr
+    assert proc.stderr.startswith("error: ") and str(f) in proc.stderr and needle in proc.stderr, proc.stderr
+    assert proc.stderr.count("\n") == 1  # one line
     assert not (tmp_path / "t.json").exists()
 
 
@@ -270,17 +271,17 @@ def open_field(paper_dict):
 
 
 def test_accept_refined_keeps_a_solution(open_field):
-    from riskplan.end_to_end import accept_refined, scp_options
+    from riskplan.end_to_end import accept_refined, refine_options
     through = [open_field.start[0], 0.5, 0, 0, 0]  # along the bottom, clear of the one obstacle
     ok = _Refined(open_field, through=through)
     assert open_field.is_valid(ok.dense[:, 1:3]).all()
-    assert accept_refined(open_field, "scp", ok, scp_options()) == ""
+    assert accept_refined(open_field, "scp", ok, refine_options()) == ""
 
 
 @pytest.mark.parametrize("fault, needle", [("status", "not a solution"), ("goal", "goal region"),
                                            ("deviation", "drifts"), ("collision", "touches an obstacle")])
 def test_accept_refined_refuses_each_failure(open_field, fault, needle):
-    from riskplan.end_to_end import accept_refined, scp_options
+    from riskplan.end_to_end import accept_refined, refine_options
     through = [open_field.start[0], 0.5, 0, 0, 0]
     kw = {"through": through}
     if fault == "status":
@@ -292,7 +293,7 @@ def test_accept_refined_refuses_each_failure(open_field, fault, needle):
     else:
         o = open_field.obstacles[0]
         kw["through"] = [*np.asarray(o.center if hasattr(o, "center") else np.mean(o.vertices, axis=0)), 0, 0, 0]
-    assert needle in accept_refined(open_field, "scp", _Refined(open_field, **kw), scp_options())
+    assert needle in accept_refined(open_field, "scp", _Refined(open_field, **kw), refine_options())
 
 
 @pytest.mark.parametrize("flag, value, needle", [("--seed", "-1", "seed: must be >= 0"),

@@ -109,21 +109,22 @@ def test_formula_recomputed_from_the_tracked_nodes(paper_plans):
 
 
 def test_agrees_with_the_monte_carlo_plan_by_plan(paper_plans):
-    """The goal's bound, max(0.03, 35%) here for 400 runs, on a safe plan and two that thread the gap; R_traj
-    ranks them the same way but overstates the risk by a factor of 4 or more."""
+    """The project's bound, max(0.02, 25%) of the Monte Carlo rate (400 runs; measured 2.6%, 16% and 0.001 apart),
+    on a safe plan and two that thread the gap; R_traj ranks them the same way but overstates the risk by a
+    factor of 4 or more."""
     s, plans = paper_plans
     seen = []
     for name, plan in plans.items():
         mc = monte_carlo(s, plan.dense, runs=400, seed=1)
         p = plan.metrics["collision_probability"]
-        assert abs(p - mc.collision_rate) <= max(0.03, 0.35 * mc.collision_rate), (name, p, mc.collision_rate)
+        assert abs(p - mc.collision_rate) <= max(0.02, 0.25 * mc.collision_rate), (name, p, mc.collision_rate)
         seen.append((p, mc.collision_rate))
     assert min(r for _, r in seen) < 0.02 and max(r for _, r in seen) > 0.04  # the set spans safe and unsafe plans
 
 
 def test_every_stage_reports_it(tmp_path):
     r = riskplan.plan(riskplan.load_scenario("paper"), aorrt={"max_iterations": 3000, "time_limit": 300.0, "seed": 2},
-                      scp={"max_iterations": 5, "progress": False})
+                      refine={"stop": {"max_iterations": 5}, "progress": False})
     for stage in r.stages.values():
         m = stage.metrics
         assert 0.0 <= m["collision_probability"] <= m["collision_probability_worst"] <= 1.0

@@ -15,7 +15,7 @@ from riskplan.dynamics import load_conformal, load_model
 from riskplan.dynamics.conformal import calibrate, conformal_quantile, make_grid, min_calibration_size
 from riskplan.dynamics.logs import COLUMNS, LogError, read_log, write_log
 from riskplan.dynamics.model_file import parse_model
-from riskplan.dynamics.pipeline import calibrate_from_csv
+from riskplan.dynamics.workflow import calibrate_from_csv
 from riskplan.dynamics.simulator import simulate_logs
 from riskplan.dynamics.targets import residual_targets
 from riskplan.dynamics.training import model_errors
@@ -66,10 +66,15 @@ def test_model_refused_for_wrong_version_and_shape():
         parse_model(bad, "m.json")
 
 
-def test_residual_improves_on_nominal():
-    s = load_model().metadata["training"]
-    for nominal, learned in zip(s["validation_rmse_nominal"], s["validation_rmse_nominal_plus_residual"]):
-        assert learned < 0.6 * nominal
+def test_residual_improves_on_nominal_on_fresh_logs():
+    """On logs the bundled model never saw (another seed of the ground-truth plant), recomputed here rather than
+    read from the numbers stored in the model file: the learned residual takes the RMSE of the nominal model's
+    acceleration error below 0.6 of itself on both axes (measured 0.44 and 0.37)."""
+    model = load_model()
+    data = residual_targets(simulate_logs(60.0, seed=12345), model.rover)
+    nominal = np.sqrt(np.mean(data.d ** 2, axis=0))            # the nominal model's error: the whole residual
+    learned = np.sqrt(np.mean(model_errors(model, data) ** 2, axis=0))
+    assert np.all(learned < 0.6 * nominal), (learned, nominal)
 
 
 # -- conformal ------------------------------------------------------------------------------
@@ -217,9 +222,29 @@ def test_cli_simulate_train_calibrate(tmp_path):
     assert doc["n_calibration"] < held
 
 
-def test_calibration_is_disjoint_from_training(small_log):
+def test_calibration_is_disjoint_from_training(small_log, monkeypatch):
     m = load_model()  # trained on another log: the whole log is calibration material
     c = calibrate_from_csv(small_log, m)
     assert c.n_calibration > 0.5 * 4000 * 0.6
+    # the log the model was trained on (its SHA-256 in the split): only the hold-out blocks are calibrated on,
+    # none of the rows training or validation saw
+    from dataclasses import replace
+
+    from riskplan.dynamics import workflow
+    from riskplan.dynamics.targets import split_blocks
+    from riskplan.dynamics.training import file_sha256
+
+    split = {"log_sha256": file_sha256(small_log), "block_s": 2.0, "fractions": [0.6, 0.15, 0.25], "seed": 0}
+    trained_here = replace(m, metadata={**m.metadata, "split": split})
+    seen = {}
+    real = workflow.calibrate
+    monkeypatch.setattr(workflow, "calibrate", lambda *a, **k: seen.update(k) or real(*a, **k))
+    own = calibrate_from_csv(small_log, trained_here)
+    t = residual_targets(read_log(small_log), m.rover).t
+    train, validation, holdout = split_blocks(t, 2.0, split["fractions"], 0)
+    calibrated = set(np.round(seen["t_cal"], 9))
+    assert calibrated and calibrated <= set(np.round(t[holdout], 9))
+    assert not calibrated & set(np.round(t[np.concatenate([train, validation])], 9))
+    assert own.n_calibration == len(calibrated) < c.n_calibration
     e = np.zeros((50, 2))
     assert calibrate(e, None).linear == (0.0, 0.0)

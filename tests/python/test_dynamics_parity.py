@@ -79,8 +79,8 @@ def test_rover_params_are_one_definition(model, jrover):
     p = _core.RoverParams()
     names = [f[0] for f in _core.RoverParams.fields()]
     assert names == list(p.to_dict())
-    for name, default, unit, doc in _core.RoverParams.fields():
-        assert getattr(p, name) == default and unit and doc
+    for name, default, domain, unit, doc in _core.RoverParams.fields():
+        assert getattr(p, name) == default and unit and doc and domain
     assert repr(p).startswith("RoverParams(") and all(n in repr(p) for n in names)
     q = _core.RoverParams(tau_v=0.5)
     assert q.tau_v == 0.5

@@ -12,6 +12,7 @@ import sys
 import time
 
 import numpy as np
+from scipy.stats import binomtest
 import pytest
 
 import riskplan
@@ -61,7 +62,7 @@ def test_plan_scp_refines_and_reports_both_stages():
     s = riskplan.load_scenario("corridor")
     # 10 iterations: enough for the re-simulated plan to follow the optimised knots within accept_deviation
     # (after 3 it drifts 4 cm and riskplan.plan falls back to AO-RRT, tests/python/test_bad_inputs.py)
-    r = riskplan.plan(s, refiner="scp", aorrt=dict(FAST_AORRT, seed=3), scp={"max_iterations": 10})
+    r = riskplan.plan(s, refiner="scp", aorrt=dict(FAST_AORRT, seed=3), refine={"stop": {"max_iterations": 10}})
     assert r.status == "refined_scp" and set(r.stages) == {"aorrt", "scp"}
     assert r.stages["scp"].status in ("converged", "max_iterations", "stalled")
     assert len(r.final.states) == len(r.stages["aorrt"].states)
@@ -142,7 +143,7 @@ def test_targets_follow_the_rows():
 
 def test_small_experiment_writes_results_table_plans_and_figures(tmp_path):
     config = ExperimentConfig(seeds=(1, 2), aorrt={"max_iterations": 2000, "time_limit": 120.0},
-                              scp={"max_iterations": 15}, mc_runs=100)
+                              refine={"stop": {"max_iterations": 15}}, mc_runs=100)
     lines = []
     res = run_experiment(config, tmp_path, executor="serial", progress=False, log=lines.append)
     doc = json.loads((tmp_path / "results.json").read_text())
@@ -158,7 +159,9 @@ def test_small_experiment_writes_results_table_plans_and_figures(tmp_path):
         assert row["joint_collision_risk"]["median"] == pytest.approx(float(np.median(vals)))
         for c in cases:
             mc = c["stages"][row["stage"]]["montecarlo"]
-            assert mc["runs"] == 100 and mc["ci95"][0] <= mc["collision_rate"] <= mc["ci95"][1]
+            assert mc["runs"] == 100 and mc["collision_rate"] == mc["collisions"] / 100
+            wilson = binomtest(mc["collisions"], 100).proportion_ci(method="wilson")  # scipy's, independent
+            assert mc["ci95"] == pytest.approx([wilson.low, wilson.high], abs=1e-12)
     assert len(doc["targets"]) == 4 and len(lines) == 4
     table = (tmp_path / "results.md").read_text()
     assert "| risk-aware | scp |" in table and "## Targets" in table
@@ -178,7 +181,7 @@ def test_small_experiment_writes_results_table_plans_and_figures(tmp_path):
     assert resumed == ["resuming: 4 of 4 cases from " + str(tmp_path / "checkpoints")]
     assert json.loads((tmp_path / "results.json").read_text())["rows"] == doc["rows"]
     # a checkpoint of a different case (another SCP budget) is not taken
-    other = ExperimentConfig(seeds=(1,), aorrt=config.aorrt, scp={"max_iterations": 14}, mc_runs=0)
+    other = ExperimentConfig(seeds=(1,), aorrt=config.aorrt, refine={"stop": {"max_iterations": 14}}, mc_runs=0)
     lines = []
     run_experiment(other, tmp_path / "other", executor="serial", progress=False, log=lines.append)
     assert not (tmp_path / "other" / "checkpoints" / "risk-aware_seed2.json").exists()

@@ -175,16 +175,23 @@ _VALUE = st.floats(allow_nan=True, allow_infinity=True, width=64)
 @FUZZ
 @given(_SHAPE, st.lists(_VALUE, min_size=2, max_size=2), st.integers(-3, 40))
 def test_edge_evaluator_boundary(shape, u, n):
+    """Any shape and value in, one of two outcomes: a ValueError/TypeError, or finite numbers out (a NaN or an
+    infinite control is refused at the boundary, never passed on silently)."""
     ev = _core.EdgeEvaluator(_PROBLEM)
     reference = np.zeros(shape)
     try:
-        ev.track(reference, np.array(u))
+        out = ev.track(reference, np.array(u))
+        assert np.all(np.isfinite(out.violation)) and np.isfinite(out.cvar)
     except (ValueError, TypeError):
         pass
     try:
-        ev.reference(np.zeros(5), np.array(u), n)
+        ok, ref = ev.reference(np.zeros(5), np.array(u), n)
+        assert np.all(np.isfinite(ref))
     except (ValueError, TypeError):
         pass
+    if not np.all(np.isfinite(u)):
+        with pytest.raises(ValueError, match="expected finite values"):
+            ev.reference(np.zeros(5), np.array(u), 3)
 
 
 @FUZZ
@@ -195,10 +202,15 @@ def test_rover_model_boundary(n, m, values):
         rover.rollout(np.zeros(5), np.array([0.1, 0.0]), n, np.zeros(2))
     except (ValueError, TypeError):
         pass
+    controls = np.resize(np.array(values or [0.0]), (m, 2))
     try:
-        rover.rollout_controls(np.zeros(5), np.resize(np.array(values or [0.0]), (m, 2)), np.zeros((1, 2)))
+        out = rover.rollout_controls(np.zeros(5), controls, np.zeros((1, 2)))
+        assert np.all(np.isfinite(out)), "a rollout returned non-finite states without saying so"
     except (ValueError, TypeError):
         pass
+    if not np.all(np.isfinite(controls)):
+        with pytest.raises(ValueError, match="controls: expected finite values"):
+            rover.rollout_controls(np.zeros(5), controls, np.zeros((1, 2)))
 
 
 @FUZZ

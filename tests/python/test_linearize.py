@@ -16,6 +16,7 @@ from riskplan.dynamics import model_jax as mj
 from riskplan.jax_config import jax
 from riskplan.planning import edge_jax as ej
 from riskplan.planning import plan_aorrt
+from riskplan.planning.control import DEFAULT_CONTROL
 from riskplan.refine.linearize import edge_functions
 from riskplan.refine.packing import EDGE_BUCKET, LANE_BUCKET, LENGTH_BUCKET, pack
 from riskplan.risk import fields_jax as fj
@@ -77,7 +78,7 @@ def paper_start():
 def test_packed_linearisation_equals_the_per_edge_twin(paper_start):
     s, x, u, n = paper_start
     model, W = load_model(), np.asarray(load_conformal().grid, dtype=float)
-    gains, beta = ej.TrackingGains(), 50.0
+    gains, beta = DEFAULT_CONTROL, 50.0
     assert pack(n).lanes < len(n)  # edges really share lanes
     lin = edge_functions(model, s, gains, beta).linearize(x, u, n, W)
     # every edge of the shortest, the longest and one middle substep count (one twin compilation each),
@@ -87,8 +88,8 @@ def test_packed_linearisation_equals_the_per_edge_twin(paper_start):
     twin = _twin(model, s, gains, beta, x, u, n, W, edges)
     for name in twin:
         np.testing.assert_allclose(getattr(lin, name)[edges], twin[name], atol=1e-9, rtol=0, err_msg=name)
-    h = np.asarray(jax.vmap(lambda p: fj.min_clearance(fj.JaxObstacles.from_scenario(s), p))(jnp.asarray(x[:, :2])))
-    np.testing.assert_allclose(lin.h, h, atol=1e-12)
+    # the clearance rows against the C++ core's signed distance, an independent implementation of the same field
+    np.testing.assert_allclose(lin.h, s.sdf(x[:, :2]), atol=1e-12)
     ev = edge_functions(model, s, gains, beta).evaluate(x, u, n, W)
     np.testing.assert_allclose(ev.f, lin.f, atol=1e-12)
     np.testing.assert_allclose(ev.R, lin.R, atol=1e-12)
@@ -97,7 +98,7 @@ def test_packed_linearisation_equals_the_per_edge_twin(paper_start):
 def test_nearby_sizes_share_one_compilation(paper_start):
     s, x, u, n = paper_start
     model, W = load_model(), np.asarray(load_conformal().grid, dtype=float)
-    fns = edge_functions(model, s, ej.TrackingGains(), 50.0)
+    fns = edge_functions(model, s, DEFAULT_CONTROL, 50.0)
     full = fns.linearize(x, u, n, W)
     before = fns._linearize._cache_size()
     K = len(u)
@@ -112,7 +113,7 @@ def test_nearby_sizes_share_one_compilation(paper_start):
 
 def test_linearize_rejects_mismatched_shapes(paper_start):
     s, x, u, n = paper_start
-    fns = edge_functions(load_model(), s, ej.TrackingGains(), 50.0)
+    fns = edge_functions(load_model(), s, DEFAULT_CONTROL, 50.0)
     with pytest.raises(ValueError, match="EdgeFunctions"):
         fns.linearize(x[:-1], u, n, np.asarray(load_conformal().grid))
 
@@ -122,7 +123,7 @@ def test_a_new_map_of_similar_size_shares_the_compilation(paper_start):
     moved and resized obstacles and different sigmas compiles nothing new, and its results are its own."""
     s, x, u, n = paper_start
     model, W = load_model(), np.asarray(load_conformal().grid, dtype=float)
-    fns = edge_functions(model, s, ej.TrackingGains(), 50.0)
+    fns = edge_functions(model, s, DEFAULT_CONTROL, 50.0)
     first = fns.linearize(x, u, n, W)
     before = fns._linearize._cache_size()
     d = s.to_dict()
@@ -133,9 +134,9 @@ def test_a_new_map_of_similar_size_shares_the_compilation(paper_start):
         else:
             o["polygon"] = [[px - 0.2, py + 0.1] for px, py in o["polygon"]]
     moved = riskplan.scenario_from_dict(d)
-    other = edge_functions(model, moved, ej.TrackingGains(), 50.0)
+    other = edge_functions(model, moved, DEFAULT_CONTROL, 50.0)
     second = other.linearize(x, u, n, W)
     assert other._linearize is fns._linearize and fns._linearize._cache_size() == before
     assert np.max(np.abs(second.h - first.h)) > 0.05 and np.max(np.abs(second.R - first.R)) > 1e-3
-    f_twin = np.asarray(jax.vmap(lambda p: fj.min_clearance(fj.JaxObstacles.from_scenario(moved), p))(jnp.asarray(x[:, :2])))
+    f_twin = moved.sdf(x[:, :2])  # the C++ core's signed distance on the moved map
     np.testing.assert_allclose(second.h, f_twin, atol=1e-12)

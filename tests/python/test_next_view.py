@@ -47,7 +47,8 @@ def test_the_view_is_where_the_seen_space_ends_on_the_way_to_the_goal():
     assert not plan.route_seen and plan.view is not None
     assert 3.0 < plan.view[0] < 5.0 and abs(plan.view[1] - 2.0) < 0.5, plan.view   # ahead, toward the goal
     assert seen.sdf(plan.view[None])[0] >= NextViewOptions().clearance_m        # reachable: clear on the map
-    assert plan.drive_m == pytest.approx(np.linalg.norm(plan.view - truth.start[:2]), rel=0.15)
+    # the 8-connected grid route to the view, on open ground nearly straight (measured 0.7% over the line)
+    assert plan.drive_m == pytest.approx(np.linalg.norm(plan.view - truth.start[:2]), rel=0.02)
     # the rest of the optimistic route, up to about the goal, is unknown
     assert 0.8 * (truth.goal[0] - plan.view[0]) - 1.0 < plan.unknown_ahead_m <= truth.goal[0] - plan.view[0]
 

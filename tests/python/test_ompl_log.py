@@ -152,10 +152,13 @@ def test_benchmark_log_follows_the_grammar(bench_log):
             if run["solved"]:
                 assert 0 <= run["joint collision risk"] <= 1 and 0 <= run["mc collision rate"] <= 1
                 assert run["closed loop cvar"] >= 0 and run["solution segments"] >= 1
-                assert run["correct solution"] in (True, False)
+                assert run["correct solution"] is True  # a solved plan re-simulates valid and ends in the goal
             else:
                 assert run["joint collision risk"] is None
     aorrt = log["planners"][0]
+    # a log of timeouts only would pass the grammar: riskplan's planner solves corridor well inside 0.4 s
+    # (its first solution comes after a few hundred iterations), so at least one of its runs is a solution
+    assert any(run["solved"] for run in aorrt["runs"])
     assert [n for n, _ in aorrt["progress_properties"]] == ["time", "iterations", "best cost"]
     for series, run in zip(aorrt["progress"], aorrt["runs"]):
         times = [s["time"] for s in series]

@@ -19,8 +19,8 @@ import pytest
 import riskplan
 from riskplan import _core
 from riskplan.angles import wrap_angle
-from riskplan.planning.control import DEFAULT_CONTROL, control_effort, control_options
-from riskplan.planning.tracking import TrackingGains, kanayama_command
+from riskplan.planning.control import DEFAULT_CONTROL, control_effort
+from riskplan.planning.tracking import kanayama_command
 
 RNG = np.random.default_rng(17)
 
@@ -39,8 +39,7 @@ def test_wrap_angle_twins():
 def test_kanayama_twins_numpy_jax_and_cpp():
     import jax.numpy as jnp
 
-    control = _core.ControlOptions(1.5, 4.0, 3.3, 1.0, 0.1)
-    gains = TrackingGains.from_options(control)
+    control = gains = _core.ControlOptions(k_x=1.5, k_y=4.0, k_theta=3.3)
     pose = np.column_stack([RNG.uniform(0, 8, 200), RNG.uniform(0, 6, 200), RNG.uniform(-7, 7, 200)])
     ref = pose + RNG.normal(0, 0.3, pose.shape)
     u_ff = np.column_stack([RNG.uniform(-0.2, 0.6, 200), RNG.uniform(-1, 1, 200)])
@@ -64,20 +63,28 @@ def test_control_effort_twins():
 
 
 def test_every_reader_takes_the_gains_and_effort_weights_from_one_definition():
+    """One struct, ControlOptions, holds the five fields; AO-RRT's and the refiners' options nest it, and every
+    other reader defaults to it."""
     from riskplan.evaluation.montecarlo import monte_carlo
     from riskplan.planning import aorrt_options
-    from riskplan.refine import ScpOptions
+    from riskplan.planning.ensemble import edge_ensembles
+    from riskplan.refine import RefineOptions
 
     fields = ("k_x", "k_y", "k_theta", "effort_weight_v", "effort_weight_omega")
     truth = {f: getattr(_core.ControlOptions(), f) for f in fields}
     assert truth == {"k_x": 2.0, "k_y": 6.0, "k_theta": 4.9, "effort_weight_v": 1.0, "effort_weight_omega": 0.1}
-    for reader in (aorrt_options(), ScpOptions(), aorrt_options().control(), control_options(ScpOptions())):
-        assert {f: getattr(reader, f) for f in fields} == truth, type(reader).__name__
-    assert {f: getattr(TrackingGains(), f) for f in fields[:3]} == {f: truth[f] for f in fields[:3]}
-    assert inspect.signature(monte_carlo).parameters["gains"].default is None  # None: TrackingGains(), above
-    import re
-    doc = _core.EdgeEvaluator.__init__.__doc__  # pybind11 writes the defaults into the signature
-    assert {k: float(v) for k, v in re.findall(r"(k_\w+): [^=]+= ([\d.]+)", doc)} == {f: truth[f] for f in fields[:3]}
+    assert [r[0] for r in _core.ControlOptions.fields()] == list(fields)  # the binding is made from the X-macro
+    for reader in (aorrt_options().control, RefineOptions().control, DEFAULT_CONTROL):
+        assert reader == _core.ControlOptions() and reader.to_dict() == truth
+    for options in (aorrt_options(), RefineOptions()):
+        assert not any(hasattr(options, f) for f in fields), "the fields live in options.control only"
+    assert inspect.signature(monte_carlo).parameters["control"].default is None  # None: DEFAULT_CONTROL
+    assert inspect.signature(edge_ensembles).parameters["control"].default is DEFAULT_CONTROL
+    # the nested table in JSON and from a dict, validated as its own
+    assert aorrt_options(control={"k_x": 3.0}).control == _core.ControlOptions(k_x=3.0)
+    assert aorrt_options(control={"k_x": 3.0}).to_dict()["control"]["k_x"] == 3.0
+    with pytest.raises(ValueError, match="k_x: must be in"):
+        _core.ControlOptions(k_x=-1.0)
 
 
 def test_trajectory_metrics_are_the_cpp_ones_and_inf_without_obstacles():
@@ -142,11 +149,14 @@ def _bad_scenarios(paper: dict):
         "workspace zero": variant(["workspace"], [0.0, 6.0]),
         "sigma zero": variant(["obstacles", 0, "sigma"], 0.0),
         "unknown key": {**paper, "extra": 1},
+        "unknown kind": variant(["obstacles", 0, "kind"], "lava"),
+        "kind not a string": variant(["obstacles", 1, "kind"], 3),
     }
 
 
 @pytest.mark.parametrize("case", ["start outside", "goal outside", "start in an obstacle", "goal in an obstacle",
-                                  "rover too big", "workspace zero", "sigma zero", "unknown key"])
+                                  "rover too big", "workspace zero", "sigma zero", "unknown key", "unknown kind",
+                                  "kind not a string"])
 def test_scenario_checks_cpp_and_python_name_the_same_key_and_problem(paper_dict, case):
     """The Python loader (riskplan.scenario.loader) and the on-board reader (io::parseScenario) are twins."""
     import json
@@ -160,7 +170,7 @@ def test_scenario_checks_cpp_and_python_name_the_same_key_and_problem(paper_dict
         _core.check_scenario_json(json.dumps(doc), "s.json")
     py_msg, cpp_msg = str(py_err.value), str(cpp_err.value)
     if case in ("start outside", "goal outside", "start in an obstacle", "goal in an obstacle", "rover too big",
-                "workspace zero"):
+                "workspace zero", "unknown kind", "kind not a string"):
         assert cpp_msg == py_msg
     else:  # the general readers word type problems their own way; both name the file and the key
         key = py_msg.split(": ")[1]
@@ -168,23 +178,45 @@ def test_scenario_checks_cpp_and_python_name_the_same_key_and_problem(paper_dict
     assert _core.check_scenario_json(json.dumps(paper_dict), "paper.json")[1] == len(paper_dict["obstacles"])
 
 
-def test_one_cvar_scale_for_every_stage():
-    """cvar_sum is the closed-loop CVaR of the tracked ensemble (score_path) at one recorded alpha and the
-    planner's gains, for a risk-neutral AO-RRT plan too, and for the refined stage of riskplan.plan."""
-    from riskplan.planning import aorrt_options, build_problem
+def _edge_cvar_by_jax(scenario, states, controls, substeps, alpha, control):
+    """The closed-loop CVaR of each edge from the JAX twin (riskplan.planning.edge_jax) and numpy: the RiskSDF
+    violation integral of every tracked rollout, then the mean of the worst alpha-fraction (a fractional atom
+    at the boundary), written here without the C++ scorePath."""
+    from riskplan.dynamics import load_conformal, load_model
+    from riskplan.dynamics import model_jax as mj
+    from riskplan.planning import edge_jax as ej
 
+    model, W = load_model(), np.asarray(load_conformal().grid)
+    edge = ej.JaxEdge(mj.JaxRover.from_model(model), control)
+    out = []
+    for x0, u, n in zip(states, controls, substeps):
+        _, tracked = edge.track_ensemble(np.asarray(x0), np.asarray(u), W, int(n))
+        tracked = np.asarray(tracked)
+        f = scenario.risk_sdf(tracked[:, 1:, :2].reshape(-1, 2), alpha).reshape(len(W), int(n))
+        v = np.sort(np.sum(np.maximum(0.0, -f), axis=1) * model.rover.dt)[::-1]
+        tail = alpha * len(v)
+        whole = int(np.floor(tail))
+        out.append((v[:whole].sum() + (tail - whole) * (v[whole] if whole < len(v) else 0.0)) / tail)
+    return np.array(out)
+
+
+def test_one_cvar_scale_for_every_stage():
+    """cvar_sum is the closed-loop CVaR of the tracked ensemble at one recorded alpha and the planner's gains,
+    for a risk-neutral AO-RRT plan too, and for the refined stage of riskplan.plan: checked against the JAX twin
+    of the tracked ensemble, not against the C++ scoring that made it."""
     s = riskplan.load_scenario("paper")
-    problem = build_problem(s)
     neutral = riskplan.plan_aorrt(s, max_iterations=2000, time_limit=300.0, seed=1, risk_weight=0.0)
-    score = _core.score_path(problem, aorrt_options(), neutral.controls, neutral.substeps)
-    assert neutral.metrics["cvar_sum"] == score.cvar_sum > 0
-    assert neutral.metrics["cvar_alpha"] == aorrt_options().alpha  # the planner's own alpha, though w_risk is 0
-    aware = riskplan.plan_aorrt(s, max_iterations=2000, time_limit=300.0, seed=1, risk_weight=50.0, alpha=0.03)
-    score = _core.score_path(problem, aorrt_options(alpha=0.03), aware.controls, aware.substeps)
-    assert aware.metrics["cvar_sum"] == pytest.approx(score.cvar_sum, rel=1e-12, abs=1e-15)
+    ref = _edge_cvar_by_jax(s, neutral.states, neutral.controls, neutral.substeps, 0.01, DEFAULT_CONTROL)
+    assert neutral.metrics["cvar_alpha"] == 0.01  # the planner's own alpha, though w_risk is 0
+    assert neutral.metrics["cvar_sum"] == pytest.approx(ref.sum(), rel=1e-8) and ref.sum() > 0
     result = riskplan.plan(s, refiner="scp", aorrt={"risk_weight": 50.0, "alpha": 0.03, "max_iterations": 2000,
-                                                    "time_limit": 300.0, "seed": 1}, scp={"progress": False})
-    refined = result.stages["scp"]  # SCP's own alpha is 0.1: the refined stage is rescored at the planner's 0.03
-    assert refined.metrics["cvar_alpha"] == result.stages["aorrt"].metrics["cvar_alpha"] == 0.03
-    rescored = _core.score_path(problem, aorrt_options(alpha=0.03), refined.controls, refined.substeps)
-    assert refined.metrics["cvar_sum"] == rescored.cvar_sum
+                                                    "time_limit": 300.0, "seed": 1}, refine={"progress": False})
+    aware, refined = result.stages["aorrt"], result.stages["scp"]
+    ref = _edge_cvar_by_jax(s, aware.states, aware.controls, aware.substeps, 0.03, DEFAULT_CONTROL)
+    assert aware.metrics["cvar_sum"] == pytest.approx(ref.sum(), rel=1e-8, abs=1e-12)
+    # SCP's own alpha is 0.1: the refined stage is reported at the planner's 0.03
+    assert refined.metrics["cvar_alpha"] == aware.metrics["cvar_alpha"] == 0.03
+    ref = _edge_cvar_by_jax(s, refined.states, refined.controls, refined.substeps, 0.03, DEFAULT_CONTROL)
+    assert refined.metrics["cvar_sum"] == pytest.approx(ref.sum(), rel=1e-8, abs=1e-12)
+    with pytest.raises(TypeError):
+        refined.metrics["cvar_sum"] = 0.0  # a stage's result is built once and never edited

@@ -141,7 +141,7 @@ def test_cloud_to_scenario_to_plan(tmp_path):
     perceived = riskplan.load_scenario(out)
     assert f"{len(s.obstacles)} obstacles from" in proc.stdout      # every rock detected, ...
     assert len(perceived.obstacles) > len(s.obstacles)              # ... then the unknown space after them
-    assert "unknown space: obstacles[7:]" in proc.stdout
+    assert "obstacles of kind 'unknown'" in proc.stdout
     from riskplan.planning import plan_aorrt
     plan = plan_aorrt(perceived, max_iterations=4000, time_limit=300.0, seed=1)
     assert plan.has_solution

@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.stats import binomtest
 import pytest
 
 import riskplan
@@ -51,7 +52,7 @@ def test_cli_plan_refiner_none_writes_trajectory_and_figure(tmp_path):
     doc = read_trajectory(tmp_path / "wide" / "trajectory.json")
     assert doc["metrics"]["min_clearance"] >= 0.15 - 1e-12 and doc["stages"]["aorrt"]["options"]["clearance_margin"] == 0.15
     bad = _cli("plan", "corridor", "--clearance-margin", "-1", "--out", tmp_path / "bad")
-    assert bad.returncode == 2 and "--clearance-margin: expected 0 to 10 m" in bad.stderr and "Traceback" not in bad.stderr
+    assert bad.returncode == 2 and "--clearance-margin: must be in [0, 10], got -1 m" in bad.stderr and "Traceback" not in bad.stderr
 
 
 def test_cli_plan_walled_off_exits_3_without_traceback(tmp_path, write_yaml):
@@ -210,7 +211,8 @@ def test_cli_plan_validate_writes_the_monte_carlo_collision_rate(tmp_path):
     assert proc.returncode == 0, proc.stderr
     v = read_trajectory(tmp_path / "trajectory.json")["validation"]
     assert v["runs"] == 100 and v["seed"] == 3 and v["collisions"] == round(100 * v["collision_rate"])
-    assert v["ci95"][0] <= v["collision_rate"] <= v["ci95"][1]
+    wilson = binomtest(v["collisions"], 100).proportion_ci(method="wilson")  # scipy's, independent of ours
+    assert v["ci95"] == pytest.approx([wilson.low, wilson.high], abs=1e-12)
     assert "collision rate" in proc.stdout
     # the same seed gives the same rate: the validation is reproducible
     from riskplan.evaluation import monte_carlo

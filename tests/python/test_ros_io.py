@@ -171,6 +171,12 @@ def test_rosbag2_sqlite3_cloud_in_a_rotated_sensor_frame_is_moved_into_the_map_f
     for oa, ob in zip(a, b):  # float32 in a rotated frame: the same obstacles within a millimetre
         assert oa.keys() == ob.keys()
         assert abs(oa["sigma"] - ob["sigma"]) < 2e-3
+        if "circle" in oa:
+            np.testing.assert_allclose(oa["circle"]["center"], ob["circle"]["center"], atol=1e-3)
+            assert abs(oa["circle"]["radius"] - ob["circle"]["radius"]) < 1e-3
+        else:
+            assert len(oa["polygon"]) == len(ob["polygon"])
+            np.testing.assert_allclose(oa["polygon"], ob["polygon"], atol=1e-3)
     from riskplan.ros.bag_clouds import read_bag_cloud
     got = read_bag_cloud(bag)
     assert got.frame == "map" and got.origin_source == "tf" and got.n_messages == 1

@@ -173,3 +173,22 @@ def test_cli_show_into_a_file_path_is_clear(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "show", "paper", "--out",
                            str(blocker / "x.png")], capture_output=True, text=True)
     assert proc.returncode == 2 and "cannot create folder" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_obstacle_kind_is_data_round_trips_and_is_validated(paper_dict):
+    """kind (rock, the default, or unknown) is a key of the file format: absent means rock and is not written back,
+    a given kind survives the round trip, anything else is refused naming the key."""
+    d = dict(paper_dict, obstacles=[dict(o) for o in paper_dict["obstacles"]])
+    d["obstacles"][1]["kind"] = "unknown"
+    s = riskplan.scenario_from_dict(d)
+    assert s.kinds == ("rock", "unknown") + ("rock",) * (len(d["obstacles"]) - 2)
+    assert list(s.of_kind("unknown")) == [1]
+    back = s.to_dict()
+    assert "kind" not in back["obstacles"][0] and back["obstacles"][1]["kind"] == "unknown"
+    assert riskplan.scenario_from_dict(back).kinds == s.kinds
+    d["obstacles"][0]["kind"] = "lava"
+    with pytest.raises(riskplan.ScenarioError, match=r"obstacles\[0\]\.kind: expected one of rock, unknown, got 'lava'"):
+        riskplan.scenario_from_dict(d)
+    d["obstacles"][0]["kind"] = ["rock"]
+    with pytest.raises(riskplan.ScenarioError, match=r"obstacles\[0\]\.kind: expected one of"):
+        riskplan.scenario_from_dict(d)

@@ -11,11 +11,11 @@ import pytest
 
 import riskplan
 from riskplan.dynamics import load_conformal, load_model
-from riskplan.planning import edge_jax as ej
+from riskplan.planning.control import DEFAULT_CONTROL
 from riskplan.planning import plan_aorrt
-from riskplan.refine import ScpOptions, refine_scp
+from riskplan.refine import RefineOptions, refine_scp
 from riskplan.refine.linearize import edge_functions
-from riskplan.refine.scp import ScpProblem
+from riskplan.refine.scp import RefineProblem
 
 def _small():
     return riskplan.scenario_from_dict({
@@ -43,12 +43,12 @@ def initial(small):
 @pytest.fixture(scope="module")
 def refined(small, initial):
     return refine_scp(small, initial.states, initial.controls, initial.substeps,
-                      options=ScpOptions(progress=False, max_iterations=80))
+                      options=RefineOptions.from_overrides({"progress": False, "stop": {"max_iterations": 80}}))
 
 
 def test_jacobians_match_finite_differences(small, initial):
     model, W = load_model(), np.asarray(load_conformal().grid)
-    fns = edge_functions(model, small, ej.TrackingGains(), 50.0)
+    fns = edge_functions(model, small, DEFAULT_CONTROL, 50.0)
     n = np.asarray(initial.substeps)
     x, u = np.array(initial.states), np.array(initial.controls)
     lin = fns.linearize(x, u, n, W)
@@ -79,7 +79,7 @@ def test_risk_aggregate_is_logsumexp_of_tracked_riskmap(small, initial):
     from riskplan import _core
     from riskplan.planning import build_problem
     beta, W = 50.0, np.asarray(load_conformal().grid)
-    fns = edge_functions(load_model(), small, ej.TrackingGains(), beta)
+    fns = edge_functions(load_model(), small, DEFAULT_CONTROL, beta)
     ev = _core.EdgeEvaluator(build_problem(small))
     R = fns.evaluate(np.array(initial.states), np.array(initial.controls), np.asarray(initial.substeps), W).R
     for k in range(min(4, len(initial.controls))):
@@ -91,29 +91,14 @@ def test_risk_aggregate_is_logsumexp_of_tracked_riskmap(small, initial):
             assert R[k, m] == pytest.approx(np.log(np.sum(np.exp(beta * r))) / beta, abs=1e-9)
 
 
-def _cvxpy_solve(prob: ScpProblem, lin, xbar, ubar, goal, trust_scale):
-    cp = pytest.importorskip("cvxpy")  # only this comparison needs CVXPY (the test extra installs it)
-    """The subproblem of the paper written independently in CVXPY (same data)."""
-    o, K, M = prob.options, prob.K, prob.M
-    x = cp.Variable((K + 1, 5)); u = cp.Variable((K, 2)); tau = cp.Variable(K); e = cp.Variable((K, M), nonneg=True)
-    nup = cp.Variable((K, 5), nonneg=True); num = cp.Variable((K, 5), nonneg=True)
-    tp = cp.Variable(5, nonneg=True); tm = cp.Variable(5, nonneg=True); sig = cp.Variable(K + 1, nonneg=True)
-    dt = prob.durations
-    effort = cp.sum(cp.multiply(o.effort_weight_v * dt, cp.square(u[:, 0])) +
-                    cp.multiply(o.effort_weight_omega * dt, cp.square(u[:, 1])))
-    obj = (o.w_u * effort + o.w_risk * cp.sum(tau + cp.sum(e, axis=1) / (o.alpha * M)) + o.w_term * cp.sum(tp + tm)
-           + o.w_nu * cp.sum(nup + num) + o.w_sdf * cp.sum(sig) + o.w_arc * cp.sum_squares(x[1:, :2] - x[:-1, :2]))
-    cons = [x[0] == np.asarray(prob.scenario.start), x[K] == goal + tp - tm]
-    for k in range(K):
-        d = lin.f[k] - lin.A[k] @ xbar[k] - lin.B[k] @ ubar[k]
-        cons.append(x[k + 1] == d + lin.A[k] @ x[k] + lin.B[k] @ u[k] + nup[k] - num[k])
-        Rt = lin.R[k] - lin.gs[k] @ xbar[k] - lin.gu[k] @ ubar[k]
-        cons.append(e[k] >= Rt + lin.gs[k] @ x[k] + lin.gu[k] @ u[k] - tau[k])
-    for k in range(K + 1):
-        cons.append(lin.dh[k] @ x[k, :2] >= o.d_safe - lin.h[k] + lin.dh[k] @ xbar[k, :2] - sig[k])
-    cons += [u >= prob.u_min, u <= prob.u_max, x[:, :2] >= prob.sub.pos_lo, x[:, :2] <= prob.sub.pos_hi,
-             cp.abs(x - xbar) <= trust_scale * np.asarray(o.trust_x), cp.abs(u - ubar) <= trust_scale * np.asarray(o.trust_u)]
-    pr = cp.Problem(cp.Minimize(obj), cons)
+def _cvxpy_solve(prob: RefineProblem, lin, xbar, ubar, goal, trust_scale):
+    """The subproblem of the paper written independently in CVXPY (riskplan.refine.cvxpy_oracle), same data."""
+    pytest.importorskip("cvxpy")  # the test extra installs it; CI fails on any skip
+    from riskplan.refine.cvxpy_oracle import build, fill
+
+    pr, P, (x, u, *_) = build(prob)
+    fill(P, prob, lin, xbar, ubar, goal, trust_scale)
+    import cvxpy as cp
     pr.solve(solver=cp.CLARABEL)
     return pr.value, x.value, u.value
 
@@ -121,8 +106,8 @@ def _cvxpy_solve(prob: ScpProblem, lin, xbar, ubar, goal, trust_scale):
 @pytest.mark.parametrize("alpha", [0.1, 0.5])
 def test_subproblem_matches_cvxpy_over_several_iterations(small, initial, alpha):
     """alpha M <= 1 (M = 9 here) assembles the CVaR without its slacks (their minimum is 0); 0.5 keeps them."""
-    o = ScpOptions(progress=False, alpha=alpha)
-    prob = ScpProblem(small, load_model(), load_conformal(), initial.substeps, o)
+    o = RefineOptions.from_overrides({"progress": False, "objective": {"alpha": alpha}})
+    prob = RefineProblem(small, load_model(), load_conformal(), initial.substeps, o)
     assert prob.sub.L.cvar_slacks == (alpha * prob.M > 1)
     xbar, ubar = np.array(initial.states), np.array(initial.controls)
     goal = prob.goal_for(xbar[-1])
@@ -139,10 +124,10 @@ def test_subproblem_matches_cvxpy_over_several_iterations(small, initial, alpha)
 
 
 def test_a_subproblem_that_fails_without_refinement_is_solved_again_with_it(small, initial):
-    """Clarabel runs without iterative refinement (ScpOptions.solver_refinement); a solve that does not succeed
+    """Clarabel runs without iterative refinement (RefineOptions.solver.refinement); a solve that does not succeed
     that way is repeated with it, and gives the same solution as a solver that refines from the start."""
     xbar, ubar = np.array(initial.states), np.array(initial.controls)
-    plain = ScpProblem(small, load_model(), load_conformal(), initial.substeps, ScpOptions(progress=False))
+    plain = RefineProblem(small, load_model(), load_conformal(), initial.substeps, RefineOptions(progress=False))
     assert not plain.sub.settings.iterative_refinement_enable
     goal = plain.goal_for(xbar[-1])
     lin = plain.fns.linearize(xbar, ubar, plain.n, plain.disturbances)
@@ -160,8 +145,8 @@ def test_a_subproblem_that_fails_without_refinement_is_solved_again_with_it(smal
     plain.sub._solver = Failing()
     retried = plain.sub.solve(A, b)
     assert retried.solved and plain.sub.refinement_retries == 1
-    refined = ScpProblem(small, load_model(), load_conformal(), initial.substeps,
-                         ScpOptions(progress=False, solver_refinement=True))
+    refined = RefineProblem(small, load_model(), load_conformal(), initial.substeps,
+                            RefineOptions.from_overrides({"progress": False, "solver": {"refinement": True}}))
     assert refined.sub.settings.iterative_refinement_enable
     direct = refined.sub.solve(A, b)
     assert retried.objective == pytest.approx(direct.objective, rel=1e-9)
@@ -183,16 +168,16 @@ def test_result_follows_true_dynamics_bounds_and_sdf(small, refined):
     assert np.all(u[:, 0] >= -0.2 - 1e-9) and np.all(u[:, 0] <= 0.5 + 1e-9)
     assert np.all(u[:, 1] >= -1.0 - 1e-9) and np.all(u[:, 1] <= 1.0 + 1e-9)
     d = small.sdf(refined.states[:, :2])
-    assert np.all(d >= refined.options["d_safe"] - 1e-4)
+    assert np.all(d >= refined.options["objective"]["d_safe"] - 1e-4)
     assert small.is_valid(refined.dense[:, 1:3]).all()
 
 
 def test_risk_weight_lowers_cvar_of_a_risky_start(small, initial):
-    o0 = ScpOptions(progress=False, w_risk=0.0, max_iterations=25)
-    o1 = ScpOptions(progress=False, w_risk=20.0, max_iterations=25)
+    o0 = RefineOptions.from_overrides({"progress": False, "objective": {"w_risk": 0.0}, "stop": {"max_iterations": 25}})
+    o1 = o0.replace(objective={"w_risk": 20.0})
     r0 = refine_scp(small, initial.states, initial.controls, initial.substeps, options=o0)
     r1 = refine_scp(small, initial.states, initial.controls, initial.substeps, options=o1)
-    prob = ScpProblem(small, load_model(), load_conformal(), initial.substeps, o1)
+    prob = RefineProblem(small, load_model(), load_conformal(), initial.substeps, o1)
     start_cvar = np.sum(prob.cvar(prob.fns.evaluate(np.array(initial.states), np.array(initial.controls), prob.n,
                                                     prob.disturbances).R))
     assert r1.metrics["riskmap_cvar_sum"] < start_cvar
@@ -208,7 +193,7 @@ def test_solver_failure_is_a_status_not_a_crash(small, initial, monkeypatch):
         return subproblem.SubproblemSolution(**{**sol.__dict__, "status": "NumericalError", "solved": False})
 
     monkeypatch.setattr(subproblem.ConvexSubproblem, "solve", failing)
-    r = refine_scp(small, initial.states, initial.controls, initial.substeps, options=ScpOptions(progress=False))
+    r = refine_scp(small, initial.states, initial.controls, initial.substeps, options=RefineOptions(progress=False))
     assert r.status == "solver_NumericalError" and not r.converged
     np.testing.assert_allclose(r.controls, initial.controls)  # the last accepted iterate: the start
 
@@ -218,8 +203,8 @@ def test_ipopt_hessian_matches_finite_differences_of_the_lagrangian_gradient(sma
     central differences of sigma grad(objective) + J(z)^T lambda, for random multipliers."""
     from riskplan.refine.ipopt_ref import _Nlp
     from riskplan.refine.scp import setup
-    prob, _, x0, u0 = setup(small, initial.states, initial.controls, initial.substeps,
-                            options=ScpOptions(progress=False))
+    prob, x0, u0 = setup(small, initial.states, initial.controls, initial.substeps,
+                         options=RefineOptions(progress=False))
     nlp = _Nlp(prob, prob.goal_for(x0[-1]), np.array(small.start, dtype=float))
     L, rng = nlp.L, np.random.default_rng(7)
     z = np.zeros(L.n)
@@ -244,11 +229,14 @@ def test_ipopt_hessian_matches_finite_differences_of_the_lagrangian_gradient(sma
 
 def test_ipopt_solves_the_same_problem(small, initial, refined):
     from riskplan.refine.ipopt_ref import refine_ipopt
-    r = refine_ipopt(small, initial.states, initial.controls, initial.substeps, options=ScpOptions(progress=False),
+    r = refine_ipopt(small, initial.states, initial.controls, initial.substeps, options=RefineOptions(progress=False),
                      max_iter=200)
     # exact second derivatives: Ipopt converges to its own tolerance, dynamically feasible
     assert r.status == "converged", r.status
     assert r.timings["ipopt_iterations"] > 0
     assert r.max_defect <= 1e-6
-    # a local optimum of the same objective, near SCP's (the benchmark reports the gap)
-    assert r.cost == pytest.approx(refined.cost, rel=0.05)
+    # a feasible plan: in the free space, in the goal region, the SDF rows held at the knots
+    assert small.is_valid(r.dense[:, 1:3]).all() and small.in_goal(r.states[-1])
+    assert np.all(small.sdf(r.states[:, :2]) >= r.options["objective"]["d_safe"] - 1e-6)
+    # a local optimum of the same objective, near SCP's (measured 1.3% apart here; the benchmark reports the gap)
+    assert r.cost == pytest.approx(refined.cost, rel=0.02)

@@ -1,4 +1,4 @@
-"""SCP with block quasi-Newton curvature (ScpOptions.curvature = "bfgs"): the Lagrangian gradient's secant
+"""SCP with block quasi-Newton curvature (RefineOptions.step.curvature = "bfgs"): the Lagrangian gradient's secant
 matches the exact Hessian blocks (JAX forward-over-reverse), the damped BFGS update keeps the secant
 condition and positive definiteness, the curvature term enters the subproblem as written (zero at zbar, the
 same solution when H = 0) and the loop keeps SCP's guarantees."""
@@ -9,16 +9,20 @@ import numpy as np
 import pytest
 
 from riskplan.dynamics import load_conformal, load_model
-from riskplan.refine import ScpOptions, refine_scp
+from riskplan.refine import RefineOptions, refine_scp
 from riskplan.refine.curvature import BlockBfgs, lagrangian_gradient
-from riskplan.refine.scp import ScpProblem
+from riskplan.refine.scp import RefineProblem
 
 from test_scp import initial, small  # noqa: F401 - the same module-scoped fixtures: the small map, its AO-RRT start
 
 
-def _problem(small, initial, **options):
-    return ScpProblem(small, load_model(), load_conformal(), initial.substeps,
-                      ScpOptions(progress=False, curvature="bfgs", **options))
+def _options(curvature="bfgs", max_iterations=60) -> RefineOptions:
+    return RefineOptions.from_overrides({"progress": False, "step": {"curvature": curvature},
+                                         "stop": {"max_iterations": max_iterations}})
+
+
+def _problem(small, initial):
+    return RefineProblem(small, load_model(), load_conformal(), initial.substeps, _options())
 
 
 def test_lagrangian_gradient_secant_matches_the_exact_hessian_blocks(small, initial):
@@ -93,7 +97,7 @@ def test_curvature_term_enters_the_subproblem_as_written(small, initial):
     """objective(z) = paper objective(z) + sum_k 1/2 (z_k - zbar_k)' H_k (z_k - zbar_k); H = 0 solves as the paper."""
     xbar, ubar = np.array(initial.states), np.array(initial.controls)
     curved = _problem(small, initial)
-    paper = ScpProblem(small, load_model(), load_conformal(), initial.substeps, ScpOptions(progress=False))
+    paper = RefineProblem(small, load_model(), load_conformal(), initial.substeps, _options("none"))
     rng = np.random.default_rng(5)
     K = curved.K
     G = rng.normal(size=(K, 7, 7))
@@ -122,9 +126,9 @@ def test_curvature_term_enters_the_subproblem_as_written(small, initial):
 
 def test_bfgs_loop_keeps_the_scp_guarantees(small, initial):
     r = refine_scp(small, initial.states, initial.controls, initial.substeps,
-                   options=ScpOptions(progress=False, curvature="bfgs", max_iterations=80))
+                   options=_options(max_iterations=80))
     paper = refine_scp(small, initial.states, initial.controls, initial.substeps,
-                       options=ScpOptions(progress=False, max_iterations=80))
+                       options=_options("none", max_iterations=80))
     costs = [e.cost for e in r.log]
     assert all(b <= a + 1e-9 for a, b in zip([r.initial_cost] + costs, costs))
     assert r.status == "converged" and r.max_defect <= 1e-6
@@ -145,14 +149,14 @@ def test_a_subproblem_that_fails_with_curvature_is_solved_again_without_it(small
 
     monkeypatch.setattr(subproblem.ConvexSubproblem, "solve", failing_with_curvature)
     r = refine_scp(small, initial.states, initial.controls, initial.substeps,
-                   options=ScpOptions(progress=False, curvature="bfgs", max_iterations=6))
+                   options=_options(max_iterations=6))
     assert not r.status.startswith("solver_")
     assert r.metrics["curvature_resets"] >= 1
     assert r.cost < r.initial_cost
 
 
 def test_unknown_curvature_is_refused():
-    with pytest.raises(ValueError, match="curvature"):
-        ScpOptions(curvature="newton")
-    with pytest.raises(ValueError, match="curvature_refresh"):
-        ScpOptions(curvature="bfgs", curvature_refresh=-1)
+    with pytest.raises(ValueError, match="curvature must be one of"):
+        _options("newton")
+    with pytest.raises(ValueError, match="curvature_refresh must be in"):
+        RefineOptions.from_overrides({"step": {"curvature": "bfgs", "curvature_refresh": -1}})

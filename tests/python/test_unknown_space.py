@@ -12,6 +12,7 @@ import subprocess
 import sys
 
 import numpy as np
+import yaml
 import pytest
 from scipy import ndimage
 
@@ -215,7 +216,11 @@ def test_cli_reports_unknown_space_and_can_leave_it_out(tmp_path):
         assert proc.returncode == 0, proc.stderr
         counts[bool(flag)] = (len(riskplan.load_scenario(out).obstacles), proc.stdout)
     assert counts[True][0] == 1 and "unknown space" not in counts[True][1]
-    assert counts[False][0] > 1 and "unknown space: obstacles[1:]" in counts[False][1]
+    scenario = riskplan.load_scenario(tmp_path / "s0.yaml")
+    n_unknown = len(scenario.of_kind("unknown"))
+    assert counts[False][0] == 1 + n_unknown and n_unknown > 0  # the kinds are in the file, not in prose
+    assert scenario.kinds == ("rock",) + ("unknown",) * n_unknown
+    assert f"unknown space: {n_unknown} obstacles of kind 'unknown'" in counts[False][1]
     # ... and says where to look next: past the wall, through seen space, most of the way to the goal
     view = re.search(r"next best view: capture from \(([-\d.]+), ([-\d.]+)\) m", counts[False][1])
     assert view, counts[False][1]
@@ -228,6 +233,13 @@ def test_cli_reports_unknown_space_and_can_leave_it_out(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == 3, proc.stdout + proc.stderr
     assert "polygons of space the sensor did not see" in proc.stdout and "Traceback" not in proc.stderr
+    bare = scenario.to_dict()  # the note comes from the obstacles' kind, not from the description's prose
+    del bare["description"]
+    (tmp_path / "bare.yaml").write_text(yaml.safe_dump(bare))
+    proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "plan", str(tmp_path / "bare.yaml"), "--out",
+                           str(tmp_path / "plan"), "--refiner", "none", "--max-iterations", "300", "--no-progress"],
+                          capture_output=True, text=True)
+    assert proc.returncode == 3 and f"note: {n_unknown} obstacles are polygons of space" in proc.stdout
     small = tmp_path / "small.yaml"   # a smaller workspace holds less unknown space
     proc = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "perceive", str(cloud), "--origin", "1", "3",
                            "0.6", "--goal", "2.5", "3", "--workspace", "4", "6", "--out", str(small)],

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.stats import binomtest, norm
 import pytest
 
 import riskplan
@@ -112,9 +113,11 @@ def test_monte_carlo_in_a_fixed_world():
     s, dense = _line_past_a_rock()
     grown = monte_carlo(s, dense, runs=100, seed=1, displacement=[0.3])     # the rock reaches over the line
     shrunk = monte_carlo(s, dense, runs=100, seed=1, displacement=[-0.15])  # 0.35 m clearance
-    belief = monte_carlo(s, dense, runs=400, seed=1)                         # 2 sigma: a few percent
+    belief = monte_carlo(s, dense, runs=400, seed=1)                         # 2 sigma: Phi(-2) = 2.3%
     assert grown.collision_rate == 1.0 and shrunk.collision_rate == 0.0
-    assert 0.0 < belief.collision_rate < 0.2
+    # over the belief the line collides when delta > 0.2 m = 2 sigma, P = Phi(-2), widened a little by the
+    # tracking noise: the rate (measured 1.75%) is consistent with Phi(-2) at 1%
+    assert belief.collisions > 0 and binomtest(belief.collisions, 400, norm.cdf(-2.0)).pvalue > 0.01
     # the fixed world's only randomness is the tracking noise: the same tracks as the belief's runs
     assert shrunk.rms_tracking_error_m == pytest.approx(
         monte_carlo(s, dense, runs=100, seed=1).rms_tracking_error_m, rel=1e-12)

@@ -1,10 +1,11 @@
 #include "riskplan/dynamics/residual_network.hpp"
 
+#include "riskplan/base/json_file.hpp"
+
 #include <Eigen/SVD>
 
 #include "riskplan/dynamics/tanh_kernel.hpp"
 #include <cmath>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
@@ -244,14 +245,7 @@ ModelFile parseModelDocument(const nlohmann::json& doc) {
 }
 
 ModelFile loadModelFile(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) fail(path + ": cannot open model file");
-  nlohmann::json doc;
-  try {
-    doc = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {  // syntax, or a number out of range (1e999)
-    fail(path + ": not valid JSON: " + e.what());
-  }
+  const nlohmann::json doc = base::readJsonFile(path);
   try {
     return parseModelDocument(doc);
   } catch (const std::invalid_argument& e) {

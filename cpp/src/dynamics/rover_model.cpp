@@ -40,10 +40,23 @@ Control RoverModel::clip(const Control& u) const {
                  std::clamp(u[1], params_.omega_cmd_min, params_.omega_cmd_max));
 }
 
+void requireFinite(const char* what, const Eigen::Ref<const Eigen::MatrixXd>& values) {
+  if (values.allFinite()) return;
+  for (Eigen::Index i = 0; i < values.size(); ++i) {
+    const double v = values.data()[i];  // Ref keeps an inner stride of 1 for a MatrixXd view
+    if (!std::isfinite(v)) throw std::invalid_argument(std::string(what) + ": expected finite values, got " +
+                                                       (std::isnan(v) ? "nan" : v > 0 ? "inf" : "-inf"));
+  }
+  throw std::invalid_argument(std::string(what) + ": expected finite values");
+}
+
 Eigen::Matrix<double, Eigen::Dynamic, 5, Eigen::RowMajor> RoverModel::rollout(const State& x0, const Control& u,
                                                                                int n_steps,
                                                                                const Disturbance& w) const {
   if (n_steps < 0) throw std::invalid_argument("rollout: n_steps must be >= 0, got " + std::to_string(n_steps));
+  requireFinite("rollout: x0", x0);
+  requireFinite("rollout: u", u);
+  requireFinite("rollout: w", w);
   Eigen::Matrix<double, Eigen::Dynamic, 5, Eigen::RowMajor> out(n_steps + 1, 5);
   State x = x0;
   out.row(0) = x.transpose();
@@ -51,6 +64,7 @@ Eigen::Matrix<double, Eigen::Dynamic, 5, Eigen::RowMajor> RoverModel::rollout(co
     x = step(x, u, w);
     out.row(i + 1) = x.transpose();
   }
+  if (!out.allFinite()) throw std::invalid_argument("rollout: the rollout diverged (non-finite states)");
   return out;
 }
 

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -16,8 +15,8 @@
 #include <unistd.h>
 #endif
 
-#include "riskplan/planning/path_score.hpp"
-#include "riskplan/planning/trajectory_metrics.hpp"
+#include "riskplan/base/json_file.hpp"
+#include "riskplan/planning/stage_metrics.hpp"
 
 namespace riskplan::io {
 namespace {
@@ -84,15 +83,7 @@ void checkScenario(const ScenarioData& s, const std::string& src) {
 
 }  // namespace
 
-nlohmann::json readJsonFile(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::invalid_argument(path + ": cannot open");
-  try {
-    return nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {  // syntax, or a number out of range (1e999)
-    throw std::invalid_argument(path + ": not valid JSON: " + e.what());
-  }
-}
+nlohmann::json readJsonFile(const std::string& path) { return base::readJsonFile(path); }
 
 void writeFileAtomic(const std::string& path, const std::string& content) {
   const std::string tmp = path + ".partial";
@@ -133,8 +124,14 @@ ScenarioData parseScenario(const nlohmann::json& d, const std::string& src) {
     const auto& o = d["obstacles"][i];
     const std::string key = "obstacles[" + std::to_string(i) + "]";
     const bool circle = o.is_object() && o.contains("circle");
-    onlyKeys(o, src, key, {circle ? "circle" : "polygon", "sigma"});
+    onlyKeys(o, src, key, {circle ? "circle" : "polygon", "sigma"}, {"kind"});
     const double sigma = number(o["sigma"], src, key + ".sigma", true);
+    if (o.contains("kind")) {  // what the obstacle stands for; every kind is planned around alike
+      const auto& kind = o["kind"];
+      if (!kind.is_string() || (kind.get<std::string>() != "rock" && kind.get<std::string>() != "unknown"))
+        fail(src, key + ".kind",
+             "expected one of rock, unknown, got " + (kind.is_string() ? "'" + kind.get<std::string>() + "'" : kind.dump()));
+    }
     try {
       if (circle) {
         onlyKeys(o["circle"], src, key + ".circle", {"center", "radius"});
@@ -246,9 +243,12 @@ planning::Disturbances readConformalGrid(const std::string& path) { return parse
 
 nlohmann::json trajectoryMetrics(const planning::PlanningProblem& problem, const planning::PlanResult& r,
                                  const planning::AoRrtOptions& o, const planning::TrackingSpread* spread) {
-  const risk::ObstacleField& field = *problem.field;
-  const planning::TrajectoryMetrics t =
-      planning::trajectoryMetrics(field, r.states, r.controls, r.durations, r.dense, o.control());
+  // the search tracked every edge at its own alpha and gains, the scale stageMetrics reports; a risk-neutral
+  // search skips the ensemble, so its plan is scored after the fact
+  const Eigen::VectorXd* edge_cvar = o.risk_weight > 0.0 ? &r.edge_cvar : nullptr;
+  const planning::StageMetrics s =
+      planning::stageMetrics(problem, r.states, r.controls, r.substeps, r.durations, r.dense, o, edge_cvar, spread);
+  const planning::TrajectoryMetrics& t = s.trajectory;
   nlohmann::json m;
   m["joint_collision_risk"] = t.joint_collision_risk;
   m["control_cost"] = t.control_cost;
@@ -256,16 +256,12 @@ nlohmann::json trajectoryMetrics(const planning::PlanningProblem& problem, const
   m["plan_time_s"] = r.timings.total_s;
   m["duration_s"] = t.duration_s;
   m["knots"] = t.knots;
-  // one CVaR scale for every plan: the closed-loop CVaR of the tracked ensemble at the options' alpha and
-  // gains; a risk-neutral search skips the ensemble, so its plan is scored after the fact (scorePath)
-  m["cvar_sum"] =
-      o.risk_weight > 0.0 ? r.edge_cvar.sum() : planning::scorePath(problem, o, r.controls, r.substeps).cvar_sum;
-  m["cvar_alpha"] = o.alpha;
+  m["cvar_sum"] = s.cvar_sum;
+  m["cvar_alpha"] = s.cvar_alpha;
   m["cost"] = r.cost;
-  if (spread != nullptr) {
-    const planning::CollisionProbability p = planning::collisionProbability(problem, o.control().gains(), r.dense, *spread);
-    m["collision_probability"] = p.probability;
-    m["collision_probability_worst"] = p.worst;
+  if (s.has_collision_probability) {
+    m["collision_probability"] = s.collision_probability;
+    m["collision_probability_worst"] = s.collision_probability_worst;
   }
   return m;
 }

@@ -1,12 +1,9 @@
 #include "riskplan/ompl_bridge/ompl_problem.hpp"
 
-#include <ompl/base/goals/GoalState.h>
-#include <limits>
-
 #include "riskplan/ompl_bridge/aorrt_ompl_planner.hpp"
+#include "riskplan/ompl_bridge/ompl_state.hpp"
 
 #include <ompl/base/ProblemDefinition.h>
-#include <ompl/base/goals/GoalRegion.h>
 #include <ompl/base/objectives/StateCostIntegralObjective.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
 #include <ompl/base/spaces/SE2StateSpace.h>
@@ -32,35 +29,10 @@ using planning::State;
 
 namespace {
 
-State toState(const ob::State* s) {
-  const auto* c = s->as<ob::CompoundState>();
-  const auto* se2 = c->as<ob::SE2StateSpace::StateType>(0);
-  const auto* vel = c->as<ob::RealVectorStateSpace::StateType>(1);
-  State x;
-  x << se2->getX(), se2->getY(), se2->getYaw(), vel->values[0], vel->values[1];
-  return x;
-}
-
-double& costOf(ob::State* s) { return s->as<ob::CompoundState>()->as<ob::RealVectorStateSpace::StateType>(2)->values[0]; }
-double costOf(const ob::State* s) {
-  return s->as<ob::CompoundState>()->as<ob::RealVectorStateSpace::StateType>(2)->values[0];
-}
-
-void fromState(const State& x, double cost, ob::State* s) {
-  auto* c = s->as<ob::CompoundState>();
-  auto* se2 = c->as<ob::SE2StateSpace::StateType>(0);
-  se2->setXY(x[0], x[1]);
-  se2->setYaw(planning::wrapAngle(x[2]));
-  auto* vel = c->as<ob::RealVectorStateSpace::StateType>(1);
-  vel->values[0] = x[3];
-  vel->values[1] = x[4];
-  costOf(s) = cost;
-}
-
 class Propagator : public oc::StatePropagator {
  public:
   Propagator(const oc::SpaceInformationPtr& si, const PlanningProblem& p, const planning::AoRrtOptions& o)
-      : oc::StatePropagator(si), p_(p), o_(o), control_(o.control()), kappa_(risk::cvarKappa(o.alpha)) {}
+      : oc::StatePropagator(si), p_(p), o_(o), control_(o.control), kappa_(risk::cvarKappa(o.alpha)) {}
   void propagate(const ob::State* start, const oc::Control* control, double duration, ob::State* result) const override {
     const double* u = control->as<oc::RealVectorControlSpace::ControlType>()->values;
     const dynamics::Control uc(u[0], u[1]);
@@ -83,21 +55,6 @@ class Propagator : public oc::StatePropagator {
   double kappa_;
 };
 
-class Goal : public ob::GoalRegion {
- public:
-  Goal(const ob::SpaceInformationPtr& si, const PlanningProblem& p) : ob::GoalRegion(si), p_(p) { setThreshold(1e-9); }
-  double distanceGoal(const ob::State* s) const override {
-    const State x = toState(s);
-    double d = std::max(0.0, p_.goalDistance(x) - p_.goal_tolerance_position);
-    if (p_.goal_tolerance_heading > 0.0)
-      d += std::max(0.0, std::abs(planning::wrapAngle(x[2] - p_.goal[2])) - p_.goal_tolerance_heading);
-    return d;
-  }
-
- private:
-  const PlanningProblem& p_;
-};
-
 /// motionCost(s1, s2) = c(s2) - c(s1): the cost coordinate the propagator accumulates.
 class AccumulatedCost : public ob::OptimizationObjective {
  public:
@@ -113,130 +70,6 @@ class AccumulatedCost : public ob::OptimizationObjective {
 bool g_seeded = false;
 
 }  // namespace
-
-// ---- AoRrtOmplPlanner ------------------------------------------------------------------------------------------
-
-AoRrtOmplPlanner::AoRrtOmplPlanner(const oc::SpaceInformationPtr& si, const PlanningProblem& problem,
-                                   const planning::AoRrtOptions& options)
-    : ob::Planner(si, "RiskAwareAORRT"),
-      csi_(si),
-      base_(problem),
-      options_(options),
-      best_cost_(std::numeric_limits<double>::infinity()) {
-  options_.validate();
-  specs_.approximateSolutions = false;
-  specs_.optimizingPaths = true;
-  specs_.recognizedGoal = ob::GOAL_REGION;
-  using O = planning::AoRrtOptions;
-  declareOption<double>("risk_weight", &O::risk_weight, "0.:1.:1000.");
-  declareOption<double>("alpha", &O::alpha, "0.001:0.001:0.5");
-  declareOption<double>("goal_bias", &O::goal_bias, "0.:.05:1.");
-  declareOption<int>("extension_candidates", &O::extension_candidates, "1:1:32");
-  declareOption<int>("min_substeps", &O::min_substeps, "1:1:100");
-  declareOption<int>("max_substeps", &O::max_substeps, "1:1:200");
-  declareOption<double>("cost_weight", &O::cost_weight, "0.:.1:10.");
-  declareOption<double>("time_weight", &O::time_weight, "0.:.1:10.");
-  addPlannerProgressProperty("best cost REAL", [this] { return std::to_string(best_cost_); });
-  addPlannerProgressProperty("iterations INTEGER", [this] { return std::to_string(iterations_); });
-}
-
-AoRrtOmplPlanner::~AoRrtOmplPlanner() = default;
-
-template <class T>
-void AoRrtOmplPlanner::declareOption(const std::string& name, T planning::AoRrtOptions::*field,
-                                     const std::string& range) {
-  params_.declareParam<T>(
-      name,
-      [this, field](T value) {
-        planning::AoRrtOptions o = options_;
-        o.*field = value;
-        setOptions(o);  // validated: an out-of-domain value throws std::invalid_argument
-      },
-      [this, field] { return options_.*field; });
-  params_[name].setRangeSuggestion(range);
-}
-
-void AoRrtOmplPlanner::setOptions(const planning::AoRrtOptions& options) {
-  options.validate();
-  options_ = options;
-  if (planner_) {
-    planning::AoRrtOptions o = options_;
-    o.time_limit = planning::kMaxTimeLimit;  // the termination condition decides
-    planner_->setOptions(o);
-  }
-}
-
-void AoRrtOmplPlanner::clear() {
-  ob::Planner::clear();
-  planner_.reset();
-  problem_.reset();
-  iterations_ = 0;
-  best_cost_ = std::numeric_limits<double>::infinity();
-}
-
-void AoRrtOmplPlanner::setProblemDefinition(const ob::ProblemDefinitionPtr& pdef) {
-  ob::Planner::setProblemDefinition(pdef);
-  planner_.reset();  // a new problem: a new tree
-  problem_.reset();
-  iterations_ = 0;
-  best_cost_ = std::numeric_limits<double>::infinity();
-}
-
-ob::PlannerStatus AoRrtOmplPlanner::startSearch() {
-  if (pdef_->getStartStateCount() == 0) return ob::PlannerStatus::INVALID_START;
-  const ob::State* s0 = pdef_->getStartState(0);
-  if (!si_->isValid(s0)) return ob::PlannerStatus::INVALID_START;
-  auto problem = std::make_unique<PlanningProblem>(base_);
-  problem->start = toState(s0);
-  const ob::GoalPtr& goal = pdef_->getGoal();
-  if (!goal) return ob::PlannerStatus::INVALID_GOAL;
-  if (dynamic_cast<const Goal*>(goal.get()) == nullptr) {
-    const auto* gs = dynamic_cast<const ob::GoalState*>(goal.get());
-    if (gs == nullptr || gs->getState() == nullptr) return ob::PlannerStatus::UNRECOGNIZED_GOAL_TYPE;
-    problem->goal = toState(gs->getState());
-    problem->goal_tolerance_position = gs->getThreshold();
-    problem->goal_tolerance_heading = 0.0;
-  }
-  problem_ = std::move(problem);
-  planning::AoRrtOptions o = options_;
-  o.time_limit = planning::kMaxTimeLimit;  // the termination condition decides
-  planner_ = std::make_unique<planning::AoRrtPlanner>(*problem_, o);
-  return ob::PlannerStatus::UNKNOWN;
-}
-
-ob::PlannerStatus AoRrtOmplPlanner::solve(const ob::PlannerTerminationCondition& ptc) {
-  checkValidity();
-  if (!planner_) {
-    const ob::PlannerStatus status = startSearch();
-    if (status != ob::PlannerStatus::UNKNOWN) return status;
-  }
-  const double before = best_cost_;
-  const planning::PlanResult r = planner_->grow([&ptc] { return ptc(); });
-  iterations_ = r.stats.iterations;
-  if (!r.has_solution) return ob::PlannerStatus::TIMEOUT;
-  if (r.cost < before) {
-    best_cost_ = r.cost;
-    auto path = std::make_shared<oc::PathControl>(csi_);
-    double cost = 0.0;
-    ob::State* s = csi_->allocState();
-    fromState(r.states.row(0).transpose(), cost, s);
-    path->getStates().push_back(s);
-    for (Eigen::Index k = 0; k < r.controls.rows(); ++k) {
-      oc::Control* c = csi_->allocControl();
-      auto* cv = c->as<oc::RealVectorControlSpace::ControlType>();
-      cv->values[0] = r.controls(k, 0);
-      cv->values[1] = r.controls(k, 1);
-      cost += r.edge_cost[k];
-      ob::State* sk = csi_->allocState();
-      fromState(r.states.row(k + 1).transpose(), cost, sk);
-      path->getStates().push_back(sk);
-      path->getControls().push_back(c);
-      path->getControlDurations().push_back(r.durations[k]);
-    }
-    pdef_->addSolutionPath(path, false, 0.0, getName());
-  }
-  return ob::PlannerStatus::EXACT_SOLUTION;
-}
 
 // OMPL 1.5's OMPL_VERSION macro is empty; build the string from the numbers.
 std::string omplVersion() {
@@ -292,7 +125,7 @@ OmplProblem makeOmplProblem(const PlanningProblem& problem, const planning::AoRr
   ob::ScopedState<> start(space);
   fromState(problem.start, 0.0, start.get());
   pdef->addStartState(start);
-  pdef->setGoal(std::make_shared<Goal>(si, problem));
+  pdef->setGoal(std::make_shared<GoalRegion>(si, problem));
   pdef->setOptimizationObjective(std::make_shared<AccumulatedCost>(si));
 
   return OmplProblem{si, pdef};

@@ -40,7 +40,7 @@ void AoRrtPlanner::setOptions(const AoRrtOptions& options) {
                                options.velocity_weight != options_.velocity_weight ||
                                options.yaw_rate_weight != options_.yaw_rate_weight;
   options_ = options;
-  evaluator_ = std::make_unique<EdgeEvaluator>(problem_, options_.control().gains(), options_.alpha,
+  evaluator_ = std::make_unique<EdgeEvaluator>(problem_, options_.control, options_.alpha,
                                                problem_.holdableMargin(options_.clearance_margin));
   if (!started_ || weights_changed) clear();  // the index is built for one distance
 }
@@ -149,7 +149,6 @@ PlanResult AoRrtPlanner::grow(const std::function<bool()>& should_stop) {
   auto search_time = [&] { return t_before + seconds(t_call, Clock::now()); };
   if (!started_) start();
   const auto& o = options_;
-  const ControlOptions control = o.control();
   const std::function<double()> now_s = search_time;
   const std::int64_t first_iteration = stats_.iterations;
   auto last_poll = t_call;
@@ -169,13 +168,13 @@ PlanResult AoRrtPlanner::grow(const std::function<bool()>& should_stop) {
     }
     ++stats_.iterations;
     timings_.total_s = search_time();
-    if (!iterate(control, now_s)) break;
+    if (!iterate(now_s)) break;
   }
   timings_.total_s = search_time();
   return snapshot(cancelled);
 }
 
-bool AoRrtPlanner::iterate(const ControlOptions& control, const std::function<double()>& now_s) {
+bool AoRrtPlanner::iterate(const std::function<double()>& now_s) {
   const auto& o = options_;
   // 1. sample a state and a cost bound; 2. nearest in state-cost space
   double cs = 0.0;
@@ -197,7 +196,7 @@ bool AoRrtPlanner::iterate(const ControlOptions& control, const std::function<do
   }
   const State x_new = best_candidate_.row(ext.substeps).transpose();
   const double T = ext.substeps * problem_.model.params().dt;
-  const double nominal_cost = controlEffort(control, ext.u, T) + o.time_weight * T;
+  const double nominal_cost = nominalEdgeCost(o, ext.u, T);
   const double h_new = heuristic(x_new);
   if (c_near + nominal_cost + h_new >= c_best_) {
     ++stats_.bound_rejections;
@@ -213,7 +212,7 @@ bool AoRrtPlanner::iterate(const ControlOptions& control, const std::function<do
     ++stats_.ensemble_rollouts;
     edge_cvar = ensemble_.cvar;
   }
-  const double edge_cost = nominal_cost + o.risk_weight * edge_cvar;
+  const double edge_cost = edgeCost(o, ext.u, T, edge_cvar);
   const double c_new = c_near + edge_cost;
   if (c_new + h_new >= c_best_) {
     ++stats_.bound_rejections;

@@ -68,7 +68,7 @@ Eigen::MatrixX2d slipAdjustedFeedforward(const dynamics::RoverModel& model,
   return ff;
 }
 
-Eigen::Matrix<double, Eigen::Dynamic, 5> trackReference(const dynamics::RoverModel& model, const TrackingGains& gains,
+Eigen::Matrix<double, Eigen::Dynamic, 5> trackReference(const dynamics::RoverModel& model, const ControlOptions& gains,
                                                         const Eigen::Ref<const DenseTrajectory>& dense,
                                                         const Eigen::MatrixX2d& feedforward,
                                                         const dynamics::Disturbance& w) {
@@ -86,7 +86,7 @@ Eigen::Matrix<double, Eigen::Dynamic, 5> trackReference(const dynamics::RoverMod
   return out;
 }
 
-CollisionProbability collisionProbability(const PlanningProblem& problem, const TrackingGains& gains,
+CollisionProbability collisionProbability(const PlanningProblem& problem, const ControlOptions& gains,
                                           const Eigen::Ref<const DenseTrajectory>& dense, const TrackingSpread& spread) {
   spread.validate();
   const auto& model = problem.model;

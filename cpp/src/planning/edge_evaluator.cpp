@@ -9,7 +9,7 @@
 
 namespace riskplan::planning {
 
-EdgeEvaluator::EdgeEvaluator(const PlanningProblem& problem, const TrackingGains& gains, double alpha,
+EdgeEvaluator::EdgeEvaluator(const PlanningProblem& problem, const ControlOptions& gains, double alpha,
                              double clearance_margin)
     : problem_(problem), gains_(gains), alpha_(alpha), kappa_(risk::cvarKappa(alpha)), margin_(clearance_margin) {
   const Eigen::Index M = problem.disturbances.cols();
@@ -21,6 +21,8 @@ EdgeEvaluator::EdgeEvaluator(const PlanningProblem& problem, const TrackingGains
 
 bool EdgeEvaluator::reference(const State& x0, const Control& u, int n, Trajectory& out) const {
   if (n < 1) throw std::invalid_argument("edge: expected at least 1 substep, got " + std::to_string(n));
+  dynamics::requireFinite("edge reference: x0", x0);
+  dynamics::requireFinite("edge reference: u", u);
   out.resize(n + 1, 5);
   out.row(0) = x0.transpose();
   State x = x0;
@@ -28,6 +30,7 @@ bool EdgeEvaluator::reference(const State& x0, const Control& u, int n, Trajecto
   for (int i = 1; i <= n; ++i) {
     x = problem_.model.step(x, u, zero);
     out.row(i) = x.transpose();
+    if (!x.allFinite()) throw std::invalid_argument("edge reference: the rollout diverged (a non-finite state)");
     if (!problem_.isValid(x.head<2>(), margin_)) {
       out.conservativeResize(i + 1, 5);
       return false;
@@ -68,6 +71,8 @@ void EdgeEvaluator::track(const Trajectory& ref, const Control& u, EnsembleResul
     throw std::invalid_argument("track: expected a reference of at least 2 rows (1 substep), got " +
                                 std::to_string(ref.rows()));
   const int n = static_cast<int>(ref.rows()) - 1;
+  dynamics::requireFinite("track: reference", ref);
+  dynamics::requireFinite("track: u", u);
   const auto& p = problem_.model.params();
   const double h = p.dt, half = 0.5 * h, sixth = h / 6.0;
   out.violation.setZero(M);
@@ -102,6 +107,8 @@ void EdgeEvaluator::track(const Trajectory& ref, const Control& u, EnsembleResul
       if (keep_states) out.tracked.row(m * (n + 1) + i + 1) = S_.col(m).transpose();
     }
   }
+  if (!out.violation.allFinite() || !S_.allFinite())
+    throw std::invalid_argument("track: the tracked rollouts diverged (non-finite states)");
   scratch_ = out.violation;
   out.cvar = risk::empiricalCvar(Eigen::Ref<Eigen::VectorXd>(scratch_), alpha_);
 }

@@ -11,8 +11,7 @@ PathScore scorePath(const PlanningProblem& problem, const AoRrtOptions& o,
   if (controls.rows() != substeps.size())
     throw std::invalid_argument("scorePath: expected one substep count per control, got " +
                                 std::to_string(substeps.size()) + " for " + std::to_string(controls.rows()));
-  const ControlOptions control = o.control();
-  EdgeEvaluator evaluator(problem, control.gains(), o.alpha);
+  EdgeEvaluator evaluator(problem, o.control, o.alpha);
   PathScore score;
   score.valid = true;
   const Eigen::Index K = controls.rows();
@@ -28,7 +27,7 @@ PathScore scorePath(const PlanningProblem& problem, const AoRrtOptions& o,
     if (n < 1) throw std::invalid_argument("scorePath: edge " + std::to_string(k) + " has no substeps");
     score.valid = evaluator.reference(x, u, n, ref) && score.valid;
     const double T = n * dt;
-    const double effort = controlEffort(control, u, T);
+    const double effort = controlEffort(o.control, u, T);
     double cvar = 0.0;
     if (ref.rows() == n + 1) {
       evaluator.track(ref, u, ens);
@@ -36,7 +35,7 @@ PathScore scorePath(const PlanningProblem& problem, const AoRrtOptions& o,
     }
     score.effort += effort;
     score.cvar_sum += cvar;
-    score.cost += effort + o.time_weight * T + o.risk_weight * cvar;
+    score.cost += edgeCost(o, u, T, cvar);
     x = ref.bottomRows<1>().transpose();
     score.states.row(k + 1) = x.transpose();
     if (ref.rows() != n + 1) {  // stopped at an invalid substep: the rest cannot be replayed

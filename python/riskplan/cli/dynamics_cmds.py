@@ -52,7 +52,7 @@ def register(sub) -> None:
 
 
 def _simulate(args) -> int:
-    from riskplan.dynamics.pipeline import simulate_to_csv
+    from riskplan.dynamics.workflow import simulate_to_csv
 
     if not args.duration > 0:
         raise RiskplanError(f"--duration must be > 0, got {args.duration}")
@@ -62,7 +62,7 @@ def _simulate(args) -> int:
 
 
 def _train(args) -> int:
-    from riskplan.dynamics.pipeline import summary_lines, train_from_csv
+    from riskplan.dynamics.workflow import summary_lines, train_from_csv
     from riskplan.dynamics.training import TrainOptions
 
     out = writable_file(args.out)
@@ -77,7 +77,7 @@ def _train(args) -> int:
 
 def _calibrate(args) -> int:
     from riskplan.dynamics.model_file import load_model
-    from riskplan.dynamics.pipeline import calibrate_from_csv, conformal_lines
+    from riskplan.dynamics.workflow import calibrate_from_csv, conformal_lines
 
     out = writable_file(args.out)
     window = {} if args.sustained_window is None else {"window_s": args.sustained_window}
@@ -90,7 +90,7 @@ def _calibrate(args) -> int:
 
 
 def _build_default(args) -> int:
-    from riskplan.dynamics.pipeline import build_default, conformal_lines, summary_lines
+    from riskplan.dynamics.workflow import build_default, conformal_lines, summary_lines
     from riskplan.dynamics.training import TrainOptions
 
     res = build_default(args.out_dir, args.duration, args.seed, TrainOptions(seed=args.seed, max_steps=args.max_steps))
@@ -101,7 +101,7 @@ def _build_default(args) -> int:
 
 def _show(args) -> int:
     from riskplan.dynamics import load_conformal, load_model
-    from riskplan.dynamics.pipeline import conformal_lines, summary_lines
+    from riskplan.dynamics.workflow import conformal_lines, summary_lines
 
     m = load_model(args.model)
     print(f"model {m.source}")

@@ -31,7 +31,7 @@ def _executor_args(p):
     p.add_argument("--max-iterations", type=int, default=AORRT_BUDGET["max_iterations"],
                    help=f"AO-RRT iteration budget per plan (default {AORRT_BUDGET['max_iterations']}; "
                         "machine-independent)")
-    p.add_argument("--scp-iterations", type=int, default=None, help="SCP iteration limit (default: ScpOptions)")
+    p.add_argument("--scp-iterations", type=int, default=None, help="SCP iteration limit (default: RefineOptions.stop.max_iterations)")
     p.add_argument("--model", default=None, help="model file (default: bundled)")
     p.add_argument("--conformal", default=None, help="conformal set (default: the bundled model's)")
     p.add_argument("--out", required=True, help="output folder")
@@ -83,12 +83,12 @@ def _common(args) -> dict:
         raise RiskplanError(f"--mc-runs: must be >= 0, got {args.mc_runs}")
     if args.max_iterations < 1:
         raise RiskplanError(f"--max-iterations: must be >= 1, got {args.max_iterations}")
-    scp = {} if args.scp_iterations is None else {"max_iterations": args.scp_iterations}
+    refine = {} if args.scp_iterations is None else {"stop": {"max_iterations": args.scp_iterations}}
     if args.scp_iterations is not None and args.scp_iterations < 1:
         raise RiskplanError(f"--scp-iterations: must be >= 1, got {args.scp_iterations}")
     if args.address is not None and args.executor != "ray":
         raise RiskplanError("--address needs --executor ray")
-    return dict(aorrt={**AORRT_BUDGET, "max_iterations": args.max_iterations}, scp=scp, mc_runs=args.mc_runs,
+    return dict(aorrt={**AORRT_BUDGET, "max_iterations": args.max_iterations}, refine=refine, mc_runs=args.mc_runs,
                 model=args.model, conformal=args.conformal)
 
 

@@ -89,9 +89,9 @@ def _run(args) -> int:
     if args.workspace is not None and not all(np.isfinite(w) and w > 0 for w in args.workspace):
         raise RiskplanError(f"--workspace: expected a width and a height > 0 (m), got {args.workspace}")
     doc = to_scenario_dict(result, args.name, start, goal, workspace=args.workspace)
-    unknown = doc["obstacles"][len(result.obstacles):]
     out = writable_file(args.out)
     perceived = scenario_from_dict(doc, source=str(out))  # the written file must load as is
+    unknown = [perceived.obstacles[i] for i in perceived.of_kind("unknown")]
     write_text_atomic(out, yaml.safe_dump(doc, sort_keys=False))
     print(f"{len(result.obstacles)} obstacles from {result.n_used} points ({result.n_obstacle_points} above ground)")
     print(f"sigma: from the cloud, with {rule.drift_per_m:g} x the distance from the start (localisation drift) "
@@ -102,8 +102,8 @@ def _run(args) -> int:
               f"sigma {written['sigma']:.3f} m (cloud {o.sigma:.3f} m: range {o.range_m:.1f} m, "
               f"coverage {o.coverage:.2f})")
     if unknown:
-        sig = [u["sigma"] for u in unknown]
-        print(f"unknown space: obstacles[{len(result.obstacles)}:], {len(unknown)} convex polygons over what no "
+        sig = [u.sigma for u in unknown]
+        print(f"unknown space: {len(unknown)} obstacles of kind 'unknown', convex polygons over what no "
               f"capture saw (sigma {min(sig):.3g}-{max(sig):.3g} m; --no-unknown leaves them out)")
     elif not args.no_unknown:
         print("unknown space: none (every part of the workspace was seen)")

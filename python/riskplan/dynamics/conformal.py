@@ -94,11 +94,6 @@ class ConformalSet:
     source: str = field(default="<memory>", compare=False)
     sustained: dict = field(default_factory=dict)  # {"window_s", "n_windows", "linear", "angular"}; {} if not calibrated
 
-    def with_resolution(self, resolution) -> "ConformalSet":
-        return ConformalSet(self.confidence, self.linear, self.angular, make_grid(self.linear, self.angular, resolution),
-                            self.n_calibration, self.center, tuple(resolution), self.coverage, self.source,
-                            self.sustained)
-
     def to_document(self) -> dict:
         return {
             "format": FORMAT,

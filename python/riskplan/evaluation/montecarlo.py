@@ -30,7 +30,9 @@ import numpy as np
 
 from riskplan.dynamics import load_model
 from riskplan.dynamics.simulator import SlipTerrain
-from riskplan.planning.tracking import TrackingGains, kanayama_command
+from riskplan.evaluation.worlds import checked_displacement
+from riskplan.planning.control import DEFAULT_CONTROL
+from riskplan.planning.tracking import kanayama_command
 
 
 def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple:
@@ -112,22 +114,19 @@ def _check(dense, runs: int) -> np.ndarray:
 
 
 def monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, model=None, terrain: SlipTerrain = SlipTerrain(),
-                gains: TrackingGains | None = None, sub_steps: int = 5, progress: bool = False,
+                control=None, sub_steps: int = 5, progress: bool = False,
                 displacement=None) -> MonteCarloResult:
-    """Validate a plan's dense reference (T, 6) [t, x, y, theta, v_x, omega] over ``runs`` runs; ``gains``
-    default to the planners' (riskplan._core.ControlOptions).
+    """Validate a plan's dense reference (T, 6) [t, x, y, theta, v_x, omega] over ``runs`` runs; ``control``
+    (a riskplan._core.ControlOptions) gives the tracking gains, by default the planners'.
 
     ``displacement`` (n,) m: one world's boundary displacements, the same in every run
     (:func:`riskplan.evaluation.worlds.draw_displacements`), so the tracking noise is the only randomness (the
     same noise as without it, for the same seed); None (the default) draws delta ~ N(0, sigma) afresh per run."""
     dense = _check(dense, runs)
     if displacement is not None:
-        displacement = np.asarray(displacement, dtype=float)
-        if displacement.shape != (len(scenario.obstacles),) or not np.all(np.isfinite(displacement)):
-            raise ValueError(f"monte_carlo: displacement must be finite, shape ({len(scenario.obstacles)},), "
-                             f"got shape {displacement.shape}")
+        displacement = checked_displacement(scenario, displacement, "monte_carlo")
     model = model if model is not None else load_model()
-    gains = gains if gains is not None else TrackingGains()
+    gains = control if control is not None else DEFAULT_CONTROL
     p = model.rover
     u_lo, u_hi = np.array([p.v_cmd_min, p.omega_cmd_min]), np.array([p.v_cmd_max, p.omega_cmd_max])
     rng = np.random.default_rng(seed)

@@ -25,6 +25,16 @@ from riskplan.scenario.outline import grown_polygon, inradius, inset_polygon
 MIN_INRADIUS = 0.02  # m: the smallest core an obstacle shrinks to
 
 
+def checked_displacement(scenario: Scenario, displacement, where: str) -> np.ndarray:
+    """One world's displacements as a float array (n,) m, or ValueError naming ``where``: the one check of
+    :func:`realized_world` and ``monte_carlo(displacement=)``."""
+    delta = np.asarray(displacement, dtype=float)
+    if delta.shape != (len(scenario.obstacles),) or not np.all(np.isfinite(delta)):
+        raise ValueError(f"{where}: displacement must be finite, shape ({len(scenario.obstacles)},), "
+                         f"got shape {delta.shape}")
+    return delta
+
+
 def draw_displacements(scenario: Scenario, seed: int, min_inradius: float = MIN_INRADIUS) -> np.ndarray:
     """One world's boundary displacements delta (n,) m, delta_i ~ N(0, sigma_i) as the Monte Carlo draws them
     (outward positive), clipped below so that every obstacle keeps ``min_inradius`` (m) of its core."""
@@ -41,10 +51,7 @@ def realized_world(scenario: Scenario, displacement) -> Scenario:
     circles change their radius, polygons are inset exactly or offset with rounded (circumscribed) corners.
     Sigmas are kept, so the result is still a valid scenario (validated as a file would be); the cloud simulator
     reads only its geometry."""
-    delta = np.asarray(displacement, dtype=float)
-    if delta.shape != (len(scenario.obstacles),) or not np.all(np.isfinite(delta)):
-        raise ValueError(f"realized_world: displacement must be finite, shape ({len(scenario.obstacles)},), "
-                         f"got shape {delta.shape}")
+    delta = checked_displacement(scenario, displacement, "realized_world")
     doc = scenario.to_dict()
     doc["name"] = f"{scenario.name}-world"
     doc["description"] = f"one world drawn from {scenario.name}: every boundary displaced by its delta_i"

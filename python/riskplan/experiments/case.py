@@ -23,8 +23,8 @@ import numpy as np
 class PlanCase:
     """label: the planner's name in tables ("risk-aware"); seed: AO-RRT seed;
     scenario: ``Scenario.to_dict()`` (rebuilt in the worker); aorrt: AoRrtOptions
-    overrides (its seed is ``seed``); refiner: "scp", "ipopt" or "none"; scp:
-    ScpOptions overrides; mc_runs: Monte Carlo runs per stage (0 = none);
+    overrides (its seed is ``seed``); refiner: "scp", "ipopt" or "none"; refine:
+    RefineOptions overrides (nested); mc_runs: Monte Carlo runs per stage (0 = none);
     mc_seed: their seed; model / conformal: files (None = bundled)."""
 
     label: str
@@ -32,7 +32,7 @@ class PlanCase:
     scenario: dict
     aorrt: dict = field(default_factory=dict)
     refiner: str = "scp"
-    scp: dict = field(default_factory=dict)
+    refine: dict = field(default_factory=dict)
     mc_runs: int = 1000
     mc_seed: int = 0
     model: str | None = None
@@ -44,12 +44,12 @@ class PlanCase:
 class BatchSettings:
     """What every case of a batch (experiment or sweep) shares: aorrt (AoRrtOptions
     overrides; an iteration budget keeps a batch machine-independent), refiner,
-    scp (ScpOptions overrides), mc_runs (Monte Carlo runs per stage, 0 = none),
+    refine (RefineOptions overrides, nested), mc_runs (Monte Carlo runs per stage, 0 = none),
     model / conformal files (None = bundled)."""
 
     aorrt: dict = field(default_factory=dict)
     refiner: str = "scp"
-    scp: dict = field(default_factory=dict)
+    refine: dict = field(default_factory=dict)
     mc_runs: int = 1000
     model: str | None = None
     conformal: str | None = None
@@ -57,7 +57,7 @@ class BatchSettings:
     def case(self, label: str, seed: int, scenario: dict, aorrt: dict, tag: dict | None = None) -> PlanCase:
         """One case of this batch; ``aorrt`` overrides the shared AO-RRT options; Monte Carlo seed = ``seed``."""
         return PlanCase(label=label, seed=int(seed), scenario=scenario, aorrt={**self.aorrt, **aorrt},
-                        refiner=self.refiner, scp=dict(self.scp), mc_runs=self.mc_runs, mc_seed=int(seed),
+                        refiner=self.refiner, refine=dict(self.refine), mc_runs=self.mc_runs, mc_seed=int(seed),
                         model=self.model, conformal=self.conformal, tag=dict(tag or {}))
 
 
@@ -83,21 +83,6 @@ def _scenario(text: str, source: str):
     return scenario_from_dict(json.loads(text), source=source)
 
 
-def _trajectory(stage) -> dict:
-    t = {"states": stage.states, "controls": stage.controls, "durations": stage.durations,
-         "substeps": stage.substeps, "dense": stage.dense}
-    return {k: np.asarray(v).tolist() for k, v in t.items()}
-
-
-def _montecarlo(scenario, stage, runs, seed, model) -> dict:
-    from riskplan.evaluation import monte_carlo
-
-    mc = monte_carlo(scenario, stage.dense, runs=runs, seed=seed, model=model)
-    return {"runs": mc.runs, "collisions": mc.collisions, "collision_rate": mc.collision_rate,
-            "ci95": list(mc.ci95), "rms_tracking_error_m": mc.rms_tracking_error_m,
-            "max_tracking_error_m": mc.max_tracking_error_m, "seed": mc.seed}
-
-
 def run_case(case: PlanCase) -> dict:
     """Plan and validate one case; a JSON-able record (see ``PlanCase``)::
 
@@ -105,19 +90,20 @@ def run_case(case: PlanCase) -> dict:
          "stages": {name: {"status", "metrics", "montecarlo", "trajectory"}}}
     """
     from riskplan.end_to_end import plan
+    from riskplan.evaluation import validate_plan
 
     t0 = time.perf_counter()
     scenario = _scenario(json.dumps(case.scenario, sort_keys=True), f"scenario of case {case.label}")
     model, conformal = _model(case.model), _conformal(case.conformal)
     aorrt = dict(case.aorrt, seed=case.seed)
-    result = plan(scenario, case.refiner, model, conformal, aorrt=aorrt, scp=dict(case.scp, progress=False))
+    result = plan(scenario, case.refiner, model, conformal, aorrt=aorrt, refine=dict(case.refine, progress=False))
     stages = {}
     for name, stage in result.stages.items():
         rec = {"status": stage.status, "metrics": dict(stage.metrics)}
         if stage.metrics:
-            rec["trajectory"] = _trajectory(stage)
+            rec["trajectory"] = stage.trajectory.to_lists()
             if case.mc_runs > 0:
-                rec["montecarlo"] = _montecarlo(scenario, stage, case.mc_runs, case.mc_seed, model)
+                rec["montecarlo"] = validate_plan(scenario, stage.dense, case.mc_runs, case.mc_seed, model)
         stages[name] = rec
     return {"label": case.label, "seed": case.seed, "tag": dict(case.tag), "status": result.status,
             "final_stage": result.final_stage, "refiner_error": result.refiner_error,

@@ -76,7 +76,7 @@ class ExperimentConfig(BatchSettings):
     only a guard. The risk-aware planner uses alpha = 0.01: RiskSDF's margin
     kappa(0.01) sigma = 2.67 sigma then covers the gap between the paper
     scenario's two sigma = 0.1 m obstacles (2.5 sigma of clearance), which
-    alpha = 0.1 (1.75 sigma) would leave open. scp: ScpOptions overrides,
+    alpha = 0.1 (1.75 sigma) would leave open. refine: RefineOptions overrides,
     the same for both planners (the paper's SCP is risk-aware in both rows)."""
 
     scenario: str = "paper"
@@ -164,7 +164,7 @@ def markdown_report(scenario_name: str, config: ExperimentConfig, rows: list, ta
     for t in targets:
         lines.append(f"| {t['target']} | {t['measured']:.4g} | {'yes' if t['met'] else '**no**'} |")
     lines += ["", "Planners: " + "; ".join(f"{p.label}: {p.aorrt}" for p in config.planners)
-              + f"; shared AO-RRT budget {config.aorrt}; SCP overrides {config.scp or 'none (defaults)'}.", ""]
+              + f"; shared AO-RRT budget {config.aorrt}; refinement overrides {config.refine or 'none (defaults)'}.", ""]
     return "\n".join(lines)
 
 
@@ -219,7 +219,7 @@ def representative_ensemble(scenario, config: ExperimentConfig, done: list, labe
     planner = next(p for p in config.planners if p.label == label)
     options = aorrt_options(**{k: v_ for k, v_ in planner.aorrt.items() if k != "seed"})
     problem = build_problem(scenario, load_model(config.model), load_conformal(config.conformal))
-    edges = edge_ensembles(problem, v.states, v.controls, v.substeps, options.control(), options.alpha)
+    edges = edge_ensembles(problem, v.states, v.controls, v.substeps, options.control, options.alpha)
     return {"seed": rep["seed"], "label": label, "edges": edges, "riskiest_edge": riskiest_edge(scenario, v.dense,
                                                                                                v.substeps)}
 

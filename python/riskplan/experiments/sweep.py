@@ -33,7 +33,7 @@ class SweepConfig(BatchSettings):
     (1/(m s)); seeds: AO-RRT seeds (each weight uses all of them, and one
     seed's plans share their Monte Carlo draws); alpha: CVaR tail probability
     of AO-RRT; aorrt: further AoRrtOptions (an iteration budget keeps the
-    sweep machine-independent); refiner and scp as in ``riskplan plan``;
+    sweep machine-independent); refiner and refine as in ``riskplan plan``;
     mc_runs: Monte Carlo runs per plan (0 = none)."""
 
     scenario: str = "paper"

@@ -63,6 +63,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from riskplan import _core
+from riskplan.risk.grid import cell_centres
 from riskplan.scenario.model import core_shape
 
 _MARGIN_M = _core.DEFAULT_CLEARANCE_MARGIN   # AO-RRT's hard-check margin and the SCP's d_safe (m)
@@ -145,72 +146,97 @@ def _nearest(mask: np.ndarray, centres: np.ndarray, point: np.ndarray, within: f
     return int(idx[k]) if d[k] <= within else None
 
 
+@dataclass(frozen=True)
+class _SeenGrid:
+    """The grid of :func:`next_best_view` over the workspace: cell centres (nx ny, 2) m, the seen cells and the
+    safe seen region 8-connected to the start's cell (both (nx, ny) bool), that cell's flat index, and whether
+    the region reaches the goal region."""
+
+    cell: float
+    centres: np.ndarray
+    inside: np.ndarray
+    seen: np.ndarray
+    safe: np.ndarray
+    region: np.ndarray
+    start: int
+    route_seen: bool
+
+
+def _seen_grid(result, scenario, options: NextViewOptions):
+    """The :class:`_SeenGrid` of a perceived map, or a ViewPlan when the start has no safe seen cell."""
+    cell = options.grid_m
+    seen = result.visibility.seen_mask(scenario.workspace, cell)
+    centres = cell_centres(scenario.workspace, cell, indexing="ij").reshape(-1, 2)
+    r = scenario.robot_radius
+    w, h = scenario.workspace
+    inside = ((centres[:, 0] >= r) & (centres[:, 0] <= w - r) & (centres[:, 1] >= r) & (centres[:, 1] <= h - r))
+    reach_start = r + result.unknown_options.keep_clear_m + cell   # the start's keep-clear disc, and one cell
+    safe = (inside & (scenario.sdf(centres) >= options.clearance_m)).reshape(seen.shape)
+    s = _nearest(safe, centres, np.asarray(scenario.start[:2], dtype=float), reach_start)
+    if s is None:
+        return ViewPlan(False, None, 0.0, 0.0, "the rover disc at the start has no safe seen cell around it")
+    labels, _ = ndimage.label(safe, structure=np.ones((3, 3), dtype=bool))
+    region = labels == labels.ravel()[s]
+    in_goal = np.linalg.norm(centres - np.asarray(scenario.goal[:2], dtype=float), axis=1) \
+        <= scenario.goal_tolerance_position
+    return _SeenGrid(cell, centres, inside, seen, safe, region, s, bool((region.ravel() & in_goal).any()))
+
+
 def next_best_view(result, scenario, options: NextViewOptions = NextViewOptions()) -> ViewPlan:
     """Where to capture next on a perceived map (see the module docstring).
 
     result: the :class:`~riskplan.perception.pipeline.PerceptionResult` (with unknown space on);
     scenario: the perceived :class:`~riskplan.scenario.Scenario` built from it (start, goal, workspace,
     rover radius and the obstacles the planner uses)."""
-    vis = result.visibility
-    if vis is None:
+    if result.visibility is None:
         raise ValueError("next_best_view: the perception ran without unknown space "
                          "(UnknownSpaceOptions.enabled is False), so nothing says what was seen")
-    cell = options.grid_m
-    seen = vis.seen_mask(scenario.workspace, cell)
-    nx, ny = seen.shape
-    ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
-    centres = ((np.stack([ix, iy], axis=-1) + 0.5) * cell).reshape(-1, 2)
-    r = scenario.robot_radius
-    w, h = scenario.workspace
-    inside = ((centres[:, 0] >= r) & (centres[:, 0] <= w - r) & (centres[:, 1] >= r) & (centres[:, 1] <= h - r))
-    start, goal = np.asarray(scenario.start[:2], dtype=float), np.asarray(scenario.goal[:2], dtype=float)
-    reach_start = r + result.unknown_options.keep_clear_m + cell   # the start's keep-clear disc, and one cell
-
-    safe = (inside & (scenario.sdf(centres) >= options.clearance_m)).reshape(nx, ny)
-    s = _nearest(safe, centres, start, reach_start)
-    if s is None:
-        return ViewPlan(False, None, 0.0, 0.0, "the rover disc at the start has no safe seen cell around it")
-    labels, _ = ndimage.label(safe, structure=np.ones((3, 3), dtype=bool))
-    region = labels == labels.ravel()[s]
-    in_goal = np.linalg.norm(centres - goal, axis=1) <= scenario.goal_tolerance_position
-    route_seen = bool((region.ravel() & in_goal).any())
-    if route_seen and not options.settle:
+    grid = _seen_grid(result, scenario, options)
+    if isinstance(grid, ViewPlan):
+        return grid
+    if grid.route_seen and not options.settle:
         return ViewPlan(True, None, 0.0, 0.0, "the seen space holds a route to the goal")
+    return _optimistic_view(grid, result, scenario, options)
 
+
+def _optimistic_view(g: _SeenGrid, result, scenario, options: NextViewOptions) -> ViewPlan:
+    """Steps 2-4 of the module docstring: the optimistic route and where it leaves the seen region."""
+    centres, cell, region = g.centres, g.cell, g.region
     detected = [_core.Obstacle(core_shape(o.to_dict(exact=True)), o.sigma) for o in result.obstacles]
-    clear = (np.asarray(_core.ObstacleField(detected, r).min_clearance(centres)) if detected
+    clear = (np.asarray(_core.ObstacleField(detected, scenario.robot_radius).min_clearance(centres)) if detected
              else np.full(len(centres), np.inf))
-    passable = (inside & (clear >= options.clearance_m)).reshape(nx, ny)
-    cost = np.where(safe, 1.0, options.unknown_cost)   # off the safe seen cells: as if unknown
-    origins = np.asarray(vis.origins, dtype=float)
+    passable = (g.inside & (clear >= options.clearance_m)).reshape(g.seen.shape)
+    cost = np.where(g.safe, 1.0, options.unknown_cost)   # off the safe seen cells: as if unknown
+    origins = np.asarray(result.visibility.origins, dtype=float)
+    goal = np.asarray(scenario.goal[:2], dtype=float)
     for _ in range(options.max_tries):
-        g = _nearest(passable, centres, goal, scenario.goal_tolerance_position + cell)
-        passable.ravel()[s] = True
-        if g is None:
+        end = _nearest(passable, centres, goal, scenario.goal_tolerance_position + cell)
+        passable.ravel()[g.start] = True
+        if end is None:
             break
-        dist, pred = dijkstra(_grid_graph(passable, cost, cell), indices=s, return_predecessors=True)
-        if not np.isfinite(dist[g]):
+        dist, pred = dijkstra(_grid_graph(passable, cost, cell), indices=g.start, return_predecessors=True)
+        if not np.isfinite(dist[end]):
             break
-        path = _path(pred, g)
+        path = _path(pred, end)
         on_region = region.ravel()[path]
         if on_region.all():
             return ViewPlan(True, None, 0.0, 0.0, "the optimistic route lies in the seen space")
         # no seen route: where the route last leaves the start's seen region; a seen route: where it first does
-        last = int(np.flatnonzero(on_region).max()) if not route_seen else int(np.argmin(on_region)) - 1
+        last = int(np.flatnonzero(on_region).max()) if not g.route_seen else int(np.argmin(on_region)) - 1
         view = centres[path[last]]
         ahead = path[last + 1:]
         if len(origins) == 0 or np.min(np.linalg.norm(origins - view, axis=1)) >= options.min_spacing_m:
             steps = np.linalg.norm(np.diff(centres[path[last:]], axis=0), axis=1)
-            unknown_ahead = float(np.sum(steps * ~seen.ravel()[ahead]))
-            drive = dijkstra(_grid_graph(region, np.ones_like(cost), cell), indices=s)[path[last]]
-            return ViewPlan(route_seen, view.copy(), float(drive), unknown_ahead,
+            unknown_ahead = float(np.sum(steps * ~g.seen.ravel()[ahead]))
+            drive = dijkstra(_grid_graph(region, np.ones_like(cost), cell), indices=g.start)[path[last]]
+            return ViewPlan(g.route_seen, view.copy(), float(drive), unknown_ahead,
                             "where the optimistic route leaves the seen space")
         # too close to an earlier origin: block the route's cells off the region within min_spacing_m past the view
         # (the shadow that origin already looked into) and try again
         near = [k for k in ahead if np.linalg.norm(centres[k] - view) <= max(options.min_spacing_m, 2 * cell)
-                and k != g and not region.ravel()[k]]
+                and k != end and not region.ravel()[k]]
         passable.ravel()[near] = False
-    if route_seen:
+    if g.route_seen:
         return ViewPlan(True, None, 0.0, 0.0, "the seen space holds a route to the goal; no shorter one through "
                                               "unknown space leaves it away from the earlier origins")
     return ViewPlan(False, None, 0.0, 0.0, "no route to the goal region, even through unknown space, "
@@ -223,7 +249,7 @@ def route_view(result, scenario, route, options: NextViewOptions = NextViewOptio
     skimming stretch was looked at from nearby already. ``drive_m``: the route's length up to the view (m);
     ``unknown_ahead_m``: the length of the stretch it skims (m).
 
-    result, scenario: as for :func:`next_best_view` (the scenario's obstacles after the detected ones are the
+    result, scenario: as for :func:`next_best_view` (the scenario's obstacles of kind "unknown" are the
     unknown-space polygons)."""
     if result.visibility is None:
         raise ValueError("route_view: the perception ran without unknown space (UnknownSpaceOptions.enabled is False)")
@@ -231,10 +257,10 @@ def route_view(result, scenario, route, options: NextViewOptions = NextViewOptio
     if path.ndim != 2 or path.shape[1] < 2 or len(path) < 2 or not np.all(np.isfinite(path[:, :2])):
         raise ValueError(f"route_view: route must be finite (T >= 2, >= 2) [x, y, ...] m, got shape {path.shape}")
     p = path[:, :2]
-    n = len(result.obstacles)
-    if len(scenario.obstacles) <= n:
+    unknown = scenario.of_kind("unknown")
+    if not len(unknown):
         return ViewPlan(True, None, 0.0, 0.0, "the map holds no unknown space")
-    skim = scenario.sdf(p, per_obstacle=True)[:, n:].min(axis=1) < options.skim_m
+    skim = scenario.sdf(p, per_obstacle=True)[:, unknown].min(axis=1) < options.skim_m
     if not skim.any():
         return ViewPlan(True, None, 0.0, 0.0, f"the route keeps {options.skim_m:g} m off unknown space")
     along = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))]

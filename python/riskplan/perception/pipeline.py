@@ -183,8 +183,8 @@ def perceive(points: np.ndarray, origin, options: PerceptionOptions = Perception
 
 def to_scenario_dict(result: PerceptionResult, name: str, start, goal, robot_radius: float = 0.2,
                      workspace=None, goal_tolerance: float = 0.25, unknown=None) -> dict:
-    """A scenario in the foundation's format: the detected obstacles, then the unknown-space polygons
-    (``unknown``: precomputed :meth:`PerceptionResult.unknown_regions`, or None to compute them here).
+    """A scenario in the foundation's format: the detected obstacles, then the unknown-space polygons (each
+    with ``kind: unknown``; ``unknown``: precomputed :meth:`PerceptionResult.unknown_regions`, or None to compute them here).
     Each sigma gets the localisation drift over its distance from ``start`` (``SigmaRule.drift_per_m``).
     The workspace defaults to the cloud's xy extent from (0, 0)."""
     if workspace is None:
@@ -194,12 +194,12 @@ def to_scenario_dict(result: PerceptionResult, name: str, start, goal, robot_rad
     if unknown is None:
         unknown = result.unknown_regions(workspace, start, goal, robot_radius)
     exact = [o.to_dict(exact=True) for o in result.obstacles] + [
-        {"polygon": [[float(a), float(b)] for a, b in u.vertices], "sigma": result.unknown_options.sigma_m}
-        for u in unknown]
+        {"polygon": [[float(a), float(b)] for a, b in u.vertices], "sigma": result.unknown_options.sigma_m,
+         "kind": "unknown"} for u in unknown]
     s0 = np.asarray(start, dtype=float)[:2]
     for o in exact:  # the localisation drift over the gap (m) from the start to the footprint (0 inside)
         o["sigma"] = result.sigma_rule.with_drift(o["sigma"], max(0.0, core_shape(o).signed_distance(s0)))
-    obstacles = [_rounded(o) for o in exact]
+    obstacles = [{**_rounded(o), **({"kind": o["kind"]} if "kind" in o else {})} for o in exact]
     described = f"perceived from a point cloud: {len(result.obstacles)} obstacles, {result.n_used} points" \
         + (f" (voxel {result.voxel_m:.3g} m)" if result.voxel_m else "")
     if unknown:

@@ -1,7 +1,9 @@
 """Horizontal rays against obstacle footprints: the distance (m) along each
 unit 2-D direction from a point to the first boundary crossing, ``inf`` where
 the ray misses. Shared by the cloud simulator (where rays end) and the
-visibility model (where a detected footprint blocks a sensor's view)."""
+visibility model (where a detected footprint blocks a sensor's view). And the
+bearing bins both the visibility model (seen rays per bin) and the sigma rule
+(the sectors around a footprint that hold points) count in."""
 
 from __future__ import annotations
 
@@ -33,3 +35,15 @@ def ray_polygon(o: np.ndarray, d: np.ndarray, v: np.ndarray) -> np.ndarray:
         hit = (np.abs(den) > 1e-12) & (t > 0) & (s >= 0) & (s <= 1)
         t_best = np.where(hit & (t < t_best), t, t_best)
     return t_best
+
+
+def bearing_bin(angles, bins: int) -> np.ndarray:
+    """The bin (int array) of each bearing (rad, any range) among ``bins`` equal sectors of the circle, bin 0
+    starting at -pi."""
+    a = np.asarray(angles, dtype=float)
+    return np.floor((a + np.pi) / (2 * np.pi) * bins).astype(int) % bins
+
+
+def bearing_bin_centres(bins: int) -> np.ndarray:
+    """(bins,) the centre bearing (rad) of each bin of :func:`bearing_bin`."""
+    return (np.arange(bins) + 0.5) / bins * 2 * np.pi - np.pi

@@ -33,6 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from riskplan.perception.rays import bearing_bin
+
 
 @dataclass(frozen=True)
 class SigmaRule:
@@ -59,6 +61,5 @@ class SigmaRule:
         return float(np.sqrt(np.sum(np.square(terms))))
 
     def coverage(self, xy: np.ndarray, center: np.ndarray) -> float:
-        ang = np.arctan2(xy[:, 1] - center[1], xy[:, 0] - center[0])
-        bins = np.floor((ang + np.pi) / (2 * np.pi) * self.sectors).astype(int) % self.sectors
+        bins = bearing_bin(np.arctan2(xy[:, 1] - center[1], xy[:, 0] - center[0]), self.sectors)
         return len(np.unique(bins)) / self.sectors

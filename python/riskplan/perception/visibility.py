@@ -66,7 +66,8 @@ from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError
 
 from riskplan import _core
-from riskplan.perception.rays import ray_circle, ray_polygon
+from riskplan.risk.grid import cell_centres, grid_shape
+from riskplan.perception.rays import bearing_bin, bearing_bin_centres, ray_circle, ray_polygon
 
 
 @dataclass(frozen=True)
@@ -127,7 +128,7 @@ class Visibility:
         """(nx, ny) bool over the workspace (width, height) m from (0, 0): the cells a seen ray crosses, less
         those holding a return that no more precise seen ray overrules; cell [i, j] spans
         [i, i + 1] x [j, j + 1] * cell."""
-        nx, ny = (int(np.ceil(w / cell)) for w in workspace)
+        nx, ny = grid_shape(workspace, cell)
         mask = np.zeros((nx, ny), dtype=bool)
         free_noise = np.full((nx, ny), np.inf)   # per cell, the depth sigma of the most precise confident ray (m)
         step = 0.5 * cell
@@ -181,7 +182,7 @@ def compute_visibility(points_xy: np.ndarray, origins_xy: np.ndarray, footprints
     the obstacle band, whose cells are occupied. capture (N,) int: the origin each return came from, or None
     (not known); depth_noise_per_m2 (1/m): k in the depth sigma k range^2."""
     nb = options.bearing_bins
-    centres = (np.arange(nb) + 0.5) / nb * 2 * np.pi - np.pi
+    centres = bearing_bin_centres(nb)
     pts = np.asarray(points_xy, dtype=float)
     origins = np.asarray(origins_xy, dtype=float)
     bearings = np.full((len(origins), nb), np.nan)
@@ -191,7 +192,7 @@ def compute_visibility(points_xy: np.ndarray, origins_xy: np.ndarray, footprints
         rel = pts - o
         d = np.hypot(rel[:, 0], rel[:, 1])
         ang = np.arctan2(rel[:, 1], rel[:, 0])
-        b = np.floor((ang + np.pi) / (2 * np.pi) * nb).astype(int) % nb
+        b = bearing_bin(ang, nb)
         ok = d <= first[b] + options.surface_tol_m
         if not ok.any():
             continue
@@ -306,9 +307,7 @@ def unknown_regions(visibility: Visibility, workspace, keep_out,
     cell = options.cell_m
     unknown = ~visibility.seen_mask(workspace, cell)
     reach = ndimage.distance_transform_edt(~unknown) * cell if unknown.any() else np.full(unknown.shape, np.inf)
-    nx, ny = unknown.shape
-    ix, iy = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
-    centres = (np.stack([ix, iy], axis=-1) + 0.5) * cell
+    centres = cell_centres(workspace, cell, indexing="ij")
     for c, r in keep_out:   # cells whose square comes within r of c
         nearest = np.clip(np.asarray(c, dtype=float), centres - 0.5 * cell, centres + 0.5 * cell)
         unknown &= np.linalg.norm(nearest - np.asarray(c, dtype=float), axis=-1) > r

@@ -9,6 +9,7 @@ GIL and a Ctrl-C raises KeyboardInterrupt.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
@@ -16,14 +17,15 @@ from riskplan import _core
 from riskplan.arrays import frozen
 from riskplan.dynamics import ConformalSet, RoverModelFile, load_conformal, load_model
 from riskplan.errors import RiskplanError
-from riskplan.planning.collision_probability import collision_metrics
-from riskplan.planning.metrics import trajectory_metrics
+from riskplan.planning.metrics import stage_metrics
 from riskplan.planning.problem import build_problem
+from riskplan.planning.trajectory import HasTrajectory, Trajectory
 from riskplan.scenario.model import Scenario
 
 
 def aorrt_options(**overrides) -> "_core.AoRrtOptions":
-    """AO-RRT options with the documented defaults (see ``_core.AoRrtOptions.fields()``)."""
+    """AO-RRT options with the documented defaults (see ``_core.AoRrtOptions.fields()``); ``control`` may be a
+    ``_core.ControlOptions`` or a dict of its fields."""
     try:
         return _core.AoRrtOptions(**overrides)
     except (ValueError, TypeError, RuntimeError) as e:
@@ -54,64 +56,63 @@ def _option_problem(overrides: dict) -> str:
 
 
 @dataclass(frozen=True)
-class AoRrtPlan:
+class AoRrtPlan(HasTrajectory):
     """A frozen AO-RRT result.
 
-    status: "solved", "no_solution" or "cancelled"; has_solution.
-    states (K+1, 5), controls (K, 2), durations (K,) s, substeps (K,),
-    dense (N, 6) [t, x, y, theta, v_x, omega] of every nominal substep,
-    edge_cvar (K,) m s, edge_cost (K,), cost (total), trace (T, 3)
+    status: "solved", "no_solution" or "cancelled"; has_solution. trajectory
+    (riskplan.planning.trajectory.Trajectory: states (K+1, 5), controls (K, 2),
+    durations (K,) s, substeps (K,), dense (N, 6), also read as the plan's own
+    attributes), edge_cvar (K,) m s, edge_cost (K,), cost (total), trace (T, 3)
     [time s, iteration, best cost], growth (G, 3) [nodes, iterations, search
     time s] each time the tree reaches a multiple of 1000 nodes, stats and
-    timings dicts, metrics dict
-    (see riskplan.planning.metrics), options used.
+    timings dicts, metrics (read-only: riskplan.planning.metrics.stage_metrics
+    plus ``cost``), options used.
     """
 
     status: str
     has_solution: bool
     cost: float
-    states: np.ndarray
-    controls: np.ndarray
-    durations: np.ndarray
-    substeps: np.ndarray
-    dense: np.ndarray
+    trajectory: Trajectory
     edge_cvar: np.ndarray
     edge_cost: np.ndarray
     trace: np.ndarray
     growth: np.ndarray
     stats: dict
     timings: dict
-    metrics: dict
+    metrics: MappingProxyType
     options: dict = field(repr=False)
 
 
 def plan_aorrt(scenario: Scenario, model: RoverModelFile | None = None, conformal: ConformalSet | None = None,
-               options: "_core.AoRrtOptions | None" = None, return_planner: bool = False, **overrides):
-    """Plan with risk-aware AO-RRT. Keyword overrides set AoRrtOptions fields."""
+               options: "_core.AoRrtOptions | None" = None, return_planner: bool = False,
+               problem: "_core.PlanningProblem | None" = None, **overrides):
+    """Plan with risk-aware AO-RRT. Keyword overrides set AoRrtOptions fields. ``problem``: the scenario's
+    planning problem when the caller built it already (build_problem(scenario, model, conformal))."""
     if options is not None and overrides:
         raise RiskplanError("give either options= or keyword overrides, not both")
     opts = options if options is not None else aorrt_options(**overrides)
     model = model if model is not None else load_model()
     conformal = conformal if conformal is not None else load_conformal()
-    problem = build_problem(scenario, model, conformal)
+    problem = problem if problem is not None else build_problem(scenario, model, conformal)
     planner = _core.AoRrtPlanner(problem, opts)
-    r = planner.plan()
+    plan = aorrt_plan(planner.plan(), problem, opts, conformal)
+    return (plan, planner, problem) if return_planner else plan
+
+
+def aorrt_plan(r: "_core.PlanResult", problem: "_core.PlanningProblem", opts: "_core.AoRrtOptions",
+               conformal: ConformalSet) -> AoRrtPlan:
+    """The frozen AoRrtPlan of a C++ planner result, its metrics built once (stage_metrics)."""
+    trajectory = Trajectory.of(r.states, r.controls, r.durations, r.substeps, r.dense)
     metrics = {}
     if r.has_solution:
-        metrics = trajectory_metrics(scenario, r.states, r.controls, r.durations, r.dense, r.timings["total_s"],
-                                     opts.control())
-        # one CVaR scale for every plan: the tracked ensemble's closed-loop CVaR at these options' alpha and gains;
-        # a risk-neutral search skips the ensemble, so its plan is scored after the fact (score_path)
-        metrics["cvar_sum"] = (float(np.sum(r.edge_cvar)) if opts.risk_weight > 0 else
-                               float(_core.score_path(problem, opts, r.controls, r.substeps).cvar_sum))
-        metrics["cvar_alpha"] = float(opts.alpha)
-        metrics["cost"] = float(r.cost)
-        metrics.update(collision_metrics(scenario, r.dense, model, conformal, opts.control(), problem))
-    plan = AoRrtPlan(
-        status=r.status, has_solution=r.has_solution, cost=float(r.cost), states=frozen(r.states),
-        controls=frozen(r.controls), durations=frozen(r.durations), substeps=frozen(r.substeps, int),
-        dense=frozen(r.dense), edge_cvar=frozen(r.edge_cvar), edge_cost=frozen(r.edge_cost),
-        trace=frozen(r.trace), growth=frozen(r.growth), stats=dict(r.stats), timings=dict(r.timings), metrics=metrics,
+        # a risk-aware search tracked every edge at its own alpha and gains, the scale the metrics report; a
+        # risk-neutral one skips the ensemble, so its plan is scored after the fact
+        metrics = stage_metrics(problem, trajectory, opts, r.timings["total_s"], conformal.tracking_spread(),
+                                edge_cvar=r.edge_cvar if opts.risk_weight > 0 else None,
+                                extra={"cost": float(r.cost)})
+    return AoRrtPlan(
+        status=r.status, has_solution=r.has_solution, cost=float(r.cost), trajectory=trajectory,
+        edge_cvar=frozen(r.edge_cvar), edge_cost=frozen(r.edge_cost), trace=frozen(r.trace),
+        growth=frozen(r.growth), stats=dict(r.stats), timings=dict(r.timings), metrics=MappingProxyType(metrics),
         options=opts.to_dict(),
     )
-    return (plan, planner, problem) if return_planner else plan

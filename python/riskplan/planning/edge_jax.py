@@ -13,9 +13,10 @@ import jax.numpy as jnp
 from jax import lax
 
 from riskplan.dynamics import model_jax as mj
-from riskplan.planning.tracking import TrackingGains, kanayama_command
+from riskplan import _core
+from riskplan.planning.tracking import kanayama_command
 
-__all__ = ["JaxEdge", "TrackingGains", "reference", "track", "track_ensemble"]
+__all__ = ["JaxEdge", "reference", "track", "track_ensemble"]
 
 
 def reference(rover: mj.JaxRover, x0, u, n: int):
@@ -23,7 +24,7 @@ def reference(rover: mj.JaxRover, x0, u, n: int):
     return mj.rollout(rover, x0, jnp.broadcast_to(u, (n, 2)), jnp.zeros(2))
 
 
-def track(rover: mj.JaxRover, gains: TrackingGains, ref, u, w):
+def track(rover: mj.JaxRover, gains: _core.ControlOptions, ref, u, w):
     """Tracked states (n + 1, 5) under one disturbance w (2,)."""
     def body(x, r):
         cmd = jnp.clip(kanayama_command(gains, x, r, u, jnp), rover.u_min, rover.u_max)
@@ -34,7 +35,7 @@ def track(rover: mj.JaxRover, gains: TrackingGains, ref, u, w):
     return jnp.concatenate([ref[:1], xs], axis=0)
 
 
-def track_ensemble(rover: mj.JaxRover, gains: TrackingGains, x0, u, disturbances, n: int):
+def track_ensemble(rover: mj.JaxRover, gains: _core.ControlOptions, x0, u, disturbances, n: int):
     """(reference (n + 1, 5), tracked (M, n + 1, 5))."""
     ref = reference(rover, x0, u, n)
     return ref, jax.vmap(lambda w: track(rover, gains, ref, u, w))(disturbances)
@@ -44,7 +45,7 @@ class JaxEdge:
     """Jitted reference and ensemble tracking for one model and gains,
     compiled once per substep count n (static) and cached by JAX."""
 
-    def __init__(self, rover: mj.JaxRover, gains: TrackingGains = TrackingGains()):
+    def __init__(self, rover: mj.JaxRover, gains: _core.ControlOptions = _core.ControlOptions()):
         self.rover, self.gains = rover, gains
         self.reference = jax.jit(lambda x0, u, n: reference(rover, x0, u, n), static_argnums=2)
         self.track_ensemble = jax.jit(lambda x0, u, disturbances, n: track_ensemble(rover, gains, x0, u, disturbances, n),

@@ -29,7 +29,7 @@ class EdgeEnsemble:
 def edge_ensembles(problem, states, controls, substeps, control=DEFAULT_CONTROL, alpha: float = 0.1) -> list:
     """One EdgeEnsemble per edge of knots states (K+1, 5), controls (K, 2), substeps (K,); ``control`` gives the
     tracking gains (default: the planners'), ``alpha`` the CVaR tail."""
-    ev = _core.EdgeEvaluator(problem, control.k_x, control.k_y, control.k_theta, alpha)
+    ev = _core.EdgeEvaluator(problem, control, alpha)
     out = []
     for x0, u, n in zip(np.asarray(states), np.asarray(controls), np.asarray(substeps, dtype=int)):
         ok, ref = ev.reference(x0, u, int(n))

@@ -1,15 +1,24 @@
-"""Trajectory metrics shared by every stage (AO-RRT, SCP, Ipopt), computed by
-their one definition in C++ (``riskplan::planning::trajectoryMetrics``, which
-``riskplan_plan`` writes too):
+"""The metrics of one stage of a plan (AO-RRT, SCP, Ipopt), built in one place:
+:func:`stage_metrics`, which calls their C++ definition
+(``riskplan::planning::stageMetrics``, which ``riskplan_plan`` writes too).
 
-- ``joint_collision_risk``: the paper's R_traj over knots 1..K of ``states``.
+Every stage of one plan is reported on the scale of ``scoring``, the AO-RRT
+options of the plan's first stage:
+
+- ``joint_collision_risk``: the paper's R_traj over knots 1..K of the states.
 - ``control_cost``: sum_k (R_v v_cmd_k^2 + R_omega omega_cmd_k^2) dt_k, the
-  control effort integral of the piecewise-constant commands (s m^2/s^2 units
-  weighted by R).
+  control effort integral of the piecewise-constant commands, R from
+  ``scoring.control``.
 - ``min_clearance``: the smallest rover-disc clearance d(p) over the dense
   nominal substeps (m); negative means overlap with a nominal obstacle; inf
   with no obstacles (written as null in JSON).
-- ``plan_time_s``, ``duration_s``, ``knots``.
+- ``cvar_sum`` (m s) at ``cvar_alpha``: the closed-loop CVaR of the tracked
+  ensemble, summed over the edges, at ``scoring``'s alpha and gains.
+- ``collision_probability`` and ``collision_probability_worst``: the predicted
+  probability that the tracked plan collides
+  (riskplan.planning.collision_probability), when a tracking spread is given.
+- ``plan_time_s``, ``duration_s``, ``knots``; a stage adds its own (AO-RRT's
+  ``cost``, SCP's ``iterations``, ...) through ``extra``.
 """
 
 from __future__ import annotations
@@ -17,19 +26,21 @@ from __future__ import annotations
 import numpy as np
 
 from riskplan import _core
-from riskplan.planning.control import DEFAULT_CONTROL
+from riskplan.planning.trajectory import Trajectory
 
 
-def trajectory_metrics(scenario, states, controls, durations, dense, plan_time_s: float,
-                       control: "_core.ControlOptions" = DEFAULT_CONTROL) -> dict:
-    """states (K+1, 5), controls (K, 2), durations (K,) s, dense (N, 6); ``control`` gives the effort weights."""
-    m = _core.trajectory_metrics(scenario.field, np.asarray(states, dtype=float), np.asarray(controls, dtype=float),
-                                 np.asarray(durations, dtype=float), np.asarray(dense, dtype=float), control)
-    return {
-        "joint_collision_risk": float(m.joint_collision_risk),
-        "control_cost": float(m.control_cost),
-        "min_clearance": float(m.min_clearance),
-        "plan_time_s": float(plan_time_s),
-        "duration_s": float(m.duration_s),
-        "knots": int(m.knots),
-    }
+def stage_metrics(problem: "_core.PlanningProblem", trajectory: Trajectory, scoring: "_core.AoRrtOptions",
+                  plan_time_s: float, spread: "_core.TrackingSpread | None" = None, edge_cvar=None,
+                  extra: dict | None = None) -> dict:
+    """The metrics dict of one stage (module docstring). ``edge_cvar`` (K,): the edges' CVaR when the search
+    computed them at ``scoring``'s alpha and gains (else the trajectory is scored by scorePath); ``extra``: the
+    stage's own entries, added last."""
+    t = trajectory
+    m = _core.stage_metrics(problem, np.asarray(t.states, dtype=float), np.asarray(t.controls, dtype=float),
+                            np.asarray(t.substeps, dtype=np.int32), np.asarray(t.durations, dtype=float),
+                            np.ascontiguousarray(t.dense, dtype=float), scoring,
+                            None if edge_cvar is None else np.asarray(edge_cvar, dtype=float), spread)
+    metrics = {k: (int(v) if k == "knots" else float(v)) for k, v in m.items()}
+    metrics["plan_time_s"] = float(plan_time_s)
+    metrics.update(extra or {})
+    return metrics

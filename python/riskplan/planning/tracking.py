@@ -18,30 +18,13 @@ tests/python/test_aorrt.py the tracked ensembles built on them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from riskplan.angles import wrap_angle
-from riskplan.planning.control import DEFAULT_CONTROL
 
 
-@dataclass(frozen=True)
-class TrackingGains:
-    """Kanayama gains: k_x (1/s), k_y (1/m^2), k_theta (1/m); defaults from ``_core.ControlOptions``."""
-
-    k_x: float = DEFAULT_CONTROL.k_x
-    k_y: float = DEFAULT_CONTROL.k_y
-    k_theta: float = DEFAULT_CONTROL.k_theta
-
-    @classmethod
-    def from_options(cls, options) -> "TrackingGains":
-        """From any options object with k_x, k_y, k_theta (AoRrtOptions, ScpOptions, ControlOptions)."""
-        return cls(options.k_x, options.k_y, options.k_theta)
-
-
-def kanayama_command(g: TrackingGains, pose, ref, u_ff, xp=np):
-    """Tracking command (..., 2) for poses (..., >= 3) [x, y, theta] against reference poses (..., >= 3)
+def kanayama_command(g, pose, ref, u_ff, xp=np):
+    """Tracking command (..., 2), gains k_x, k_y, k_theta of ``g`` (a ``_core.ControlOptions``), for poses (..., >= 3) [x, y, theta] against reference poses (..., >= 3)
     with feed-forward (..., 2) [v_r, omega_r]; ``xp`` is numpy or jax.numpy. Not clipped."""
     c, s = xp.cos(pose[..., 2]), xp.sin(pose[..., 2])
     dx, dy = ref[..., 0] - pose[..., 0], ref[..., 1] - pose[..., 1]

@@ -1,4 +1,4 @@
-"""Curvature for the SCP step (``ScpOptions.curvature = "bfgs"``): one exact
+"""Curvature for the SCP step (``RefineOptions.step.curvature = "bfgs"``): one exact
 Hessian at the start, then block quasi-Newton updates.
 
 The paper's subproblem (eqs. 7-8) is first order in the dynamics, the CVaR
@@ -15,7 +15,7 @@ rows +g^s, +g^u, the SDF rows -grad h). The blocks are exact: l is a sum of
 per-edge terms (the arc length, the only coupling, is already quadratic).
 
 - **Exact blocks:** after the first subproblem (and every
-  ``ScpOptions.curvature_refresh`` iterations, and after a reset), H_k is the
+  ``RefineOptions.step.curvature_refresh`` iterations, and after a reset), H_k is the
   exact Hessian of l_k at the current iterate (JAX forward-over-reverse), its risk rows at the edge's
   most-weighted disturbance (:meth:`EdgeFunctions.hessian_blocks` with
   ``active_only``: exact where one disturbance carries the edge's CVaR weight,

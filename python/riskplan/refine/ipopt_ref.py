@@ -22,26 +22,26 @@ import numpy as np
 
 from riskplan.dynamics import ConformalSet, RoverModelFile
 from riskplan.planning.control import effort_coefficients
-from riskplan.refine.options import ScpOptions
-from riskplan.refine.scp import ScpProblem, ScpResult, finish, setup
+from riskplan.refine.options import RefineOptions
+from riskplan.refine.scp import RefineProblem, RefineResult, finish, setup
 from riskplan.refine.subproblem import Layout
 
 
 class _Nlp:
-    def __init__(self, prob: ScpProblem, goal, x_start):
+    def __init__(self, prob: RefineProblem, goal, x_start):
         self.p, self.goal, self.x_start = prob, goal, x_start
         K, M = prob.K, prob.M
         self.L = Layout(K, M)  # same layout; nu+ / nu- are fixed at zero by their bounds
         self._at, self._lin = None, None
         self.iterations = 0
-        o = prob.options
+        o = prob.options.objective
         L = self.L
         self.q = np.zeros(L.n)
         self.q[L.var:L.var + K] = o.w_risk
         self.q[L.cvar_slack:L.cvar_slack + K * M] = o.w_risk / (o.alpha * M)
         self.q[L.tp:L.tm + 5] = o.w_term
         self.q[L.sdf_slack:L.sdf_slack + K + 1] = o.w_sdf
-        self.Rw = o.w_u * effort_coefficients(prob.durations, o)  # (K, 2): the effort term is sum(Rw * u**2)
+        self.Rw = o.w_u * effort_coefficients(prob.durations, prob.options.control)  # (K, 2): the effort term is sum(Rw * u**2)
         # constraint rows: start (5) | dynamics (5K) | goal (5) | cvar (KM) | sdf (K+1)
         rows, cols = [], []
         r = 0
@@ -111,7 +111,7 @@ class _Nlp:
 
     def hessian(self, z, lagrange, obj_factor):
         """obj_factor * Hess(objective) + sum_i lambda_i Hess(c_i), lower triangle in ``hessianstructure`` order."""
-        K, M, o = self.p.K, self.p.M, self.p.options
+        K, M, o = self.p.K, self.p.M, self.p.options.objective
         x, u = self.split(z)
         lam = np.asarray(lagrange)
         lam_f = -lam[self.r_dyn:self.r_goal].reshape(K, 5)           # c_dyn = x_{k+1} - f(x_k, u_k)
@@ -146,7 +146,7 @@ class _Nlp:
     def objective(self, z):
         x, u = self.split(z)
         arc = np.sum(np.diff(x[:, :2], axis=0) ** 2)
-        return float(np.sum(self.Rw * u ** 2) + self.q @ z + self.p.options.w_arc * arc)
+        return float(np.sum(self.Rw * u ** 2) + self.q @ z + self.p.options.objective.w_arc * arc)
 
     def gradient(self, z):
         x, u = self.split(z)
@@ -155,8 +155,8 @@ class _Nlp:
         g[L.u:L.var] += (2 * self.Rw * u).ravel()
         dp = np.diff(x[:, :2], axis=0)
         ga = np.zeros((self.p.K + 1, 5))
-        ga[1:, :2] += 2 * self.p.options.w_arc * dp
-        ga[:-1, :2] -= 2 * self.p.options.w_arc * dp
+        ga[1:, :2] += 2 * self.p.options.objective.w_arc * dp
+        ga[:-1, :2] -= 2 * self.p.options.objective.w_arc * dp
         g[L.x:L.u] += ga.ravel()
         return g
 
@@ -171,7 +171,7 @@ class _Nlp:
         cvar_slack = z[L.cvar_slack:L.nup].reshape(K, M)
         var = z[L.var:L.cvar_slack]
         c[self.r_cvar:self.r_sdf] = (cvar_slack + var[:, None] - lin.R).ravel()
-        c[self.r_sdf:] = lin.h - self.p.options.d_safe + z[L.sdf_slack:L.sdf_slack + K + 1]
+        c[self.r_sdf:] = lin.h - self.p.options.objective.d_safe + z[L.sdf_slack:L.sdf_slack + K + 1]
         return c
 
     def jacobianstructure(self):
@@ -201,13 +201,14 @@ _IPOPT_STATUS = {0: "Solve_Succeeded", 1: "Solved_To_Acceptable_Level", 2: "Infe
 
 
 def refine_ipopt(scenario, states, controls, substeps, model: RoverModelFile | None = None,
-                 conformal: ConformalSet | None = None, options: ScpOptions | None = None,
-                 max_iter: int = 500, tol: float = 1e-7) -> ScpResult:
-    """Solve the nonlinear problem with Ipopt from the AO-RRT trajectory."""
+                 conformal: ConformalSet | None = None, options: RefineOptions | None = None,
+                 max_iter: int = 500, tol: float = 1e-7, *, problem=None, scoring=None) -> RefineResult:
+    """Solve the nonlinear problem with Ipopt from the AO-RRT trajectory. ``problem`` and ``scoring`` as
+    :func:`riskplan.refine.scp.refine_scp`'s."""
     import cyipopt
 
     t_start = time.perf_counter()
-    prob, model, x0, u0 = setup(scenario, states, controls, substeps, model, conformal, options)
+    prob, x0, u0 = setup(scenario, states, controls, substeps, model, conformal, options, problem, scoring)
     options = prob.options
     goal = prob.goal_for(x0[-1])
     x_start = np.array(scenario.start, dtype=float)
@@ -231,7 +232,7 @@ def refine_ipopt(scenario, states, controls, substeps, model: RoverModelFile | N
     d = x0[K] - goal
     z0[L.tp:L.tp + 5] = np.maximum(d, 0.0)
     z0[L.tm:L.tm + 5] = np.maximum(-d, 0.0)
-    z0[L.sdf_slack:L.sdf_slack + K + 1] = np.maximum(0.0, options.d_safe - lin0.h)
+    z0[L.sdf_slack:L.sdf_slack + K + 1] = np.maximum(0.0, options.objective.d_safe - lin0.h)
     cl = np.zeros(nlp.m)
     cu = np.zeros(nlp.m)
     cu[nlp.r_cvar:] = np.inf
@@ -241,7 +242,7 @@ def refine_ipopt(scenario, states, controls, substeps, model: RoverModelFile | N
     solver.add_option("hessian_approximation", "exact")
     solver.add_option("max_iter", int(max_iter))
     solver.add_option("tol", float(tol))
-    solver.add_option("constr_viol_tol", float(options.defect_tol))
+    solver.add_option("constr_viol_tol", float(options.stop.defect_tol))
     solver.add_option("mu_strategy", "adaptive")
     z, info = solver.solve(z0)
     x, u = nlp.split(z)
@@ -251,11 +252,11 @@ def refine_ipopt(scenario, states, controls, substeps, model: RoverModelFile | N
     msg = info["status_msg"].decode() if isinstance(info["status_msg"], bytes) else str(info["status_msg"])
     if ok:
         status = "converged"
-    elif info["status"] == -1 and violation <= options.defect_tol:
+    elif info["status"] == -1 and violation <= options.stop.defect_tol:
         status = "feasible_max_iterations"  # feasible, not yet stationary to Ipopt's tolerance
     else:
         status = f"ipopt_{msg}"
     J, _ = prob.cost(x, u, goal)
     J0, _ = prob.cost(x0, u0, goal)
     totals = {"ipopt_iterations": nlp.iterations, "ipopt_status": _IPOPT_STATUS.get(info["status"], msg)}
-    return finish(prob, scenario, model, x, u, status, J, J0, (), totals, t_start)
+    return finish(prob, x, u, status, J, J0, (), totals, t_start)

@@ -37,7 +37,8 @@ import jax.numpy as jnp
 from jax import lax
 
 from riskplan.dynamics import model_jax as mj
-from riskplan.planning.tracking import TrackingGains, kanayama_command
+from riskplan import _core
+from riskplan.planning.tracking import kanayama_command
 from riskplan.refine.packing import Packing, pack
 from riskplan.risk import fields_jax as fj
 
@@ -77,7 +78,7 @@ class _PackedEdgeMath:
     obstacles ``obs`` (a :class:`riskplan.risk.fields_jax.JaxObstacles` pytree) are an argument, not a
     constant, so one compilation serves every map with the same padded obstacle groups."""
 
-    def __init__(self, rover: mj.JaxRover, gains: TrackingGains, beta: float):
+    def __init__(self, rover: mj.JaxRover, gains: _core.ControlOptions, beta: float):
         self.rover, self.gains, self.beta = rover, gains, float(beta)
         self.lanes_reference = jax.vmap(self.reference)
         self.lanes_tracked = jax.vmap(self.tracked, in_axes=(0, 0, 0, 0, None))
@@ -232,7 +233,7 @@ class _Compiled:
     once per bucketed problem size and padded obstacle groups (riskplan.refine.packing,
     JaxObstacles.padded) and keeps the executables (and the persistent cache, riskplan.jax_cache)."""
 
-    def __init__(self, rover: mj.JaxRover, gains: TrackingGains, beta: float):
+    def __init__(self, rover: mj.JaxRover, gains: _core.ControlOptions, beta: float):
         math = _PackedEdgeMath(rover, gains, beta)
         options = scp_jit_options()
         self.evaluate = jax.jit(math.evaluate, **options)
@@ -333,13 +334,13 @@ def _fingerprint(*parts) -> str:
     return digest.hexdigest()
 
 
-def edge_functions(model, scenario, gains: TrackingGains, beta: float) -> EdgeFunctions:
+def edge_functions(model, scenario, gains: _core.ControlOptions, beta: float) -> EdgeFunctions:
     """The compiled functions for this model, gains and beta, on this scenario's obstacles. Every call with
     the same model content (a model read twice from one file is the same model), gains and beta shares one
     set of jitted functions, and JAX compiles them once per process for each problem size and padded
     obstacle groups (JaxObstacles.padded: circles by 8, polygons by 4, vertices by 4). The last few are kept."""
     rover = mj.JaxRover.from_model(model)
-    key = _fingerprint(rover, gains, float(beta))
+    key = _fingerprint(rover, (gains.k_x, gains.k_y, gains.k_theta), float(beta))  # what the compiled code reads
     compiled = _CACHE.get(key)
     if compiled is None:
         compiled = _Compiled(rover, gains, beta)

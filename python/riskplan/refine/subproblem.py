@@ -27,7 +27,7 @@ Inequalities (A z <= b):
 Each variable's bound box and trust box are one pair of rows holding their
 intersection (the same feasible set with 8K + 4 fewer rows).
 
-With ``ScpOptions.curvature`` other than "none", P also holds a 7x7 block over
+With ``RefineOptions.step.curvature`` other than "none", P also holds a 7x7 block over
 each edge's (x_k, u_k) for the curvature term 1/2 (z_k - zbar_k)' H_k (z_k - zbar_k)
 (``set_curvature``; riskplan.refine.curvature), and q and the objective's
 constant change with zbar; the paper's subproblem is the default, without it.
@@ -35,8 +35,8 @@ constant change with zbar; the paper's subproblem is the default, without it.
 The sparsity pattern (row, column of every entry) is built once per problem
 size; each iteration only fills the values, so P, A keep one CSC structure,
 and one Clarabel solver is updated in place (no new symbolic factorisation).
-Clarabel's tolerance (``ScpOptions.solver_tolerance``) and iterative refinement
-(``ScpOptions.solver_refinement``, off; a failed solve is repeated with it on)
+Clarabel's tolerance (``RefineOptions.solver.tolerance``) and iterative refinement
+(``RefineOptions.solver.refinement``, off; a failed solve is repeated with it on)
 were chosen by measurement, see benchmarks/README.md.
 """
 
@@ -124,7 +124,7 @@ class ConvexSubproblem:
     """Builds and solves the subproblem for fixed K, M, edge durations and scenario bounds."""
 
     def __init__(self, K: int, M: int, durations, workspace, robot_radius: float, u_min, u_max, options):
-        self.L = Layout(K, M, cvar_slacks=options.alpha * M > 1)
+        self.L = Layout(K, M, cvar_slacks=options.objective.alpha * M > 1)
         self.options = options
         self.K, self.M = K, M
         self.u_min, self.u_max = np.asarray(u_min, float), np.asarray(u_max, float)
@@ -144,15 +144,15 @@ class ConvexSubproblem:
         self._solver = None
         self.refinement_retries = 0  # subproblems solved again with iterative refinement (see solve)
         self.P_triu = sparse.triu(self.P).tocsc()
-        if options.curvature != "none":
+        if options.step.curvature != "none":
             self._curvature_pattern()
         self.P_full = (self.P_triu + sparse.triu(self.P_triu, k=1).T).tocsc()
 
     def _objective(self, dt):
         """P (upper triangle, CSC) and q, constant across iterations."""
-        K, M, L, o = self.K, self.M, self.L, self.options
+        K, M, L, o = self.K, self.M, self.L, self.options.objective
         Pd = {}
-        effort = effort_coefficients(dt, o)  # the effort term is w_u sum(effort * u**2)
+        effort = effort_coefficients(dt, self.options.control)  # the effort term is w_u sum(effort * u**2)
         for k in range(K):
             Pd[(L.ui(k, 0), L.ui(k, 0))] = 2 * o.w_u * effort[k, 0]
             Pd[(L.ui(k, 1), L.ui(k, 1))] = 2 * o.w_u * effort[k, 1]
@@ -181,7 +181,7 @@ class ConvexSubproblem:
 
     def _curvature_pattern(self) -> None:
         """P's structure holding the paper's entries and the upper triangle of every edge's 7x7 curvature
-        block (ScpOptions.curvature), with a map from (paper entries, block entries) to P's values."""
+        block (RefineOptions.step.curvature), with a map from (paper entries, block entries) to P's values."""
         n = self.L.n
         base = self.P_triu.tocoo()
         idx = self.block_indices()
@@ -204,8 +204,8 @@ class ConvexSubproblem:
     def set_curvature(self, H, xbar, ubar) -> None:
         """Add sum_k 1/2 (z_k - zbar_k)' H_k (z_k - zbar_k) to the objective of the next solves; H (K, 7, 7)
         symmetric PSD over (x_k, u_k) (riskplan.refine.curvature). Needs ScpOptions.curvature != "none"."""
-        if self.options.curvature == "none":
-            raise ValueError("set_curvature needs ScpOptions.curvature 'bfgs', got 'none'")
+        if self.options.step.curvature == "none":
+            raise ValueError("set_curvature needs RefineOptions.step.curvature 'bfgs', got 'none'")
         H = np.asarray(H, float)
         if H.shape != (self.K, 7, 7):
             raise ValueError(f"set_curvature: expected H ({self.K}, 7, 7), got {H.shape}")
@@ -292,15 +292,15 @@ class ConvexSubproblem:
         self.indptr = np.concatenate([[0], np.cumsum(np.bincount(c, minlength=self.L.n))])
 
     def _solver_settings(self):
-        o = self.options
+        o = self.options.solver
         settings = clarabel.DefaultSettings()
         settings.verbose = False
-        settings.direct_solve_method = o.solver_method
+        settings.direct_solve_method = o.method
         settings.presolve_enable = False  # keeps the row set fixed, so the solver can be updated in place
         for name in ("tol_gap_abs", "tol_gap_rel", "tol_feas"):
-            setattr(settings, name, o.solver_tolerance)
-        settings.tol_ktratio = 10 * o.solver_tolerance
-        settings.iterative_refinement_enable = bool(o.solver_refinement)
+            setattr(settings, name, o.tolerance)
+        settings.tol_ktratio = 10 * o.tolerance
+        settings.iterative_refinement_enable = bool(o.refinement)
         return settings
 
     # ------------------------------------------------------------------
@@ -318,16 +318,16 @@ class ConvexSubproblem:
         Rt = lin.R - np.einsum("kmj,kj->km", lin.gs, xbar[:-1]) - np.einsum("kmj,kj->km", lin.gu, ubar)
         b[self.r_cvar:self.r_cvar + K * M] = -Rt.ravel()
         pbar = xbar[:, :2]
-        b[self.r_sdf:self.r_sdf + K + 1] = -(o.d_safe - lin.h + np.sum(lin.dh * pbar, axis=1))
+        b[self.r_sdf:self.r_sdf + K + 1] = -(o.objective.d_safe - lin.h + np.sum(lin.dh * pbar, axis=1))
         # slacks: b = 0 already
-        dx = trust_scale * np.asarray(o.trust_x)
+        dx = trust_scale * np.asarray(o.trust.radius_x)
         tx = np.empty((K + 1, 5, 2))
         tx[:, :, 0] = xbar + dx
         tx[:, :, 1] = -(xbar - dx)
         tx[:, :2, 0] = np.minimum(tx[:, :2, 0], self.pos_hi)
         tx[:, :2, 1] = np.minimum(tx[:, :2, 1], -self.pos_lo)
         b[self.r_trust_x:self.r_trust_x + 10 * (K + 1)] = tx.ravel()
-        du = trust_scale * np.asarray(o.trust_u)
+        du = trust_scale * np.asarray(o.trust.radius_u)
         tu = np.empty((K, 2, 2))
         tu[:, :, 0] = np.minimum(ubar + du, self.u_max)
         tu[:, :, 1] = np.minimum(-(ubar - du), -self.u_min)
@@ -343,7 +343,7 @@ class ConvexSubproblem:
         t0 = time.perf_counter()
         if self._solver is None:
             self._solver = clarabel.DefaultSolver(self.P_triu, self.q, A, b, self.cones, self.settings)
-        elif self.options.curvature != "none":  # same sparsity, new values: Clarabel refactors numerically only
+        elif self.options.step.curvature != "none":  # same sparsity, new values: Clarabel refactors numerically only
             self._solver.update(P=self.P_triu.data, q=self.q, A=A.data, b=b)
         else:
             self._solver.update(A=A.data, b=b)

@@ -133,10 +133,6 @@ jax.tree_util.register_dataclass(JaxObstacles, data_fields=["circles", "polygons
                                                             "robot_radius", "real"], meta_fields=[])
 
 
-def circle_sdf(center, radius, p):
-    return jnp.linalg.norm(p - center) - radius
-
-
 def polygon_sdf(vertices, normals, p):
     """Outside: distance to the nearest edge segment; inside: max signed line distance."""
     s = jnp.max(jnp.sum(normals * (p - vertices), axis=1))

@@ -35,17 +35,24 @@ def risk_grid(scenario: Scenario, resolution: float = 0.02):
     return xs, ys, risk
 
 
-def cell_centres(scenario: Scenario, resolution: float) -> np.ndarray:
-    """(ny, nx, 2) centres of the square cells of side h covering the workspace from (0, 0): nx = ceil(width / h),
-    ny = ceil(height / h); cell (j, i) is centred at ((i + 1/2) h, (j + 1/2) h) m, so row 0 is the bottom row."""
+def grid_shape(workspace, resolution: float) -> tuple:
+    """(nx, ny): square cells of side ``resolution`` (m) covering the workspace (width, height) m from (0, 0)."""
     _check(resolution)
-    width, height = scenario.workspace
-    nx, ny = max(1, math.ceil(width / resolution - 1e-9)), max(1, math.ceil(height / resolution - 1e-9))
-    X, Y = np.meshgrid((np.arange(nx) + 0.5) * resolution, (np.arange(ny) + 0.5) * resolution)
+    return tuple(max(1, math.ceil(float(w) / resolution - 1e-9)) for w in workspace)
+
+
+def cell_centres(workspace, resolution: float, indexing: str = "xy") -> np.ndarray:
+    """Centres (m) of the cells of :func:`grid_shape`, the one grid of the workspace every module samples:
+    cell (i, j) spans [i, i + 1] x [j, j + 1] * resolution. ``indexing`` "xy": (ny, nx, 2), row j = y from the
+    bottom (images, OccupancyGrid, map_server); "ij": (nx, ny, 2), [i, j] = x, y (the perception grids)."""
+    if indexing not in ("xy", "ij"):
+        raise ValueError(f"cell_centres: indexing must be 'xy' or 'ij', got {indexing!r}")
+    nx, ny = grid_shape(workspace, resolution)
+    X, Y = np.meshgrid((np.arange(nx) + 0.5) * resolution, (np.arange(ny) + 0.5) * resolution, indexing=indexing)
     return np.stack([X, Y], axis=-1)
 
 
 def risk_cells(scenario: Scenario, resolution: float) -> np.ndarray:
     """RiskMap at the cell centres of :func:`cell_centres`, (ny, nx), row 0 at the bottom."""
-    c = cell_centres(scenario, resolution)
+    c = cell_centres(scenario.workspace, resolution)
     return scenario.risk_map(c.reshape(-1, 2)).reshape(c.shape[:2])

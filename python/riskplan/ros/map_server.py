@@ -59,7 +59,7 @@ def map_cells(scenario: Scenario, resolution: float, interior: str = "occupied")
         raise RiskplanError(f"interior: expected one of {', '.join(INTERIORS)}, got {interior!r}")
     cells = risk_cells(scenario, resolution)
     if interior == "occupied" and scenario.obstacles:
-        centres = cell_centres(scenario, resolution)
+        centres = cell_centres(scenario.workspace, resolution)
         inside = scenario.sdf(centres.reshape(-1, 2)).reshape(cells.shape) < 0.0
         cells = np.where(inside, 1.0, cells)
     return cells

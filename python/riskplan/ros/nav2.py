@@ -105,7 +105,7 @@ class Nav2PathResult:
 
 
 def compute_path_to_pose(scenario: Scenario, start, goal, refiner: str = "scp", aorrt: dict | None = None,
-                         scp: dict | None = None, model=None, conformal=None) -> Nav2PathResult:
+                         refine: dict | None = None, model=None, conformal=None) -> Nav2PathResult:
     """Plan from ``start`` to ``goal`` (x, y, theta; m, rad) on the map of ``scenario`` (its obstacles,
     workspace, rover and goal tolerance; its own start and goal are replaced), as a nav2 planner server would."""
     from riskplan.end_to_end import plan
@@ -120,7 +120,7 @@ def compute_path_to_pose(scenario: Scenario, start, goal, refiner: str = "scp", 
     doc["start"] = [float(start[0]), float(start[1]), float(start[2]), 0.0, 0.0]
     doc["goal"] = [float(goal[0]), float(goal[1]), float(goal[2]), 0.0, 0.0]
     request = scenario_from_dict(doc, source=f"{scenario.source} (ComputePathToPose request)")
-    result = plan(request, refiner, model, conformal, aorrt=aorrt, scp=scp)
+    result = plan(request, refiner, model, conformal, aorrt=aorrt, refine=refine)
     code, msg = error_code(result)
     if not result.has_solution:
         return Nav2PathResult(code, msg, empty, np.zeros(0), time.perf_counter() - t0, result)

@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -192,10 +192,3 @@ def generate_scenario(seed: int, options: GeneratorOptions = GeneratorOptions())
         "obstacles": obstacles,
     }
     return doc
-
-
-def generator_metadata(seed: int, options: GeneratorOptions, doc: dict) -> dict:
-    """What produced a generated map, for the file's header comment."""
-    return {"seed": int(seed), "options": {k: (list(v) if isinstance(v, tuple) else v)
-                                           for k, v in asdict(options).items()},
-            "obstacles": len(doc["obstacles"])}

@@ -12,6 +12,11 @@ The format (keys are exactly these; ``description`` is optional)::
     obstacles:
       - {circle: {center: [3.0, 2.6], radius: 0.4}, sigma: 0.3}
       - {polygon: [[1.0, 0.5], [1.8, 0.5], [1.8, 1.1], [1.0, 1.1]], sigma: 0.05}
+      - {polygon: [[4.0, 0.2], [4.5, 0.2], [4.5, 0.8]], sigma: 0.05, kind: unknown}   # optional kind
+
+``kind`` (optional, default ``rock``) says what an obstacle stands for:
+``rock`` (a mapped or detected obstacle) or ``unknown`` (space no capture saw,
+which perception writes); every kind is planned around alike.
 
 Every problem raises :class:`riskplan.errors.ScenarioError` naming the file,
 the key (``obstacles[1].polygon``) and the problem.
@@ -31,7 +36,7 @@ from riskplan import _core
 from riskplan.errors import RiskplanError, ScenarioError
 from riskplan.files import read_text
 from riskplan.arrays import frozen
-from riskplan.scenario.model import CircleObstacle, PolygonObstacle, Scenario
+from riskplan.scenario.model import DEFAULT_KIND, OBSTACLE_KINDS, CircleObstacle, PolygonObstacle, Scenario
 
 _TOP_REQUIRED = ("name", "workspace", "robot", "start", "goal", "goal_tolerance", "obstacles")
 _TOP_OPTIONAL = ("description",)
@@ -137,17 +142,20 @@ def _obstacle(r: _Reader, raw: Any, key: str):
     shapes = [k for k in ("circle", "polygon") if k in raw]
     if len(shapes) != 1:
         for k in raw:
-            if k not in ("circle", "polygon", "sigma"):
-                r.fail(_join(key, str(k)), "unknown key (allowed here: circle, polygon, sigma)")
+            if k not in ("circle", "polygon", "sigma", "kind"):
+                r.fail(_join(key, str(k)), "unknown key (allowed here: circle, polygon, sigma, kind)")
         r.fail(key, "needs exactly one of 'circle' or 'polygon'" if not shapes else
                "has both 'circle' and 'polygon'; give one")
-    r.mapping(raw, key, required=(shapes[0], "sigma"))
+    r.mapping(raw, key, required=(shapes[0], "sigma"), optional=("kind",))
     sigma = r.number(raw["sigma"], _join(key, "sigma"), positive=True)
+    kind = raw.get("kind", DEFAULT_KIND)
+    if not isinstance(kind, str) or kind not in OBSTACLE_KINDS:
+        r.fail(_join(key, "kind"), f"expected one of {', '.join(OBSTACLE_KINDS)}, got {kind!r}")
     if shapes[0] == "circle":
         c = r.mapping(raw["circle"], _join(key, "circle"), required=("center", "radius"))
         center = r.vector(c["center"], _join(key, "circle.center"), 2)
         radius = r.number(c["radius"], _join(key, "circle.radius"), positive=True)
-        return CircleObstacle(frozen(center), radius, sigma)
+        return CircleObstacle(frozen(center), radius, sigma, kind)
     pkey = _join(key, "polygon")
     verts_raw = raw["polygon"]
     if not isinstance(verts_raw, (list, tuple)):
@@ -161,7 +169,7 @@ def _obstacle(r: _Reader, raw: Any, key: str):
     area2 = float(np.sum(verts[:, 0] * np.roll(verts[:, 1], -1) - np.roll(verts[:, 0], -1) * verts[:, 1]))
     if area2 < 0:
         verts = verts[::-1]
-    return PolygonObstacle(frozen(verts), sigma)
+    return PolygonObstacle(frozen(verts), sigma, kind)
 
 
 def scenario_from_dict(data: Any, source: str = "<dict>") -> Scenario:

@@ -17,6 +17,15 @@ from riskplan import _core
 from riskplan.angles import wrap_angle
 
 
+#: What an obstacle of a scenario stands for (the file format's optional ``kind``, "rock" when absent). Every kind
+#: is planned around alike; the kind says what it is to a reader, a figure and the drive loop.
+OBSTACLE_KINDS = {
+    "rock": "a mapped or detected obstacle: rock, wall, anything solid (the default)",
+    "unknown": "space no capture saw (riskplan.perception.visibility), kept out as if solid until it is seen",
+}
+DEFAULT_KIND = "rock"
+
+
 def core_shape(obstacle: dict):
     """The core's shape (``_core.Circle`` or ``_core.ConvexPolygon``) of an obstacle in the file format
     (``{"circle": {"center", "radius"}}`` or ``{"polygon": [[x, y], ...]}``, metres)."""
@@ -25,33 +34,40 @@ def core_shape(obstacle: dict):
     return _core.ConvexPolygon([np.asarray(v, dtype=float) for v in obstacle["polygon"]])
 
 
+def _with_kind(d: dict, kind: str) -> dict:
+    return d if kind == DEFAULT_KIND else {**d, "kind": kind}
+
+
 @dataclass(frozen=True)
 class CircleObstacle:
-    """A disc obstacle: ``center`` (2,) m, ``radius`` m, boundary uncertainty ``sigma`` m."""
+    """A disc obstacle: ``center`` (2,) m, ``radius`` m, boundary uncertainty ``sigma`` m, ``kind`` (OBSTACLE_KINDS)."""
 
     center: np.ndarray
     radius: float
     sigma: float
+    kind: str = DEFAULT_KIND
 
     def to_core(self) -> "_core.Obstacle":
         return _core.Obstacle(_core.Circle(self.center, self.radius), self.sigma)
 
     def to_dict(self) -> dict:
-        return {"circle": {"center": self.center.tolist(), "radius": self.radius}, "sigma": self.sigma}
+        return _with_kind({"circle": {"center": self.center.tolist(), "radius": self.radius}, "sigma": self.sigma},
+                          self.kind)
 
 
 @dataclass(frozen=True)
 class PolygonObstacle:
-    """A convex polygon obstacle: ``vertices`` (n, 2) m counter-clockwise, ``sigma`` m."""
+    """A convex polygon obstacle: ``vertices`` (n, 2) m counter-clockwise, ``sigma`` m, ``kind`` (OBSTACLE_KINDS)."""
 
     vertices: np.ndarray
     sigma: float
+    kind: str = DEFAULT_KIND
 
     def to_core(self) -> "_core.Obstacle":
         return _core.Obstacle(_core.ConvexPolygon(list(self.vertices)), self.sigma)
 
     def to_dict(self) -> dict:
-        return {"polygon": self.vertices.tolist(), "sigma": self.sigma}
+        return _with_kind({"polygon": self.vertices.tolist(), "sigma": self.sigma}, self.kind)
 
 
 Obstacle = Union[CircleObstacle, PolygonObstacle]
@@ -140,6 +156,15 @@ class Scenario:
         return np.asarray(self.checker.is_valid(_points(points)), dtype=bool)
 
     @property
+    def kinds(self) -> tuple:
+        """The kind of each obstacle (OBSTACLE_KINDS), in file order."""
+        return tuple(o.kind for o in self.obstacles)
+
+    def of_kind(self, kind: str) -> np.ndarray:
+        """Indices (k,) of the obstacles of that kind."""
+        return np.array([i for i, o in enumerate(self.obstacles) if o.kind == kind], dtype=int)
+
+    @property
     def sigmas(self) -> np.ndarray:
         """(n,) boundary uncertainty of each obstacle (m)."""
         return np.array([o.sigma for o in self.obstacles], dtype=float)
@@ -172,7 +197,9 @@ class Scenario:
             f"goal      {np.array2string(self.goal, precision=3)}  (tolerance {self.goal_tolerance_position:g} m"
             + (f", {self.goal_tolerance_heading:g} rad)" if self.goal_tolerance_heading is not None else ")"),
             f"obstacles {len(self.obstacles)} ({n_c} circles, {len(self.obstacles) - n_c} polygons), "
-            f"sigma {self.sigmas.min():.3g}..{self.sigmas.max():.3g} m" if self.obstacles else "obstacles 0",
+            f"sigma {self.sigmas.min():.3g}..{self.sigmas.max():.3g} m"
+            + (f"; {len(self.of_kind('unknown'))} of unknown space" if len(self.of_kind("unknown")) else "")
+            if self.obstacles else "obstacles 0",
         ]
         pts = np.stack([self.start[:2], self.goal[:2]])
         risk = self.risk_map(pts)
@@ -181,4 +208,4 @@ class Scenario:
         return "\n".join(lines)
 
 
-__all__ = ["CircleObstacle", "PolygonObstacle", "Obstacle", "Scenario"]
+__all__ = ["DEFAULT_KIND", "OBSTACLE_KINDS", "CircleObstacle", "PolygonObstacle", "Obstacle", "Scenario"]

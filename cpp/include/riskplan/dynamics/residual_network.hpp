@@ -55,7 +55,6 @@ class ResidualNetwork {
   /// spectral norms, times the input-normalisation gain and output scale).
   double lipschitzBound() const;
   bool isZero() const { return layers_.empty(); }
-  std::size_t numLayers() const { return layers_.size(); }
 
  private:
   struct Layer {

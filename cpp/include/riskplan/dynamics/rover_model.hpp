@@ -22,6 +22,11 @@ using State = Eigen::Matrix<double, 5, 1>;
 using Control = Eigen::Vector2d;
 using Disturbance = Eigen::Vector2d;
 
+/// Throws std::invalid_argument "<what>: expected finite values, got <v>" unless every value is finite: the check
+/// at each boundary where states, controls or disturbances enter a rollout (the rollouts themselves do not check,
+/// so that a NaN never leaves one silently; step() is the hot path and trusts its caller).
+void requireFinite(const char* what, const Eigen::Ref<const Eigen::MatrixXd>& values);
+
 class RoverModel {
  public:
   RoverModel(RoverParams params, ResidualNetwork residual);
@@ -36,7 +41,8 @@ class RoverModel {
   State step(const State& x, const Control& u, const Disturbance& w) const;
   /// Controls clipped to the command bounds.
   Control clip(const Control& u) const;
-  /// Open-loop rollout: n_steps RK4 steps of one held control; (n_steps + 1) x 5, row 0 = x0.
+  /// Open-loop rollout: n_steps RK4 steps of one held control; (n_steps + 1) x 5, row 0 = x0. Non-finite x0, u or
+  /// w throw std::invalid_argument.
   Eigen::Matrix<double, Eigen::Dynamic, 5, Eigen::RowMajor> rollout(const State& x0, const Control& u, int n_steps,
                                                                      const Disturbance& w) const;
 

@@ -12,23 +12,25 @@
 
 namespace riskplan::dynamics {
 
-// X(type, name, default, unit, description)
+// X(type, name, default, domain, unit, description); domains in the notation of base/option_domain.hpp
 #define RISKPLAN_ROVER_PARAMS_FIELDS(X)                                                           \
-  X(double, tau_v, 0.30, "s", "time constant of the linear-velocity response v_dot = (v_cmd - v) / tau_v") \
-  X(double, tau_omega, 0.20, "s", "time constant of the yaw-rate response omega_dot = (omega_cmd - omega) / tau_omega") \
-  X(double, v_cmd_min, -0.20, "m/s", "lowest linear-velocity command")                          \
-  X(double, v_cmd_max, 0.50, "m/s", "highest linear-velocity command")                          \
-  X(double, omega_cmd_min, -1.00, "rad/s", "lowest yaw-rate command")                           \
-  X(double, omega_cmd_max, 1.00, "rad/s", "highest yaw-rate command")                           \
-  X(double, dt, 0.05, "s", "fixed step of the RK4 integrator (one substep)")
+  X(double, tau_v, 0.30, "(0, inf)", "s", "time constant of the linear-velocity response v_dot = (v_cmd - v) / tau_v") \
+  X(double, tau_omega, 0.20, "(0, inf)", "s",                                                   \
+    "time constant of the yaw-rate response omega_dot = (omega_cmd - omega) / tau_omega")        \
+  X(double, v_cmd_min, -0.20, "(-inf, inf)", "m/s", "lowest linear-velocity command")           \
+  X(double, v_cmd_max, 0.50, "(-inf, inf)", "m/s", "highest linear-velocity command (> v_cmd_min)") \
+  X(double, omega_cmd_min, -1.00, "(-inf, inf)", "rad/s", "lowest yaw-rate command")            \
+  X(double, omega_cmd_max, 1.00, "(-inf, inf)", "rad/s", "highest yaw-rate command (> omega_cmd_min)") \
+  X(double, dt, 0.05, "(0, inf)", "s", "fixed step of the RK4 integrator (one substep)")
 
 struct RoverParams {
-#define RISKPLAN_DECLARE_FIELD(type, name, value, unit, doc) type name{value};
+#define RISKPLAN_DECLARE_FIELD(type, name, value, domain, unit, doc) type name{value};
   RISKPLAN_ROVER_PARAMS_FIELDS(RISKPLAN_DECLARE_FIELD)
 #undef RISKPLAN_DECLARE_FIELD
 
   /// Throws std::invalid_argument naming the first field out of its domain.
-  void validate() const;
+  void validate(const std::string& where = "rover parameter ") const;
+  bool operator==(const RoverParams& o) const;
 };
 
 /// {"tau_v": ..., ...}; every field present.

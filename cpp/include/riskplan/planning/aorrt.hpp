@@ -139,7 +139,7 @@ class AoRrtPlanner {
   /// One iteration: sample, nearest, best candidate, cost-bound checks, closed-loop ensemble, insert, goal
   /// check. `now_s` gives the search time for the trace. False when the whole tree is pruned (the bound is
   /// optimal within the tree).
-  bool iterate(const ControlOptions& control, const std::function<double()>& now_s);
+  bool iterate(const std::function<double()>& now_s);
   /// A solution reached at node `index` with cost `cost`: record it and prune the tree above it.
   void acceptSolution(int index, double cost, double t_s);
   void insertNode(const Node& node);

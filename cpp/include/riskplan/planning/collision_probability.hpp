@@ -69,13 +69,13 @@ struct CollisionProbability {
 Eigen::MatrixX2d slipAdjustedFeedforward(const dynamics::RoverModel& model, const Eigen::Ref<const DenseTrajectory>& dense);
 
 /// The closed-loop rollout of `dense` under constant disturbance w: (T, 5) states at the reference rows.
-Eigen::Matrix<double, Eigen::Dynamic, 5> trackReference(const dynamics::RoverModel& model, const TrackingGains& gains,
+Eigen::Matrix<double, Eigen::Dynamic, 5> trackReference(const dynamics::RoverModel& model, const ControlOptions& gains,
                                                         const Eigen::Ref<const DenseTrajectory>& dense,
                                                         const Eigen::MatrixX2d& feedforward,
                                                         const dynamics::Disturbance& w);
 
 /// P(collision) of `dense` (T >= 2 rows, spaced by the model's dt) on `problem`'s obstacle field (header comment).
-CollisionProbability collisionProbability(const PlanningProblem& problem, const TrackingGains& gains,
+CollisionProbability collisionProbability(const PlanningProblem& problem, const ControlOptions& gains,
                                           const Eigen::Ref<const DenseTrajectory>& dense, const TrackingSpread& spread);
 
 }  // namespace riskplan::planning

@@ -38,7 +38,7 @@ struct EnsembleResult {
 class EdgeEvaluator {
  public:
   /// `clearance_margin` (m): the margin reference() holds; 0 (scoring a given path) checks contact only.
-  EdgeEvaluator(const PlanningProblem& problem, const TrackingGains& gains, double alpha,
+  EdgeEvaluator(const PlanningProblem& problem, const ControlOptions& gains, double alpha,
                 double clearance_margin = 0.0);
 
   /// The open-loop reference into `out` ((n + 1) x 5). Returns false, with
@@ -49,16 +49,14 @@ class EdgeEvaluator {
   void track(const Trajectory& ref, const Control& u, EnsembleResult& out, bool keep_states = false);
 
   double alpha() const { return alpha_; }
-  double clearanceMargin() const { return margin_; }
   double kappa() const { return kappa_; }
-  Eigen::Index ensembleSize() const { return problem_.disturbances.cols(); }
 
  private:
   void derivative(const Eigen::Matrix<double, 5, Eigen::Dynamic>& S, const Eigen::Matrix<double, 2, Eigen::Dynamic>& U,
                   Eigen::Matrix<double, 5, Eigen::Dynamic>& dS);
 
   const PlanningProblem& problem_;
-  TrackingGains gains_;
+  ControlOptions gains_;
   double alpha_;
   double kappa_;
   double margin_;

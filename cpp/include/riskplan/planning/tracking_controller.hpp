@@ -34,7 +34,7 @@ using geometry::wrapAngle;
 
 /// Tracking command for actual pose (x, y, theta) against reference pose
 /// (xr, yr, thr) with feed-forward command (v_r, omega_r).
-inline Eigen::Vector2d kanayamaCommand(const TrackingGains& g, double x, double y, double theta, double xr,
+inline Eigen::Vector2d kanayamaCommand(const ControlOptions& g, double x, double y, double theta, double xr,
                                        double yr, double thr, double v_r, double omega_r) {
   double s, c;
   dynamics::sinCosKernel(theta, &s, &c);

@@ -1,0 +1,65 @@
+"""Command-line flags made from option tables, so that a flag's help, default
+and domain are the option's own (``_core.AoRrtOptions.fields()`` and
+``riskplan.option_table.rows``) rather than retyped:
+
+    flags = option_flags(parser, _core.AoRrtOptions.fields(), {"risk_weight": "--risk-weight"})
+    overrides(args, flags)   # {"risk_weight": 5.0} for the flags given
+
+A flag's value is checked by the options it becomes (one validator); its help
+shows the option's unit, domain and default. A dotted ``path`` puts the value
+into nested overrides (``"objective.w_risk"`` -> {"objective": {"w_risk": v}}).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class OptionFlag:
+    flag: str          # "--scp-risk-weight"
+    path: str          # where the value goes in the overrides: "objective.w_risk"
+    dest: str          # argparse's attribute
+
+
+def _type(default):
+    if isinstance(default, bool):
+        return None
+    return type(default) if isinstance(default, (int, float, str)) else float
+
+
+def option_flags(parser, rows, flags: dict, prefix: str = "", choices: dict | None = None,
+                 metavars: dict | None = None) -> list:
+    """Add one flag per entry of ``flags`` ({field name: flag}) from the table ``rows`` [(name, default,
+    domain, unit, doc)]; ``prefix`` is the dotted path of the table in the overrides ("objective."). A boolean
+    field becomes a switch that sets it to the opposite of its default. Returns the OptionFlag list."""
+    table = {r[0]: r for r in rows}
+    out = []
+    for name, flag in flags.items():
+        _, default, domain, unit, doc = table[name]
+        dest = (prefix + name).replace(".", "__")
+        shown = f"{default:g}" if isinstance(default, float) else str(default)
+        facts = [x for x in (unit if unit != "-" else "", domain, f"default {shown}") if x]
+        help_text = f"{doc} ({'; '.join(facts)})".replace("%", "%%")
+        if isinstance(default, bool):
+            parser.add_argument(flag, dest=dest, action="store_const", const=not default, default=None, help=help_text)
+        else:
+            parser.add_argument(flag, dest=dest, type=_type(default), default=None, help=help_text,
+                                choices=(choices or {}).get(name), metavar=(metavars or {}).get(name))
+        out.append(OptionFlag(flag, prefix + name, dest))
+    return out
+
+
+def overrides(args, flags: list, into: dict | None = None) -> dict:
+    """The nested overrides of the flags that were given (a copy of ``into`` with them set)."""
+    out = {k: (dict(v) if isinstance(v, dict) else v) for k, v in (into or {}).items()}
+    for f in flags:
+        value = getattr(args, f.dest)
+        if value is None:
+            continue
+        *outer, last = f.path.split(".")
+        node = out
+        for key in outer:
+            node = node.setdefault(key, {})
+        node[last] = value
+    return out
