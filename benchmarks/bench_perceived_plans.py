@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 
 import riskplan
-from riskplan.evaluation import draw_displacements, monte_carlo, realized_world
+from riskplan.evaluation import draw_displacements, realized_world, validate_plan
 from riskplan.perception.explore import explore
 from riskplan.perception.next_view import NextViewOptions
 from riskplan.perception.pipeline import PerceptionOptions, perceive, to_scenario_dict
@@ -78,8 +78,8 @@ def validate(r, truth, seed, runs, displacement=None):
     """Plan result ``r`` validated on ``truth``: in one world (``displacement`` (n,) m) or over its belief."""
     if not r.has_solution:
         return {"status": r.status}
-    mc = monte_carlo(truth, r.final.dense, runs=runs, seed=seed, displacement=displacement)
-    return {"status": r.status, "collision_rate": mc.collision_rate, "ci95": list(mc.ci95),
+    record = validate_plan(truth, r.final.dense, runs, seed, displacement=displacement)
+    return {"status": r.status, "collision_rate": record["collision_rate"], "ci95": record["ci95"],
             "predicted_on_plan_map": r.final.metrics["collision_probability"],
             "min_true_clearance": float(np.min(truth.sdf(r.final.dense[:, 1:3], per_obstacle=True)
                                                - (0.0 if displacement is None else displacement)))}

@@ -21,9 +21,9 @@ namespace {
 
 /// Run plan()/grow() with the GIL released, polling for Ctrl-C.
 template <class Method>
-PlanResult runInterruptibly(AoRrtPlanner& planner, Method method) {
+AoRrtResult runInterruptibly(AoRrtPlanner& planner, Method method) {
   bool interrupted = false;
-  PlanResult result;
+  AoRrtResult result;
   {
     py::gil_scoped_release release;
     result = (planner.*method)([&interrupted] {
@@ -113,27 +113,27 @@ py::dict timingsDict(const Timings& t) {
 }
 
 void bindPlanResult(py::module_& m) {
-  py::class_<PlanResult>(m, "PlanResult")
-      .def_property_readonly("status", [](const PlanResult& r) { return toString(r.status); })
-      .def_readonly("has_solution", &PlanResult::has_solution)
-      .def_readonly("cost", &PlanResult::cost)
-      .def_readonly("states", &PlanResult::states)
-      .def_readonly("controls", &PlanResult::controls)
-      .def_readonly("substeps", &PlanResult::substeps)
-      .def_readonly("durations", &PlanResult::durations)
-      .def_readonly("edge_cvar", &PlanResult::edge_cvar)
-      .def_readonly("edge_cost", &PlanResult::edge_cost)
-      .def_readonly("dense", &PlanResult::dense)
+  py::class_<AoRrtResult>(m, "AoRrtResult")
+      .def_property_readonly("status", [](const AoRrtResult& r) { return toString(r.status); })
+      .def_readonly("has_solution", &AoRrtResult::has_solution)
+      .def_readonly("cost", &AoRrtResult::cost)
+      .def_readonly("states", &AoRrtResult::states)
+      .def_readonly("controls", &AoRrtResult::controls)
+      .def_readonly("substeps", &AoRrtResult::substeps)
+      .def_readonly("durations", &AoRrtResult::durations)
+      .def_readonly("edge_cvar", &AoRrtResult::edge_cvar)
+      .def_readonly("edge_cost", &AoRrtResult::edge_cost)
+      .def_readonly("dense", &AoRrtResult::dense)
       .def_property_readonly("trace",
-                             [](const PlanResult& r) {
+                             [](const AoRrtResult& r) {
                                Eigen::MatrixXd t(r.trace.size(), 3);
                                for (std::size_t i = 0; i < r.trace.size(); ++i)
                                  t.row(i) << r.trace[i].time_s, double(r.trace[i].iteration), r.trace[i].cost;
                                return t;
                              })
-      .def_property_readonly("stats", [](const PlanResult& r) { return statsDict(r.stats); })
+      .def_property_readonly("stats", [](const AoRrtResult& r) { return statsDict(r.stats); })
       .def_property_readonly("growth",
-                             [](const PlanResult& r) {
+                             [](const AoRrtResult& r) {
                                Eigen::MatrixXd g(r.growth.size(), 3);
                                for (std::size_t i = 0; i < r.growth.size(); ++i)
                                  g.row(i) << double(r.growth[i].nodes), double(r.growth[i].iterations),
@@ -142,7 +142,7 @@ void bindPlanResult(py::module_& m) {
                              },
                              "(G, 3): nodes, iterations, search time (s), each time the tree reaches a multiple of "
                              "1000 nodes")
-      .def_property_readonly("timings", [](const PlanResult& r) { return timingsDict(r.timings); });
+      .def_property_readonly("timings", [](const AoRrtResult& r) { return timingsDict(r.timings); });
 }
 
 void bindPlanner(py::module_& m) {

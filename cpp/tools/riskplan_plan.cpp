@@ -104,7 +104,7 @@ int main(int argc, char** argv) {
                                       risk::ObstacleField(s.obstacles, s.robot_radius), s.workspace, s.start, s.goal,
                                       s.goal_tolerance_position, s.goal_tolerance_heading, m.grid);
     planning::AoRrtPlanner planner(problem, options);
-    const planning::PlanResult r = planner.plan();
+    const planning::AoRrtResult r = planner.plan();
     const planning::TrackingSpread spread = io::trackingSpread(m);
     io::writeFileAtomic(out, io::trajectoryJson(s.name, problem, r, options, &spread).dump(1) + "\n");
     std::cout << s.name << ": " << planning::toString(r.status);

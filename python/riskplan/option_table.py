@@ -23,6 +23,9 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import MISSING, dataclass
+from typing import ClassVar
+
+import numpy as np
 
 from riskplan import _core
 
@@ -62,11 +65,13 @@ def field_problems(obj) -> list:
         value, domain, length = getattr(obj, f.name), f.metadata["domain"], f.metadata["length"]
         default = f.default if f.default is not MISSING else None
         if length is not None or isinstance(default, tuple):
-            if not isinstance(value, (tuple, list)) or (length is not None and len(value) != length):
+            if not isinstance(value, (tuple, list, np.ndarray)) or (length is not None and len(value) != length):
                 problems.append(f"{f.name} must be {length or 'a tuple of'} values, got {value!r}")
                 continue
-            kinds = [type(v) if type(v) in (int, float, bool) else float for v in (default or value)]
-            problems += [p for v, k in zip(value, kinds) if (p := _value_problem(f.name, v, domain, k))]
+            if default and type(default[0]) not in (int, float, bool):
+                continue  # a tuple of tuples (pairs): its table checks it in cross_checks
+            kind = type(default[0]) if default else float
+            problems += [p for v in value if (p := _value_problem(f.name, v, domain, kind))][:1]
         elif type(default) in (int, float, bool):
             kind = float if type(default) is float else type(default)
             if p := _value_problem(f.name, value, domain, kind):
@@ -79,14 +84,19 @@ def field_problems(obj) -> list:
 @dataclass(frozen=True)
 class OptionTable:
     """Base of the options dataclasses: checks every field against its row after construction and raises one
-    ``ValueError`` naming the class and each problem. Subclasses may add ``cross_checks()`` (a list of texts)."""
+    error naming the table and each problem. Subclasses may add ``cross_checks()`` (a list of texts), name
+    themselves in messages (``table_name``, default the class name) and raise a ValueError subclass
+    (``table_error``)."""
+
+    table_name: ClassVar[str] = ""
+    table_error: ClassVar[type] = ValueError
 
     def __post_init__(self):
         problems = field_problems(self)
         if not problems:
             problems = list(self.cross_checks())
         if problems:
-            raise ValueError(f"{type(self).__name__}: " + "; ".join(problems))
+            raise self.table_error(f"{self.table_name or type(self).__name__}: " + "; ".join(problems))
 
     def cross_checks(self) -> list:
         return []

@@ -113,7 +113,7 @@ TEST(AoRrt, SolvesAndKeepsImproving) {
   EXPECT_NEAR(r.edge_cost.sum(), r.cost, 1e-9);
 }
 
-double minDenseClearance(const planning::PlanningProblem& p, const planning::PlanResult& r) {
+double minDenseClearance(const planning::PlanningProblem& p, const planning::AoRrtResult& r) {
   double c = INFINITY;
   for (Eigen::Index i = 0; i < r.dense.rows(); ++i) c = std::min(c, p.field->minClearance(r.dense.row(i).segment<2>(1).transpose()));
   return c;

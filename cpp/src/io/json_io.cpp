@@ -241,7 +241,7 @@ planning::TrackingSpread trackingSpread(const ConformalData& c) {
 
 planning::Disturbances readConformalGrid(const std::string& path) { return parseConformal(readJsonFile(path), path).grid; }
 
-nlohmann::json trajectoryMetrics(const planning::PlanningProblem& problem, const planning::PlanResult& r,
+nlohmann::json trajectoryMetrics(const planning::PlanningProblem& problem, const planning::AoRrtResult& r,
                                  const planning::AoRrtOptions& o, const planning::TrackingSpread* spread) {
   // the search tracked every edge at its own alpha and gains, the scale stageMetrics reports; a risk-neutral
   // search skips the ensemble, so its plan is scored after the fact
@@ -267,7 +267,7 @@ nlohmann::json trajectoryMetrics(const planning::PlanningProblem& problem, const
 }
 
 nlohmann::json trajectoryJson(const std::string& name, const planning::PlanningProblem& problem,
-                              const planning::PlanResult& r,
+                              const planning::AoRrtResult& r,
                               const planning::AoRrtOptions& o, const planning::TrackingSpread* spread) {
   auto rows = [](const auto& M) {
     nlohmann::json out = nlohmann::json::array();

@@ -108,7 +108,7 @@ ob::PlannerStatus AoRrtOmplPlanner::solve(const ob::PlannerTerminationCondition&
     if (status != ob::PlannerStatus::UNKNOWN) return status;
   }
   const double before = best_cost_;
-  const planning::PlanResult r = planner_->grow([&ptc] { return ptc(); });
+  const planning::AoRrtResult r = planner_->grow([&ptc] { return ptc(); });
   iterations_ = r.stats.iterations;
   if (!r.has_solution) return ob::PlannerStatus::TIMEOUT;
   if (r.cost < before) {

@@ -138,12 +138,12 @@ void AoRrtPlanner::pruneAbove(double c_best) {
   }
 }
 
-PlanResult AoRrtPlanner::plan(const std::function<bool()>& should_stop) {
+AoRrtResult AoRrtPlanner::plan(const std::function<bool()>& should_stop) {
   start();
   return grow(should_stop);
 }
 
-PlanResult AoRrtPlanner::grow(const std::function<bool()>& should_stop) {
+AoRrtResult AoRrtPlanner::grow(const std::function<bool()>& should_stop) {
   const auto t_call = Clock::now();
   const double t_before = timings_.total_s;  // search time of earlier calls
   auto search_time = [&] { return t_before + seconds(t_call, Clock::now()); };
@@ -234,8 +234,8 @@ void AoRrtPlanner::acceptSolution(int index, double cost, double t_s) {
   pruneAbove(c_best_);
 }
 
-PlanResult AoRrtPlanner::snapshot(bool cancelled) const {
-  PlanResult result;
+AoRrtResult AoRrtPlanner::snapshot(bool cancelled) const {
+  AoRrtResult result;
   result.stats = stats_;
   result.stats.nodes = static_cast<std::int64_t>(nodes_.size());
   result.timings = timings_;
@@ -256,7 +256,7 @@ PlanResult AoRrtPlanner::snapshot(bool cancelled) const {
   return result;
 }
 
-void AoRrtPlanner::extractPath(int goal_node, PlanResult& out) const {
+void AoRrtPlanner::extractPath(int goal_node, AoRrtResult& out) const {
   std::vector<int> chain;
   for (int i = goal_node; i >= 0; i = nodes_[i].parent) chain.push_back(i);
   std::reverse(chain.begin(), chain.end());

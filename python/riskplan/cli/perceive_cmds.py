@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 
+from riskplan.cli.option_flags import option_flags, options_from_flags
 from riskplan.cli.output import writable_file
 from riskplan.errors import RiskplanError
 from riskplan.files import write_text_atomic
@@ -33,9 +34,11 @@ def register(sub) -> None:
     p.add_argument("--no-unknown", action="store_true",
                    help="list only the detected obstacles; by default the space no capture saw (shadows, beyond "
                         "range) is added as obstacles, so that no plan drives where the sensor did not look")
-    p.add_argument("--drift-per-m", type=float, metavar="D",
-                   help="the rover's localisation drift per metre driven (default 0.02: visual odometry's 1-2%%); "
-                        "each sigma gets D x its distance from the start, in quadrature; 0 for none")
+    from riskplan.option_table import rows
+    from riskplan.perception.uncertainty import SigmaRule
+
+    flags = option_flags(p, rows(SigmaRule), {"drift_per_m": "--drift-per-m"}, metavars={"drift_per_m": "D"})
+    p.set_defaults(sigma_flags=flags)
     p.add_argument("--figure", help="top view of the cloud and the recovered obstacles (png)")
     p.add_argument("--truth", help="scenario with the true obstacles, drawn in the figure")
     p.add_argument("--seed", type=int, default=0)
@@ -59,25 +62,16 @@ def _run(args) -> int:
         raise RiskplanError(f"unexpected argument {args.scenario!r} (only 'perceive simulate' takes a scenario)")
     import yaml
 
-    from riskplan.perception import perceive
+    from riskplan.perception import PerceptionOptions, UnknownSpaceOptions, perceive
     from riskplan.perception.pipeline import to_scenario_dict
+    from riskplan.perception.uncertainty import SigmaRule
     from riskplan.scenario import load_scenario, scenario_from_dict
 
+    rule = options_from_flags(SigmaRule, args, args.sigma_flags)  # each sigma gets D x its distance from the start
+    options = PerceptionOptions(unknown=UnknownSpaceOptions(enabled=not args.no_unknown), sigma_rule=rule)
     origins, pts, dropped = _read_input(args)
     if dropped:
         print(f"note: dropped {dropped} non-finite points", file=sys.stderr)
-    from riskplan.perception import PerceptionOptions
-    from riskplan.perception.visibility import UnknownSpaceOptions
-
-    from riskplan.perception.uncertainty import SigmaRule
-
-    rule = SigmaRule()
-    if args.drift_per_m is not None:
-        if not (np.isfinite(args.drift_per_m) and args.drift_per_m >= 0):
-            raise RiskplanError(f"--drift-per-m: expected a fraction >= 0 (0.02 is 2% of the distance driven), "
-                                f"got {args.drift_per_m}")
-        rule = SigmaRule(drift_per_m=args.drift_per_m)
-    options = PerceptionOptions(unknown=UnknownSpaceOptions(enabled=not args.no_unknown), sigma_rule=rule)
     result = perceive(pts, origins, options, dropped_nonfinite=dropped)
     if result.voxel_m:
         print(f"note: {result.n_input} points voxel-downsampled to {result.n_used} ({result.voxel_m:.3g} m voxels)",

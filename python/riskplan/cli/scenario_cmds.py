@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from riskplan.cli.option_flags import option_flags, overrides
 from riskplan.cli.output import writable_file
 
 
@@ -39,15 +40,17 @@ def register(sub) -> None:
                                        "start-goal route left open. The same seed and options give the same file.")
     g.add_argument("--seed", type=int, required=True, help="generator seed (>= 0)")
     g.add_argument("--out", required=True, help="scenario YAML to write")
-    g.add_argument("--density", type=float, default=0.10,
-                   help="fraction of the workspace covered by obstacles, 0 to 0.5 (default 0.10)")
-    g.add_argument("--sigma-mix", nargs="+", metavar="SIGMA:WEIGHT", default=["0.02:0.5", "0.05:0.3", "0.1:0.2"],
-                   help="boundary uncertainties (m) and their relative weights (default 0.02:0.5 0.05:0.3 0.1:0.2)")
-    g.add_argument("--workspace", type=float, nargs=2, metavar=("WIDTH", "HEIGHT"), default=(8.0, 6.0),
-                   help="workspace extents (m); default 8 6")
-    g.add_argument("--circle-fraction", type=float, default=0.5, help="share of circles, the rest polygons (0.5)")
-    g.add_argument("--size", type=float, nargs=2, metavar=("MIN", "MAX"), default=(0.15, 0.5),
-                   help="obstacle radius range (m); default 0.15 0.5")
+    from riskplan.option_table import rows
+    from riskplan.scenario.generate import GeneratorOptions
+
+    table = rows(GeneratorOptions)
+    flags = option_flags(g, table, {"density": "--density", "workspace": "--workspace",
+                                    "circle_fraction": "--circle-fraction", "size": "--size"},
+                         metavars={"workspace": ("WIDTH", "HEIGHT"), "size": ("MIN", "MAX")}, keep_defaults=True)
+    mix = " ".join(f"{sigma:g}:{weight:g}" for sigma, weight in GeneratorOptions().sigma_mix)
+    g.add_argument("--sigma-mix", nargs="+", metavar="SIGMA:WEIGHT", default=mix.split(),
+                   help=f"boundary uncertainties (m) and their relative weights (default {mix})")
+    g.set_defaults(generator_flags=flags)
     g.set_defaults(run=_generate)
 
 
@@ -102,9 +105,7 @@ def _generate(args) -> int:
     from riskplan.scenario import scenario_from_dict
     from riskplan.scenario.generate import GeneratorOptions, generate_scenario
 
-    options = GeneratorOptions(workspace=tuple(args.workspace), density=args.density,
-                               sigma_mix=_sigma_mix(args.sigma_mix), circle_fraction=args.circle_fraction,
-                               size=tuple(args.size))
+    options = GeneratorOptions(**overrides(args, args.generator_flags), sigma_mix=_sigma_mix(args.sigma_mix))
     doc = generate_scenario(args.seed, options)
     out = writable_file(args.out)
     scenario_from_dict(doc, source=str(out))  # the written file loads as is

@@ -23,24 +23,30 @@ import optax
 from riskplan import _core
 from riskplan.dynamics import network as nn
 from riskplan.dynamics.model_file import RoverModelFile
+from riskplan.option_table import OptionTable, option
 from riskplan.dynamics.targets import ResidualData, split_blocks
 
 
 @dataclass(frozen=True)
-class TrainOptions:
+class TrainOptions(OptionTable):
     """Training options (defaults documented; ``seed`` fixes init and split)."""
 
-    hidden: tuple = (16, 16)          # hidden widths (16 x 16 fits as well as 32 x 32 and is ~4x cheaper in C++)
-    layer_lipschitz: float = 1.5      # spectral cap c per layer (normalised input)
-    learning_rate: float = 3e-3       # Adam step
-    max_steps: int = 3000             # Adam steps
-    batch_size: int = 2048            # samples per step (drawn with replacement, seeded)
-    eval_every: int = 25              # steps between validation checks
-    patience: int = 20                # validation checks without improvement before stopping
-    block_s: float = 2.0              # s, time blocks for the split (keeps correlated samples together)
-    split: tuple = (0.6, 0.15, 0.25)  # train, validation, hold-out (calibration + test) fractions
-    seed: int = 0
-    progress: bool = True
+    hidden: tuple = option((16, 16), "[1, 4096]", "-", "hidden widths (16 x 16 fits as well as 32 x 32 and is ~4x "
+                                                       "cheaper in C++)")
+    layer_lipschitz: float = option(1.5, "(0, inf)", "-", "spectral cap c per layer (normalised input)")
+    learning_rate: float = option(3e-3, "(0, inf)", "-", "Adam step")
+    max_steps: int = option(3000, "[1, 100000000]", "-", "Adam steps")
+    batch_size: int = option(2048, "[1, 100000000]", "-", "samples per step (drawn with replacement, seeded)")
+    eval_every: int = option(25, "[1, 100000000]", "-", "steps between validation checks")
+    patience: int = option(20, "[1, 100000000]", "-", "validation checks without improvement before stopping")
+    block_s: float = option(2.0, "(0, inf)", "s", "time blocks for the split (keeps correlated samples together)")
+    split: tuple = option((0.6, 0.15, 0.25), "(0, 1)", "-", "train, validation, hold-out (calibration + test) "
+                                                           "fractions", length=3)
+    seed: int = option(0, "[0, inf)", "-", "seed of the initialisation and the split")
+    progress: bool = option(True, "", "-", "a progress bar on a terminal")
+
+    def cross_checks(self):
+        return [] if abs(sum(self.split) - 1.0) < 1e-9 else [f"split must sum to 1, got {self.split}"]
 
 
 @dataclass(frozen=True)

@@ -63,6 +63,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from riskplan import _core
+from riskplan.option_table import OptionTable, option
 from riskplan.risk.grid import cell_centres
 from riskplan.scenario.model import core_shape
 
@@ -70,23 +71,19 @@ _MARGIN_M = _core.DEFAULT_CLEARANCE_MARGIN   # AO-RRT's hard-check margin and th
 
 
 @dataclass(frozen=True)
-class NextViewOptions:
-    clearance_m: float = _MARGIN_M  # rover-disc clearance kept from the perceived map (m): the planners' margin
-    grid_m: float = 0.05         # grid cell (m): fine enough for the gaps a rover disc passes with that margin
-    unknown_cost: float = 2.0    # length factor of an unknown cell on the optimistic route (>= 1)
-    min_spacing_m: float = 1.0   # a view this close to an earlier origin is not taken (m)
-    max_tries: int = 8           # optimistic routes tried before giving up
-    settle: bool = False         # also look again while a seen route exists but the optimistic route leaves it
-    skim_m: float = 0.2          # route_view: a planned route this close to unknown space (rover clearance, m) skims it
-    lookback_m: float = 1.0      # route_view: look from this far (m, along the route) before the skimming stretch
-
-    def __post_init__(self):
-        bounds = (("grid_m", ">", 0), ("clearance_m", ">=", 0), ("unknown_cost", ">=", 1), ("min_spacing_m", ">=", 0),
-                  ("max_tries", ">=", 1), ("skim_m", ">=", 0), ("lookback_m", ">=", 0))
-        problems = [f"{name} must be {op} {bound}, got {getattr(self, name)}" for name, op, bound in bounds
-                    if not (getattr(self, name) > bound if op == ">" else getattr(self, name) >= bound)]
-        if problems:
-            raise ValueError("NextViewOptions: " + "; ".join(problems))
+class NextViewOptions(OptionTable):
+    clearance_m: float = option(_MARGIN_M, "[0, inf)", "m",
+                                "rover-disc clearance kept from the perceived map: the planners' margin")
+    grid_m: float = option(0.05, "(0, inf)", "m", "grid cell: fine enough for the gaps a rover disc passes")
+    unknown_cost: float = option(2.0, "[1, inf)", "-", "length factor of an unknown cell on the optimistic route")
+    min_spacing_m: float = option(1.0, "[0, inf)", "m", "a view this close to an earlier origin is not taken")
+    max_tries: int = option(8, "[1, 1000]", "-", "optimistic routes tried before giving up")
+    settle: bool = option(False, "", "-", "also look again while a seen route exists but the optimistic route "
+                                          "leaves it")
+    skim_m: float = option(0.2, "[0, inf)", "m", "route_view: a planned route this close to unknown space (rover "
+                                                 "clearance) skims it")
+    lookback_m: float = option(1.0, "[0, inf)", "m", "route_view: look from this far along the route before the "
+                                                     "skimming stretch")
 
 
 @dataclass(frozen=True)

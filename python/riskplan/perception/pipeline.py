@@ -10,10 +10,11 @@ growing by 1.5x until the cloud fits.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
+from riskplan.option_table import OptionTable, option
 from riskplan.perception.cloud_io import CloudError
 from riskplan.perception.footprints import Footprint, cluster_points, fit_footprint
 from riskplan.perception.ground import GroundPlane, fit_ground
@@ -25,23 +26,29 @@ from riskplan.scenario.outline import polygon_area
 
 
 @dataclass(frozen=True)
-class PerceptionOptions:
-    ground_inlier_m: float = 0.04      # RANSAC inlier band (m)
-    max_tilt_deg: float = 15.0         # steepest slope still called ground
-    ransac_iterations: int = 200
-    min_height_m: float = 0.08         # obstacle points: at least this high above the ground (m)
-    max_height_m: float = 2.5          # and below this (overhangs, sky noise dropped)
-    cluster_eps_m: float = 0.15        # DBSCAN neighbourhood (m)
-    cluster_min_points: int = 15
-    min_cluster_points: int = 40       # smaller clusters are noise, not obstacles
-    circle_tol: float = 0.7            # circle when its RMS misfit <= this times the polygon's
-    max_vertices: int = 10
-    min_edge_m: float = 0.05
-    max_points: int = 2_000_000        # voxel-downsample above this
-    voxel_m: float = 0.02
-    sigma_rule: SigmaRule = field(default_factory=SigmaRule)
-    unknown: UnknownSpaceOptions = field(default_factory=UnknownSpaceOptions)  # unseen space as obstacles
-    seed: int = 0
+class PerceptionOptions(OptionTable):
+    ground_inlier_m: float = option(0.04, "(0, inf)", "m", "RANSAC inlier band of the ground plane")
+    max_tilt_deg: float = option(15.0, "[0, 90]", "deg", "steepest slope still called ground")
+    ransac_iterations: int = option(200, "[1, 1000000]", "-", "RANSAC iterations")
+    min_height_m: float = option(0.08, "[0, inf)", "m", "obstacle points: at least this high above the ground")
+    max_height_m: float = option(2.5, "(0, inf)", "m", "and below this (overhangs, sky noise dropped)")
+    cluster_eps_m: float = option(0.15, "(0, inf)", "m", "DBSCAN neighbourhood")
+    cluster_min_points: int = option(15, "[1, 1000000]", "-", "DBSCAN core points")
+    min_cluster_points: int = option(40, "[1, 1000000000]", "-", "smaller clusters are noise, not obstacles")
+    circle_tol: float = option(0.7, "(0, inf)", "-", "circle when its RMS misfit <= this times the polygon's")
+    max_vertices: int = option(10, "[3, 1000]", "-", "vertices of a polygon footprint")
+    min_edge_m: float = option(0.05, "[0, inf)", "m", "shortest polygon edge")
+    max_points: int = option(2_000_000, "[0, 1e12]", "-", "voxel-downsample above this many points (0: one fixed "
+                                                         "voxel size)")
+    voxel_m: float = option(0.02, "(0, inf)", "m", "the first voxel size tried")
+    sigma_rule: SigmaRule = option(default_factory=SigmaRule, doc="how each obstacle's sigma is allocated")
+    unknown: UnknownSpaceOptions = option(default_factory=UnknownSpaceOptions, doc="unseen space as obstacles")
+    seed: int = option(0, "[0, inf)", "-", "seed of the RANSAC fit")
+
+    def cross_checks(self):
+        if not self.min_height_m < self.max_height_m:
+            return [f"min_height_m ({self.min_height_m}) must be < max_height_m ({self.max_height_m})"]
+        return []
 
 
 @dataclass(frozen=True)

@@ -15,22 +15,33 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from riskplan.option_table import OptionTable, option
 from riskplan.perception.rays import ray_circle, ray_polygon
 from riskplan.scenario.model import CircleObstacle
 
 
 @dataclass(frozen=True)
-class StereoSensor:
-    origin: tuple = (0.6, 3.0, 0.6)      # m; default: near the paper scenario's start, 0.6 m up
-    azimuth_deg: tuple = (-180.0, 180.0)
-    elevation_deg: tuple = (-45.0, 5.0)
-    azimuth_step_deg: float = 0.25
-    elevation_step_deg: float = 0.25
-    max_range: float = 12.0              # m
-    depth_noise: float = 0.004           # 1/m: sigma along the ray = depth_noise * range^2
-    ground_slope: tuple = (0.02, -0.01)  # dz/dx, dz/dy of the ground plane
-    ground_roughness: float = 0.005      # m, std of the ground height
-    obstacle_height: float = 0.5         # m
+class StereoSensor(OptionTable):
+    origin: tuple = option((0.6, 3.0, 0.6), "(-inf, inf)", "m", "x, y, z; default: near the paper scenario's start, "
+                                                                "0.6 m up", length=3)
+    azimuth_deg: tuple = option((-180.0, 180.0), "[-360, 360]", "deg", "azimuth span [from, to) of the rays "
+                                                                     "(a 360 degree rig by default)", length=2)
+    elevation_deg: tuple = option((-45.0, 5.0), "[-90, 90]", "deg", "elevation span [from, to)", length=2)
+    azimuth_step_deg: float = option(0.25, "(0, 360]", "deg", "azimuth spacing of the rays")
+    elevation_step_deg: float = option(0.25, "(0, 180]", "deg", "elevation spacing of the rays")
+    max_range: float = option(12.0, "(0, inf)", "m", "farthest return")
+    depth_noise: float = option(0.004, "[0, inf)", "1/m", "sigma along the ray = depth_noise * range^2")
+    ground_slope: tuple = option((0.02, -0.01), "(-1, 1)", "-", "dz/dx, dz/dy of the ground plane", length=2)
+    ground_roughness: float = option(0.005, "[0, inf)", "m", "std of the ground height")
+    obstacle_height: float = option(0.5, "(0, inf)", "m", "height the footprints are extruded to")
+
+    def cross_checks(self):
+        problems = []
+        for name in ("azimuth_deg", "elevation_deg"):
+            lo, hi = getattr(self, name)
+            if not lo < hi:
+                problems.append(f"{name} must be (from, to) with from < to, got {getattr(self, name)}")
+        return problems
 
 
 def simulate_cloud(scenario, sensor: StereoSensor = StereoSensor(), seed: int = 0, origins=None) -> np.ndarray:

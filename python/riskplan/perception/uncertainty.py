@@ -33,23 +33,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from riskplan.option_table import OptionTable, option
 from riskplan.perception.rays import bearing_bin
 
 
 @dataclass(frozen=True)
-class SigmaRule:
-    sigma_floor: float = 0.02   # m
-    k_range: float = 0.004      # 1/m
-    k_density: float = 0.5      # m * sqrt(points/m^2) ... so k/sqrt(density) is in m
-    k_fit: float = 1.0          # -
-    k_visibility: float = 0.5   # -
-    sectors: int = 16
-    drift_per_m: float = 0.02   # localisation drift per metre driven from the start (-), see the module docstring
-
-    def __post_init__(self):
-        for name in ("sigma_floor", "k_range", "k_density", "k_fit", "k_visibility", "drift_per_m"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"SigmaRule.{name} must be >= 0, got {getattr(self, name)}")
+class SigmaRule(OptionTable):
+    sigma_floor: float = option(0.02, "[0, inf)", "m", "the smallest sigma")
+    k_range: float = option(0.004, "[0, inf)", "1/m", "range term k range^2 (stereo depth noise)")
+    k_density: float = option(0.5, "[0, inf)", "m sqrt(points/m^2)", "sparse-points term k / sqrt(density)")
+    k_fit: float = option(1.0, "[0, inf)", "-", "footprint-fit term k RMS misfit")
+    k_visibility: float = option(0.5, "[0, inf)", "-", "unseen-sides term k (1 - coverage) size")
+    sectors: int = option(16, "[1, 3600]", "-", "bearing sectors around a footprint for its coverage")
+    drift_per_m: float = option(0.02, "[0, inf)", "-", "the rover's localisation drift per metre driven (visual "
+                                                       "odometry's 1-2%): each sigma gets it times its distance from "
+                                                       "the start, in quadrature; 0 for none")
 
     def with_drift(self, sigma: float, distance_m: float) -> float:
         """sigma (m) of an obstacle ``distance_m`` (m) from the plan's start, the localisation drift added."""

@@ -66,46 +66,34 @@ from scipy import ndimage
 from scipy.spatial import ConvexHull, QhullError
 
 from riskplan import _core
+from riskplan.option_table import OptionTable, option
 from riskplan.risk.grid import cell_centres, grid_shape
 from riskplan.perception.rays import bearing_bin, bearing_bin_centres, ray_circle, ray_polygon
 
 
 @dataclass(frozen=True)
-class UnknownSpaceOptions:
-    enabled: bool = True            # False: the perceived map lists the detected obstacles only
-    cell_m: float = 0.1             # grid cell of the seen / unknown map (m)
-    bearing_bins: int = 3600        # seen rays per sensor origin (one per 0.1 degree)
-    surface_tol_m: float = 0.15     # a return this far past the first detected footprint still counts (m)
-    min_region_m2: float = 0.05     # smaller unknown groups are gaps between rays, not hidden space (m^2)
-    max_overreach_m: float = 0.15   # how far a polygon may reach into seen space (m)
-    max_regions: int = 48           # above this many polygons the overreach grows (each obstacle costs planning time)
-    overreach_limit_m: float = 0.5  # ... up to this (m)
-    max_vertices: int = 8           # per polygon
-    sigma_m: float = 0.05           # boundary uncertainty given to each unknown polygon (m)
-    keep_clear_m: float = 0.2       # cleared around start and goal beyond the rover radius (m)
-    overrule_ratio: float = 2.0     # free evidence this many times more precise overrules a return's cell (-)
+class UnknownSpaceOptions(OptionTable):
+    enabled: bool = option(True, "", "-", "False: the perceived map lists the detected obstacles only")
+    cell_m: float = option(0.1, "(0, inf)", "m", "grid cell of the seen / unknown map")
+    bearing_bins: int = option(3600, "[8, 1000000]", "-", "seen rays per sensor origin (3600: one per 0.1 degree)")
+    surface_tol_m: float = option(0.15, "[0, inf)", "m",
+                                  "a return this far past the first detected footprint still counts")
+    min_region_m2: float = option(0.05, "(0, inf)", "m^2",
+                                  "smaller unknown groups are gaps between rays, not hidden space")
+    max_overreach_m: float = option(0.15, "[0, inf)", "m", "how far a polygon may reach into seen space")
+    max_regions: int = option(48, "[1, 100000]", "-", "above this many polygons the overreach grows (each obstacle "
+                                                      "costs planning time)")
+    overreach_limit_m: float = option(0.5, "[0, inf)", "m", "... up to this (>= max_overreach_m)")
+    max_vertices: int = option(8, "[4, 1000]", "-", "vertices per polygon")
+    sigma_m: float = option(0.05, "(0, inf)", "m", "boundary uncertainty given to each unknown polygon")
+    keep_clear_m: float = option(0.2, "[0, inf)", "m", "cleared around start and goal beyond the rover radius")
+    overrule_ratio: float = option(2.0, "[1, inf)", "-",
+                                   "free evidence this many times more precise overrules a return's cell")
 
-    def __post_init__(self):
-        problems = []
-        for name in ("cell_m", "sigma_m", "min_region_m2"):
-            if not getattr(self, name) > 0:
-                problems.append(f"{name} must be > 0, got {getattr(self, name)}")
-        if not self.overrule_ratio >= 1:
-            problems.append(f"overrule_ratio must be >= 1, got {self.overrule_ratio}")
-        for name in ("surface_tol_m", "keep_clear_m", "max_overreach_m"):
-            if not getattr(self, name) >= 0:
-                problems.append(f"{name} must be >= 0, got {getattr(self, name)}")
+    def cross_checks(self):
         if not self.overreach_limit_m >= self.max_overreach_m:
-            problems.append(f"overreach_limit_m ({self.overreach_limit_m}) must be >= max_overreach_m "
-                            f"({self.max_overreach_m})")
-        if self.max_regions < 1:
-            problems.append(f"max_regions must be >= 1, got {self.max_regions}")
-        if self.bearing_bins < 8:
-            problems.append(f"bearing_bins must be >= 8, got {self.bearing_bins}")
-        if self.max_vertices < 4:
-            problems.append(f"max_vertices must be >= 4, got {self.max_vertices}")
-        if problems:
-            raise ValueError("UnknownSpaceOptions: " + "; ".join(problems))
+            return [f"overreach_limit_m ({self.overreach_limit_m}) must be >= max_overreach_m ({self.max_overreach_m})"]
+        return []
 
 
 @dataclass(frozen=True)

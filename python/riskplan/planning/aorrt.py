@@ -99,7 +99,7 @@ def plan_aorrt(scenario: Scenario, model: RoverModelFile | None = None, conforma
     return (plan, planner, problem) if return_planner else plan
 
 
-def aorrt_plan(r: "_core.PlanResult", problem: "_core.PlanningProblem", opts: "_core.AoRrtOptions",
+def aorrt_plan(r: "_core.AoRrtResult", problem: "_core.PlanningProblem", opts: "_core.AoRrtOptions",
                conformal: ConformalSet) -> AoRrtPlan:
     """The frozen AoRrtPlan of a C++ planner result, its metrics built once (stage_metrics)."""
     trajectory = Trajectory.of(r.states, r.controls, r.durations, r.substeps, r.dense)

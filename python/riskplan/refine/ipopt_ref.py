@@ -2,11 +2,11 @@
 by Debian's Ipopt through cyipopt from the same initial guess.
 
 Variables (the layout of riskplan.refine.subproblem less the virtual controls):
-x (K+1, 5), u (K, 2), var tau (K), cvar_slack eta (K, M) >= 0, sT+, sT- (5) >= 0,
-sdf_slack sigma (K+1) >= 0. Objective: the paper's eq. (7) without the virtual
+x (K+1, 5), u (K, 2), var (K), cvar_slack (K, M) >= 0, term_plus, term_minus (5) >= 0,
+sdf_slack (K+1) >= 0. Objective: the paper's eq. (7) without the virtual
 controls. Constraints: x_0 = x_start; x_{k+1} = f_edge(x_k, u_k) (hard);
-x_K - sT+ + sT- = x_goal; eta_{k,m} + tau_k - R_{k,m}(x_k, u_k) >= 0;
-h(p_k) - d_safe + sigma_k >= 0; control and workspace bounds as bounds.
+x_K - term_plus + term_minus = x_goal; cvar_slack_{k,m} + var_k - R_{k,m}(x_k, u_k) >= 0;
+h(p_k) - d_safe + sdf_slack_k >= 0; control and workspace bounds as bounds.
 First derivatives are JAX's exact Jacobians (the same functions SCP uses);
 the Hessian of the Lagrangian is exact too: per edge a 7x7 block over
 (x_k, u_k) from JAX (forward-over-reverse, ``EdgeFunctions.hessian_blocks``)
@@ -31,7 +31,7 @@ class _Nlp:
     def __init__(self, prob: RefineProblem, goal, x_start):
         self.p, self.goal, self.x_start = prob, goal, x_start
         K, M = prob.K, prob.M
-        self.L = Layout(K, M)  # same layout; nu+ / nu- are fixed at zero by their bounds
+        self.L = Layout(K, M)  # same layout; defect_plus / defect_minus are fixed at zero by their bounds
         self._at, self._lin = None, None
         self.iterations = 0
         o = prob.options.objective
@@ -116,7 +116,7 @@ class _Nlp:
         lam = np.asarray(lagrange)
         lam_f = -lam[self.r_dyn:self.r_goal].reshape(K, 5)           # c_dyn = x_{k+1} - f(x_k, u_k)
         lam_R = -lam[self.r_cvar:self.r_sdf].reshape(K, M)           # c_cvar = eta + tau - R(x_k, u_k)
-        lam_h = lam[self.r_sdf:]                                     # c_sdf = h(p_k) - d_safe + sigma_k
+        lam_h = lam[self.r_sdf:]                                     # c_sdf = h(p_k) - d_safe + sdf_slack_k
         values = np.zeros(len(self.hrows))
         blocks = self.p.fns.hessian_blocks(x, u, self.p.n, self.p.disturbances, lam_f, lam_R)
         lower = np.tril(np.ones((7, 7), dtype=bool))

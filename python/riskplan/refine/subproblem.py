@@ -2,25 +2,31 @@
 native data: min 1/2 z'Pz + q'z  s.t.  A z + s = b, s in {0}^{n_eq} x R_+^{n_in}.
 
 Decision vector z (in this order):
-    x (K+1, 5) | u (K, 2) | var (K) | cvar_slack (K, M) | nu+ (K, 5) | nu- (K, 5) | sT+ (5) | sT- (5)
-    | sdf_slack (K+1)
+    x (K+1, 5) | u (K, 2) | var (K) | cvar_slack (K, M) | defect_plus (K, 5) | defect_minus (K, 5)
+    | term_plus (5) | term_minus (5) | sdf_slack (K+1)
 
-(``var`` is the paper's VaR level tau_k, ``cvar_slack`` its epigraph slacks
-eta_{k,m}, ``sdf_slack`` the l1 slacks sigma_k of the SDF rows; the trust
-region's scale is ``trust_scale``.)
+(The paper's symbols for them: ``var`` is its VaR level tau_k of each edge's
+CVaR epigraph, ``cvar_slack`` the epigraph slacks eta_{k,m}, ``defect_plus``,
+``defect_minus`` the split virtual controls nu+, nu-, ``term_plus``,
+``term_minus`` the terminal slacks sigma_T+, sigma_T-, ``sdf_slack`` the l1
+buffers sigma_k of the SDF rows; below, only the names. In the layout
+(:class:`Layout`) they are the offsets ``var``, ``cvar_slack``, ``nup``,
+``num``, ``tp``, ``tm`` and ``sdf_slack``. The trust region's scale is
+``trust_scale``.)
 
-When alpha M <= 1 the epigraph's minimum over tau_k is at tau_k = max_m of the
-linearised risks, with every eta_{k,m} = 0: CVaR of M equally likely samples at
-a tail of at most one sample is their maximum. The slacks are then left out
+When alpha M <= 1 the epigraph's minimum over var_k is at var_k = max_m of the
+linearised risks, with every cvar_slack = 0: CVaR of M equally likely samples
+at a tail of at most one sample is their maximum. The slacks are then left out
 (``Layout.cvar_slacks`` False): the same solutions and objective from K M fewer
-variables and rows (the CVaR rows read g^s x_k + g^u u_k - tau_k <= -Rtilde_{k,m}),
+variables and rows (the CVaR rows read g^s x_k + g^u u_k - var_k <= -Rtilde_{k,m}),
 and a 13% faster solve on the paper scenario (benchmarks/README.md).
 
-Equalities: x_0 = x_start; x_K - sT+ + sT- = x_goal;
-            x_{k+1} - A_k x_k - B_k u_k - nu+_k + nu-_k = d_k,  d_k = f_k - A_k xbar_k - B_k ubar_k.
+Equalities: x_0 = x_start; x_K - term_plus + term_minus = x_goal;
+            x_{k+1} - A_k x_k - B_k u_k - defect_plus_k + defect_minus_k = d_k,
+            d_k = f_k - A_k xbar_k - B_k ubar_k.
 Inequalities (A z <= b):
-    g^s x_k + g^u u_k - tau_k - eta_{k,m} <= -Rtilde_{k,m},  Rtilde = R - g^s xbar_k - g^u ubar_k
-    -eta <= 0;  -grad_k p_k - sigma_k <= -(d_safe - hbar_k + grad_k pbar_k);  -slacks <= 0
+    g^s x_k + g^u u_k - var_k - cvar_slack_{k,m} <= -Rtilde_{k,m},  Rtilde = R - g^s xbar_k - g^u ubar_k
+    -cvar_slack <= 0;  -grad_k p_k - sdf_slack_k <= -(d_safe - hbar_k + grad_k pbar_k);  -slacks <= 0
     u_min <= u_k <= u_max;  r <= x_k, y_k <= (width, height) - r;
     |x - xbar| <= trust_scale Dx, |u - ubar| <= trust_scale Du.
 
@@ -60,9 +66,9 @@ class SubproblemSolution:
     solved: bool           # Solved or AlmostSolved
     x: np.ndarray          # (K+1, 5)
     u: np.ndarray          # (K, 2)
-    var: np.ndarray        # (K,) the VaR level tau_k of each edge's CVaR epigraph
-    cvar_slack: np.ndarray  # (K, M) eta_{k,m}, the epigraph slacks (zeros when alpha M <= 1, see the module docstring)
-    nu: np.ndarray         # (K, 5) nu+ - nu-
+    var: np.ndarray        # (K,) the VaR level of each edge's CVaR epigraph
+    cvar_slack: np.ndarray  # (K, M) the epigraph slacks (zeros when alpha M <= 1, see the module docstring)
+    nu: np.ndarray         # (K, 5) defect_plus - defect_minus, the net virtual control
     objective: float       # 1/2 z'Pz + q'z at the solution (the linearised penalised cost L)
     z: np.ndarray
     solve_time_s: float
@@ -73,7 +79,7 @@ class SubproblemSolution:
 
 class Layout:
     """Variable and row offsets for sizes K (edges), M (disturbances); ``cvar_slacks`` False leaves out the
-    eta_{k,m} (exact when alpha M <= 1, see the module docstring)."""
+    epigraph slacks (exact when alpha M <= 1, see the module docstring)."""
 
     def __init__(self, K: int, M: int, cvar_slacks: bool = True):
         self.K, self.M = K, M
@@ -257,7 +263,7 @@ class ConvexSubproblem:
         for k in range(K + 1):
             add(rows.row, L.sdf_slack + k, -1.0)
             rows.row += 1
-        self.r_slack = rows.row  # slack nonnegativity: cvar_slack, nu+, nu-, sT+, sT-, sdf_slack
+        self.r_slack = rows.row  # slack nonnegativity: cvar_slack, defect_plus, defect_minus, term_plus, term_minus, sdf_slack
         for start, count in ((L.cvar_slack, K * M if L.cvar_slacks else 0), (L.nup, 5 * K), (L.num, 5 * K), (L.tp, 5), (L.tm, 5),
                              (L.sdf_slack, K + 1)):
             for j in range(count):

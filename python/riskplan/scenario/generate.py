@@ -28,48 +28,41 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from riskplan.errors import RiskplanError
+from riskplan.option_table import OptionTable, option
 from riskplan.scenario.outline import polygon_area
 
 
 @dataclass(frozen=True)
-class GeneratorOptions:
-    workspace: tuple = (8.0, 6.0)                 # width, height (m)
-    robot_radius: float = 0.2                     # m
-    density: float = 0.10                         # fraction of the workspace covered by obstacle footprints
-    sigma_mix: tuple = ((0.02, 0.5), (0.05, 0.3), (0.1, 0.2))  # (sigma m, relative weight)
-    circle_fraction: float = 0.5                  # share of circles; the rest are convex polygons (3-6 vertices)
-    size: tuple = (0.15, 0.5)                     # obstacle radius / circumradius range (m)
-    keep_out_m: float = 0.4                       # rover-disc clearance kept around start and goal (m)
-    passage_m: float = 0.05                       # clearance of the guaranteed start-goal route (m)
-    grid_m: float = 0.1                           # cell size of the route check (m)
-    goal_tolerance_m: float = 0.25
-    max_attempts: int = 5000
+class GeneratorOptions(OptionTable):
+    table_name: ClassVar[str] = "scenario generator"
+    table_error: ClassVar[type] = RiskplanError
 
-    def __post_init__(self):
+    workspace: tuple = option((8.0, 6.0), "(0, inf)", "m", "width, height", length=2)
+    robot_radius: float = option(0.2, "(0, inf)", "m", "rover disc radius")
+    density: float = option(0.10, "[0, 0.5]", "-", "fraction of the workspace covered by obstacle footprints")
+    sigma_mix: tuple = option(((0.02, 0.5), (0.05, 0.3), (0.1, 0.2)), "", "m, -",
+                              "(sigma, relative weight) pairs each obstacle's sigma is drawn from")
+    circle_fraction: float = option(0.5, "[0, 1]", "-", "share of circles; the rest are convex polygons (3-6 "
+                                                        "vertices)")
+    size: tuple = option((0.15, 0.5), "(0, inf)", "m", "obstacle radius / circumradius range (min, max)", length=2)
+    keep_out_m: float = option(0.4, "(0, inf)", "m", "rover-disc clearance kept around start and goal")
+    passage_m: float = option(0.05, "[0, inf)", "m", "clearance of the guaranteed start-goal route")
+    grid_m: float = option(0.1, "(0, inf)", "m", "cell size of the route check")
+    goal_tolerance_m: float = option(0.25, "(0, inf)", "m", "goal region radius")
+    max_attempts: int = option(5000, "[1, 1000000000]", "-", "placements tried before the map is given as it is")
+
+    def cross_checks(self):
         problems = []
-        if len(self.workspace) != 2 or not all(math.isfinite(w) and w > 0 for w in self.workspace):
-            problems.append(f"workspace must be two extents > 0 (m), got {self.workspace}")
-        if not 0.0 <= self.density <= 0.5:
-            problems.append(f"density must be in [0, 0.5], got {self.density}")
         if not self.sigma_mix or any(len(p) != 2 or not p[0] > 0 or not p[1] > 0 for p in self.sigma_mix):
             problems.append(f"sigma_mix must be (sigma > 0, weight > 0) pairs, got {self.sigma_mix}")
-        if not 0.0 <= self.circle_fraction <= 1.0:
-            problems.append(f"circle_fraction must be in [0, 1], got {self.circle_fraction}")
-        if len(self.size) != 2 or not 0 < self.size[0] <= self.size[1]:
+        if not self.size[0] <= self.size[1]:
             problems.append(f"size must be (min, max) with 0 < min <= max (m), got {self.size}")
-        for name in ("robot_radius", "keep_out_m", "grid_m", "goal_tolerance_m"):
-            if not getattr(self, name) > 0:
-                problems.append(f"{name} must be > 0, got {getattr(self, name)}")
-        if not self.passage_m >= 0:
-            problems.append(f"passage_m must be >= 0, got {self.passage_m}")
-        if not self.max_attempts >= 1:
-            problems.append(f"max_attempts must be >= 1, got {self.max_attempts}")
-        if problems:
-            raise RiskplanError("scenario generator: " + "; ".join(problems))
+        return problems
 
 
 def _polygon(rng, centre, radius):

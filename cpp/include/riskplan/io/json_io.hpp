@@ -66,12 +66,12 @@ void writeFileAtomic(const std::string& path, const std::string& content);
 /// the search cost, and cvar_sum, the closed-loop CVaR of the tracked ensemble at cvar_alpha (the options'
 /// alpha and gains; a risk-neutral plan is scored by planning::scorePath). With a tracking spread, also
 /// collision_probability and collision_probability_worst (planning::collisionProbability at the options' gains).
-nlohmann::json trajectoryMetrics(const planning::PlanningProblem& problem, const planning::PlanResult& plan,
+nlohmann::json trajectoryMetrics(const planning::PlanningProblem& problem, const planning::AoRrtResult& plan,
                                  const planning::AoRrtOptions& options,
                                  const planning::TrackingSpread* spread = nullptr);
 /// The trajectory document (format riskplan.trajectory/1) of an AO-RRT plan.
 nlohmann::json trajectoryJson(const std::string& scenario_name, const planning::PlanningProblem& problem,
-                              const planning::PlanResult& plan, const planning::AoRrtOptions& options,
+                              const planning::AoRrtResult& plan, const planning::AoRrtOptions& options,
                               const planning::TrackingSpread* spread = nullptr);
 
 }  // namespace riskplan::io

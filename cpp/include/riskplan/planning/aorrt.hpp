@@ -75,7 +75,7 @@ struct Timings {
 };
 
 /// The plan. K edges; knots (K + 1, 5); dense nominal substeps with times.
-struct PlanResult {
+struct AoRrtResult {
   PlanStatus status = PlanStatus::kNoSolution;
   bool has_solution = false;
   double cost = 0.0;                            ///< total edge cost of the path
@@ -99,11 +99,11 @@ class AoRrtPlanner {
   /// Plan from scratch until a budget is spent. `should_stop` (optional) is
   /// polled about every 10 ms; when it returns true the planner returns what
   /// it has with status kCancelled.
-  PlanResult plan(const std::function<bool()>& should_stop = {});
+  AoRrtResult plan(const std::function<bool()>& should_stop = {});
   /// Go on from the current tree (or start one) with a fresh budget:
   /// options().time_limit seconds and options().max_iterations more
   /// iterations. Times, statistics and the trace accumulate across calls.
-  PlanResult grow(const std::function<bool()>& should_stop = {});
+  AoRrtResult grow(const std::function<bool()>& should_stop = {});
   /// Forget the tree: the next grow() starts from the seed again.
   void clear();
 
@@ -144,8 +144,8 @@ class AoRrtPlanner {
   void acceptSolution(int index, double cost, double t_s);
   void insertNode(const Node& node);
   void pruneAbove(double c_best);
-  PlanResult snapshot(bool cancelled) const;
-  void extractPath(int goal_node, PlanResult& out) const;
+  AoRrtResult snapshot(bool cancelled) const;
+  void extractPath(int goal_node, AoRrtResult& out) const;
 
   const PlanningProblem& problem_;
   AoRrtOptions options_;
