@@ -15,16 +15,19 @@ add_library(riskplan_core STATIC
   src/planning/state_cost_nearest.cpp
   src/planning/control_options.cpp
   src/planning/aorrt_options.cpp
+  src/planning/thread_pool.cpp
   src/planning/aorrt.cpp
   src/planning/path_score.cpp
   src/planning/trajectory_metrics.cpp
   src/planning/collision_probability.cpp
   src/planning/stage_metrics.cpp
   src/io/json_io.cpp
+  src/io/plan_service.cpp
 )
 add_library(riskplan::core ALIAS riskplan_core)
 target_include_directories(riskplan_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(riskplan_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE fcl)
+find_package(Threads REQUIRED)
+target_link_libraries(riskplan_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads PRIVATE fcl)
 # -fno-trapping-math: floating-point exceptions are never enabled, so results
 # are unchanged; it lets the compiler vectorise branch-free kernels such as
 # the network's tanh (dynamics/tanh_kernel.hpp). -fno-math-errno: errno is

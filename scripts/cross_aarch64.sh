@@ -12,7 +12,9 @@
 #      (-mcpu=cortex-a78ae) into build/aarch64-orin;
 #   4. ctest under qemu-aarch64 on both;
 #   5. the bundled paper scenario planned by the aarch64 riskplan_plan and by
-#      the x86 one with the same seed and iteration budget, and compared.
+#      the x86 one with the same seed and iteration budget, and compared;
+#   6. the aarch64 planning service (riskplan_plan --serve) driven through a
+#      plan, advance, update, stats and quit, and a malformed request.
 # Idempotent; a second run rebuilds only what changed.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -75,3 +77,8 @@ echo '{"alpha": 0.01}' > "$options"
 "${QEMU[@]}" build/aarch64/bench_edge python/riskplan/models/default_model.json | sed 's/^/[qemu, functional check only, not a speed] /'
 build/cpp/cpp/riskplan_plan "${plan_args[@]}" --options "$options" --out out/aarch64/trajectory_x86.json
 .venv/bin/python scripts/compare_trajectories.py out/aarch64/trajectory_x86.json out/aarch64/trajectory_aarch64.json
+
+echo "== the planning service on aarch64 (riskplan_plan --serve) =="
+.venv/bin/python scripts/service_smoke.py -- "${QEMU[@]}" build/aarch64/cpp/riskplan_plan --serve \
+  --scenario out/aarch64/paper.json --model python/riskplan/models/default_model.json \
+  --conformal python/riskplan/models/default_conformal.json

@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # The C++ core, its tests and the Python extension built with AddressSanitizer
 # and UndefinedBehaviorSanitizer (build/cpp-asan), then ctest, then a pytest
-# smoke subset that drives the C++ boundaries through a sanitized extension.
-# Any memory error or undefined behaviour aborts the run. Runs the project's
-# set-up first (scripts/setup.sh: the compilers, Debian's libraries, .venv).
+# smoke subset that drives the C++ boundaries through a sanitized extension;
+# and the core and its tests built with ThreadSanitizer (build/cpp-tsan), then
+# ctest, whose planners run on several threads (tests/cpp/test_replan.cpp).
+# Any memory error, undefined behaviour or data race aborts the run. Runs the
+# project's set-up first (scripts/setup.sh: the compilers, Debian's libraries, .venv).
 #
-#   bash scripts/sanitizers.sh          # about 5 minutes on 2 cores (first build)
+#   bash scripts/sanitizers.sh          # about 8 minutes on 2 cores (first build)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 bash scripts/setup.sh
@@ -47,3 +49,14 @@ sys.exit(pytest.main(["-q", "-p", "no:cacheprovider", "tests/python/test_fuzz_in
                       "tests/python/test_planning_entry_points.py::test_edge_evaluator_rejects_a_reference_without_substeps",
                       "tests/python/test_planning_entry_points.py::test_score_path_agrees_with_aorrt_cost"]))
 EOF
+
+echo "== ctest (ThreadSanitizer) =="
+TSAN=build/cpp-tsan
+TSAN_FLAGS="-fsanitize=thread -fno-omit-frame-pointer -g -O1"
+if [ ! -f "$TSAN/CMakeCache.txt" ]; then
+  cmake -S . -B "$TSAN" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRISKPLAN_BUILD_TESTS=ON \
+    -DCMAKE_CXX_FLAGS="$TSAN_FLAGS" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" >/dev/null
+fi
+cmake --build "$TSAN" -- -j2 >/dev/null || cmake --build "$TSAN" -- -j1
+# halt_on_error: a race fails the test that found it; the tests plan on 2 and 4 threads
+TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1" ctest --test-dir "$TSAN" --output-on-failure

@@ -99,6 +99,11 @@ py::dict statsDict(const TreeStats& s) {
   d["pruned_nodes"] = s.pruned_nodes;
   d["ensemble_rollouts"] = s.ensemble_rollouts;
   d["solutions"] = s.solutions;
+  d["kept_nodes"] = s.kept_nodes;
+  d["dropped_nodes"] = s.dropped_nodes;
+  d["rechecked_edges"] = s.rechecked_edges;
+  d["recosted_edges"] = s.recosted_edges;
+  d["seeded_nodes"] = s.seeded_nodes;
   return d;
 }
 
@@ -142,22 +147,82 @@ void bindPlanResult(py::module_& m) {
                              },
                              "(G, 3): nodes, iterations, search time (s), each time the tree reaches a multiple of "
                              "1000 nodes")
-      .def_property_readonly("timings", [](const AoRrtResult& r) { return timingsDict(r.timings); });
+      .def_property_readonly("timings", [](const AoRrtResult& r) { return timingsDict(r.timings); })
+      .def_readonly("threads", &AoRrtResult::threads);
+}
+
+py::dict reportDict(const ReplanReport& r) {
+  py::dict d;
+  d["kept"] = r.kept;
+  d["dropped"] = r.dropped;
+  d["rechecked"] = r.rechecked;
+  d["recosted"] = r.recosted;
+  d["seeded"] = r.seeded;
+  d["reconnected"] = r.reconnected;
+  d["has_solution"] = r.has_solution;
+  d["cost"] = r.cost;
+  d["time_s"] = r.time_s;
+  return d;
 }
 
 void bindPlanner(py::module_& m) {
-  py::class_<AoRrtPlanner>(m, "AoRrtPlanner", "Risk-aware AO-RRT. plan() releases the GIL and honours Ctrl-C.")
-      .def(py::init<const PlanningProblem&, AoRrtOptions>(), py::arg("problem"), py::arg("options"),
-           py::keep_alive<1, 2>())
+  using Controls = Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>;
+  py::class_<AoRrtPlanner>(m, "AoRrtPlanner",
+                           "Risk-aware AO-RRT that keeps its tree across replans (a copy of the problem is its own). "
+                           "plan() and grow() release the GIL and honour Ctrl-C.")
+      .def(py::init<const PlanningProblem&, AoRrtOptions>(), py::arg("problem"), py::arg("options"))
       .def(
           "plan", [](AoRrtPlanner& planner) { return runInterruptibly(planner, &AoRrtPlanner::plan); },
           "Plan from scratch until the time or iteration budget is spent (KeyboardInterrupt on Ctrl-C).")
       .def(
           "grow", [](AoRrtPlanner& planner) { return runInterruptibly(planner, &AoRrtPlanner::grow); },
           "Go on from the current tree with a fresh budget (the anytime search resumed).")
+      .def("result", &AoRrtPlanner::result, "The tree's current best plan, without searching.")
       .def("clear", &AoRrtPlanner::clear, "Forget the tree; the next grow() starts from the seed.")
+      .def(
+          "advance",
+          [](AoRrtPlanner& p, const State& x, double time_s) {
+            ReplanReport r;
+            {
+              py::gil_scoped_release release;
+              r = p.advance(x, time_s);
+            }
+            return reportDict(r);
+          },
+          py::arg("state"), py::arg("time_s"),
+          "The committed prefix ends time_s (s) along the best path at `state`: re-root there and keep the subtree, "
+          "or start from `state` and replay the rest of the path. A report dict (kept, dropped, seeded, ...).")
+      .def(
+          "update_obstacles",
+          [](AoRrtPlanner& p, const risk::ObstacleField& field) {
+            ReplanReport r;
+            {
+              py::gil_scoped_release release;
+              r = p.updateObstacles(field);
+            }
+            return reportDict(r);
+          },
+          py::arg("field"),
+          "New obstacles for the kept tree: colliding edges go with their subtrees, CVaRs that may have changed are "
+          "recomputed. A report dict (kept, dropped, rechecked, recosted, ...).")
+      .def(
+          "seed",
+          [](AoRrtPlanner& p, const Controls& controls, const Eigen::VectorXi& substeps) {
+            return reportDict(p.seed(controls, substeps));
+          },
+          py::arg("controls"), py::arg("substeps"),
+          "Replay a control path (K, 2) x (K,) substeps from the root as new nodes, up to the first invalid edge.")
+      .def_property_readonly("problem", &AoRrtPlanner::problem, py::return_value_policy::reference_internal,
+                             "The planner's own problem: its current start (root) and obstacles.")
+      .def_property_readonly("threads", &AoRrtPlanner::threads)
+      .def_property_readonly("options", &AoRrtPlanner::options)
+      .def("set_options", &AoRrtPlanner::setOptions, py::arg("options"),
+           "New options between calls (validated); the tree is kept unless the distance weights change.")
       .def("tree_nodes", &AoRrtPlanner::treeNodes, "(nodes, 6): x, y, theta, v_x, omega, cost")
-      .def("tree_parents", &AoRrtPlanner::treeParents);
+      .def("tree_parents", &AoRrtPlanner::treeParents)
+      .def("tree_controls", &AoRrtPlanner::treeControls, "(nodes, 2): each node's edge control (the root's 0)")
+      .def("tree_substeps", &AoRrtPlanner::treeSubsteps, "(nodes,): each node's edge substeps (the root's 0)")
+      .def("tree_edge_costs", &AoRrtPlanner::treeEdgeCosts, "(nodes,): each node's edge cost (the root's 0)");
 }
 
 void bindPathScore(py::module_& m) {

@@ -4,9 +4,12 @@
 //
 //   riskplan_plan --scenario scenario.json --model model.json --conformal conformal.json
 //                 [--options options.json] [--time-limit S] [--max-iterations N] [--seed N]
-//                 [--risk-weight W] --out trajectory.json
+//                 [--risk-weight W] [--threads N] --out trajectory.json
+//   riskplan_plan --serve --scenario ... --model ... --conformal ... [--options ...]
+//                 (a planning service on stdin/stdout: io/plan_service.hpp)
 //
-// Exit status: 0 solved, 3 no solution within the budget, 2 bad input; --help prints the usage.
+// Exit status: 0 solved (or the service ended), 3 no solution within the budget, 2 bad input; --help prints the
+// usage.
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -15,13 +18,15 @@
 #include <string>
 
 #include "riskplan/io/json_io.hpp"
+#include "riskplan/io/plan_service.hpp"
 
 using namespace riskplan;
 
 namespace {
 constexpr const char* kUsage =
     "usage: riskplan_plan --scenario S.json --model M.json --conformal C.json --out T.json\n"
-    "       [--options O.json] [--time-limit S] [--max-iterations N] [--seed N] [--risk-weight W]\n"
+    "       [--options O.json] [--time-limit S] [--max-iterations N] [--seed N] [--risk-weight W] [--threads N]\n"
+    "       riskplan_plan --serve --scenario S.json --model M.json --conformal C.json [--options O.json]\n"
     "\n"
     "Plans the scenario with risk-aware AO-RRT (C++, no Python) and writes the\n"
     "trajectory (riskplan.trajectory/1 JSON).\n"
@@ -31,10 +36,14 @@ constexpr const char* kUsage =
     "  --out T.json          trajectory output\n"
     "  --options O.json      AO-RRT options (any AoRrtOptions fields; the flags below override them)\n"
     "  --time-limit S        wall-clock budget, seconds (default 1)\n"
-    "  --max-iterations N    iteration budget (0 = none): the same plan on any machine of the same build\n"
+    "  --max-iterations N    iteration budget (0 = none): the same plan on any machine of the same build; the\n"
+    "                        time limit becomes 300 s unless given, so that the iterations decide\n"
     "  --seed N              seed of the planner's generator (non-negative integer)\n"
     "  --risk-weight W       w_risk, weight of the edge CVaR (0 = risk-neutral)\n"
-    "exit status: 0 solved, 3 no solution within the budget, 2 bad input\n";
+    "  --threads N           threads (0 = the hardware's; the plan does not depend on it)\n"
+    "  --serve               a planning service: JSON-lines requests on stdin (plan, advance, update, stats,\n"
+    "                        quit), one JSON answer line each on stdout; the tree is kept between requests\n"
+    "exit status: 0 solved (or the service ended), 3 no solution within the budget, 2 bad input\n";
 
 int usage(const std::string& msg) {
   std::cerr << "error: " << msg << "\n" << kUsage;
@@ -62,16 +71,33 @@ std::uint64_t parseCount(const std::string& flag, const std::string& text, std::
   if (v > max) throw std::invalid_argument(flag + ": at most " + std::to_string(max) + ", got " + text);
   return v;
 }
+/// The service loop: one answer line per request line, flushed; end of input or "quit" ends it with status 0.
+int serveRequests(const io::ScenarioData& s, const dynamics::RoverModel& model, const io::ConformalData& m,
+                  const planning::AoRrtOptions& options) {
+  io::PlanService service(s, model, m, options);
+  std::string line;
+  while (!service.done() && std::getline(std::cin, line)) {
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;  // blank lines are no requests
+    std::cout << service.handle(line) << std::endl;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::string scenario, model, conformal, options_path, out;
-  std::string time_limit, seed, risk_weight, max_iterations;
+  std::string time_limit, seed, risk_weight, max_iterations, threads;
+  bool serve = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
       std::cout << kUsage;
       return 0;
+    }
+    if (a == "--serve") {
+      serve = true;
+      continue;
     }
     if (i + 1 >= argc) return usage("missing value after " + a);
     const std::string v = argv[++i];
@@ -84,22 +110,28 @@ int main(int argc, char** argv) {
     else if (a == "--seed") seed = v;
     else if (a == "--risk-weight") risk_weight = v;
     else if (a == "--max-iterations") max_iterations = v;
+    else if (a == "--threads") threads = v;
     else return usage("unknown option " + a);
   }
-  if (scenario.empty() || model.empty() || conformal.empty() || out.empty())
-    return usage("--scenario, --model, --conformal and --out are required");
+  if (scenario.empty() || model.empty() || conformal.empty() || (out.empty() && !serve))
+    return usage(serve ? "--scenario, --model and --conformal are required"
+                       : "--scenario, --model, --conformal and --out are required");
   try {
     // options first (the flags override the file), so a bad flag is reported before any file is read
     planning::AoRrtOptions options =
         options_path.empty() ? planning::AoRrtOptions() : planning::aorrtOptionsFromJson(io::readJsonFile(options_path));
     if (!time_limit.empty()) options.time_limit = parseNumber("--time-limit", time_limit);
     if (!seed.empty()) options.seed = parseCount("--seed", seed, UINT64_MAX);
-    if (!max_iterations.empty())
+    if (!max_iterations.empty()) {
       options.max_iterations = static_cast<std::int64_t>(parseCount("--max-iterations", max_iterations, INT64_MAX));
+      if (time_limit.empty()) options.time_limit = 300.0;  // the iterations decide, as riskplan plan's
+    }
+    if (!threads.empty()) options.threads = static_cast<int>(parseCount("--threads", threads, 256));
     if (!risk_weight.empty()) options.risk_weight = parseNumber("--risk-weight", risk_weight);
     options.validate();
     const io::ScenarioData s = io::readScenarioJson(scenario);
     const io::ConformalData m = io::parseConformal(io::readJsonFile(conformal), conformal);
+    if (serve) return serveRequests(s, dynamics::RoverModel(dynamics::loadModelFile(model)), m, options);
     planning::PlanningProblem problem(dynamics::RoverModel(dynamics::loadModelFile(model)),
                                       risk::ObstacleField(s.obstacles, s.robot_radius), s.workspace, s.start, s.goal,
                                       s.goal_tolerance_position, s.goal_tolerance_heading, m.grid);

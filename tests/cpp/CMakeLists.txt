@@ -18,6 +18,8 @@ target_compile_definitions(test_planning PRIVATE RISKPLAN_SOURCE_DIR="${PROJECT_
 riskplan_test(test_collision_probability)
 target_compile_definitions(test_collision_probability PRIVATE RISKPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 riskplan_test(test_nearest)
+riskplan_test(test_replan)
+target_compile_definitions(test_replan PRIVATE RISKPLAN_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 riskplan_test(test_trig_kernel)
 if(TARGET riskplan_ompl)
   riskplan_test(test_ompl_planner riskplan_ompl)

@@ -33,9 +33,11 @@ def small():
 
 @pytest.fixture(scope="module")
 def initial(small):
-    # a start SCP converges from within 80 iterations (on this map 2 of seeds 1-5 still end at max_iterations,
-    # creeping at a 0.1% gain per step: issue #13's iteration count); tests of the other statuses are below
-    p = plan_aorrt(small, max_iterations=3000, time_limit=60.0, seed=5, risk_weight=0.0)
+    # a start the paper's step converges from within 80 iterations (on this map 5 of seeds 1-8 still end at
+    # max_iterations, creeping at a 0.1% gain per step, where the curvature step converges on all 8; seed 5 hugs
+    # the workspace's top edge, which the subproblem bounds at the knots only, so its dense substeps overshoot the
+    # bound by 0.6 mm and riskplan.plan's acceptance rule keeps the AO-RRT plan); tests of the other statuses below
+    p = plan_aorrt(small, max_iterations=3000, time_limit=60.0, seed=1, risk_weight=0.0)
     assert p.has_solution
     return p
 
@@ -99,14 +101,15 @@ def _cvxpy_solve(prob: RefineProblem, lin, xbar, ubar, goal, trust_scale):
     pr, P, (x, u, *_) = build(prob)
     fill(P, prob, lin, xbar, ubar, goal, trust_scale)
     import cvxpy as cp
-    pr.solve(solver=cp.CLARABEL)
+    pr.solve(solver=cp.CLARABEL, tol_gap_abs=1e-10, tol_gap_rel=1e-10, tol_feas=1e-10)
     return pr.value, x.value, u.value
 
 
 @pytest.mark.parametrize("alpha", [0.1, 0.5])
 def test_subproblem_matches_cvxpy_over_several_iterations(small, initial, alpha):
     """alpha M <= 1 (M = 9 here) assembles the CVaR without its slacks (their minimum is 0); 0.5 keeps them."""
-    o = RefineOptions.from_overrides({"progress": False, "objective": {"alpha": alpha}})
+    # a tight Clarabel tolerance on both sides: the comparison is of the assembly, not of stopping rules
+    o = RefineOptions.from_overrides({"progress": False, "objective": {"alpha": alpha}, "solver": {"tolerance": 1e-9}})
     prob = RefineProblem(small, load_model(), load_conformal(), initial.substeps, o)
     assert prob.sub.L.cvar_slacks == (alpha * prob.M > 1)
     xbar, ubar = np.array(initial.states), np.array(initial.controls)
@@ -118,8 +121,8 @@ def test_subproblem_matches_cvxpy_over_several_iterations(small, initial, alpha)
         ours = prob.sub.solve(A, b)
         val, xc, uc = _cvxpy_solve(prob, lin, xbar, ubar, goal, trust_scale)
         assert ours.solved
-        assert ours.objective == pytest.approx(val, rel=1e-5, abs=1e-6)
-        np.testing.assert_allclose(ours.u, uc, atol=2e-3)
+        assert ours.objective == pytest.approx(val, rel=1e-8, abs=1e-8)
+        np.testing.assert_allclose(ours.u, uc, atol=1e-6)
         xbar, ubar = ours.x, ours.u  # next iterate of a real run
 
 

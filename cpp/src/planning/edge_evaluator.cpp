@@ -76,6 +76,7 @@ void EdgeEvaluator::track(const Trajectory& ref, const Control& u, EnsembleResul
   const auto& p = problem_.model.params();
   const double h = p.dt, half = 0.5 * h, sixth = h / 6.0;
   out.violation.setZero(M);
+  out.spread = 0.0;
   for (Eigen::Index m = 0; m < M; ++m) S_.col(m) = ref.row(0).transpose();
   if (keep_states) {
     out.tracked.resize(M * (n + 1), 5);
@@ -101,11 +102,15 @@ void EdgeEvaluator::track(const Trajectory& ref, const Control& u, EnsembleResul
     for (Eigen::Index j = 0; j < len; ++j) T[j] = S[j] + h * k3[j];
     derivative(T_, U_, K4_);
     for (Eigen::Index j = 0; j < len; ++j) S[j] += sixth * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+    double spread2 = 0.0;
     for (Eigen::Index m = 0; m < M; ++m) {
       const double f = problem_.field->riskSdfWithKappa(S_.col(m).head<2>(), kappa_);
       if (f < 0.0) out.violation[m] += -f * h;
+      const double ex = S_(0, m) - ref(i + 1, 0), ey = S_(1, m) - ref(i + 1, 1);
+      spread2 = std::max(spread2, ex * ex + ey * ey);
       if (keep_states) out.tracked.row(m * (n + 1) + i + 1) = S_.col(m).transpose();
     }
+    out.spread = std::max(out.spread, std::sqrt(spread2));
   }
   if (!out.violation.allFinite() || !S_.allFinite())
     throw std::invalid_argument("track: the tracked rollouts diverged (non-finite states)");

@@ -185,3 +185,49 @@ def generate_scenario(seed: int, options: GeneratorOptions = GeneratorOptions())
         "obstacles": obstacles,
     }
     return doc
+
+
+def obstacles_near_route(scenario, route, count: int, seed: int, offset_m=(0.25, 0.5), radius_m=(0.1, 0.2),
+                         sigma_m: float = 0.05, keep_clear_m: float = 0.3) -> dict:
+    """The scenario (file format) with ``count`` new circles near a route (T, >= 2) [x, y, ...] m: rocks the
+    rover sees only once it is under way (the replanning benchmarks and tests). Each is centred a seeded
+    random ``offset_m`` (m, from the route to the circle's edge) to either side of a random route point, of
+    a random ``radius_m`` and boundary uncertainty ``sigma_m``, and keeps the rover disc ``keep_clear_m`` clear
+    of the start, the goal and the other obstacles; a circle that cannot be placed in 50 tries is left out."""
+    rng = np.random.default_rng(int(seed))
+    doc = scenario.to_dict()
+    p = np.asarray(route, dtype=float)[:, :2]
+    r = scenario.robot_radius
+    w, h = scenario.workspace
+    placed = 0
+    for _ in range(50 * max(count, 1)):
+        if placed >= count:
+            break
+        i = int(rng.integers(1, max(2, len(p) - 1)))
+        tangent = p[min(i + 1, len(p) - 1)] - p[max(i - 1, 0)]
+        norm = np.hypot(*tangent)
+        if norm < 1e-9:
+            continue
+        side = np.array([-tangent[1], tangent[0]]) / norm * rng.choice([-1.0, 1.0])
+        radius = float(rng.uniform(*radius_m))
+        centre = p[i] + side * (float(rng.uniform(*offset_m)) + radius)
+        trial = _with_obstacle(doc, {"circle": {"center": centre.tolist(), "radius": radius}, "sigma": sigma_m})
+        if trial is None or not (radius + r <= centre[0] <= w - radius - r and radius + r <= centre[1] <= h - radius - r):
+            continue
+        clear = trial.sdf(np.stack([trial.start[:2], trial.goal[:2]]), per_obstacle=True)[:, -1]
+        others = trial.sdf(centre[None], per_obstacle=True)[0, :-1] + r - radius if len(doc["obstacles"]) else []
+        if np.all(clear >= keep_clear_m) and np.all(np.asarray(others) >= keep_clear_m):
+            doc = trial.to_dict()
+            placed += 1
+    return doc
+
+
+def _with_obstacle(doc: dict, obstacle: dict):
+    """The scenario of ``doc`` with one more obstacle, or None where it does not validate (start or goal inside)."""
+    from riskplan.errors import ScenarioError
+    from riskplan.scenario.loader import scenario_from_dict
+
+    try:
+        return scenario_from_dict({**doc, "obstacles": list(doc["obstacles"]) + [obstacle]}, source="<route>")
+    except ScenarioError:
+        return None

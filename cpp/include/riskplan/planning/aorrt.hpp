@@ -14,16 +14,57 @@
 //     random number of substeps in [min_substeps, max_substeps]; the valid
 //     candidate whose nominal end state is nearest the sample is kept;
 //  4. edge cost = effort (R_v v_cmd^2 + R_omega omega_cmd^2) T + time_weight T
-//                 + risk_weight CVaR_alpha(violation over M)   (edge_evaluator.hpp);
+//                 + risk_weight CVaR_alpha(violation over M)   (edgeCost, aorrt_options.hpp);
 //  5. reject when c_parent + c_edge + h(x_new) >= c_best, with the admissible
 //     cost-to-go h(x) = time_weight max(0, |p - p_goal| - tol) / (speed_bound_factor max|v_cmd|);
 //     the nominal part is checked before the costly ensemble rollout;
 //  6. a node in the goal region that beats c_best becomes the solution; nodes
 //     with c + h >= c_best are then pruned from the search.
-// All randomness comes from one std::mt19937_64 seeded with options.seed.
-// The search is anytime and resumable: plan() starts afresh, grow() goes on
-// from the tree, bound and random stream the last call left, so two grow()
-// calls of N iterations build the same tree as one plan() of 2 N.
+//
+// Batches and threads. Iterations run in batches of up to `batch` (AoRrtOptions;
+// a tree of N nodes takes batches of min(batch, max(1, N / 64)), so a young tree
+// grows one iteration at a time, as a batch's iterations cannot extend each
+// other's nodes): the batch's random numbers are drawn in order from one std::mt19937_64
+// seeded with options.seed, then steps 2-5 of every iteration are computed
+// against the tree as it stood before the batch, on `threads` threads (each
+// with its own edge evaluator), and the results are inserted in order (the
+// bound checks repeated against the current best cost). The plan is therefore
+// a function of the seed and the batch size, never of the thread count or of
+// the scheduling; batch = 1 is the sequential algorithm.
+//
+// Anytime and resumable: plan() starts afresh, grow() goes on from the tree,
+// bound and random stream the last call left (and the rest of a batch an
+// iteration budget cut short), so two grow() calls of N iterations build the
+// tree one of 2 N builds.
+//
+// Replanning (the rover moves and sees more; the tree survives):
+//  - advance(x, t): the committed prefix ends t seconds along the current best
+//    path. If x is the path's own state there (at a knot or inside an edge),
+//    the tree is re-rooted there: a knot becomes the root, or x becomes the
+//    root joined to the next knot by the rest of that edge, and the subtree
+//    hanging from it is kept; everything else is dropped. Otherwise x becomes
+//    a new root alone and the rest of the old path is replayed from it
+//    (seed()). Costs are re-based on the new root.
+//  - updateObstacles(field): the kept edges are checked against the new
+//    obstacles. An edge whose nominal reference now comes closer than the
+//    clearance margin to an added obstacle is removed with its subtree. An
+//    edge whose tracked ensemble may now feel an added or removed obstacle has
+//    its CVaR recomputed. The invariant, tested: every kept node's cost is its
+//    parent's cost plus its edge's cost on the current obstacles, exactly. An
+//    edge is left alone only when its ensemble provably cannot feel a changed
+//    obstacle: with the edge's reference inside a disc of radius `reach` and
+//    every tracked rollout within `spread` of the reference (both stored when
+//    the edge was built), a changed obstacle i whose clearance from the disc
+//    exceeds spread + kappa(alpha) sigma_i keeps RiskSDF's violation where it
+//    was (RiskSDF is 1-Lipschitz and the violation only sees F_i < 0).
+//  - seed(controls, substeps): replay a control path from the root (the rest
+//    of the previous solution, or a refined plan), re-checked on the current
+//    map, as new nodes.
+// Each returns a ReplanReport (kept, dropped, re-checked, re-costed, seeded).
+// After advance or updateObstacles, the states of the previous best path ahead
+// of the new root are a waypoint cache (Bruce & Veloso's execution-extended
+// RRT): a sample is one of them with probability waypoint_bias, so the search
+// looks first where the last plan went; clear() and plan() empty it.
 #pragma once
 
 #include <Eigen/Core>
@@ -37,6 +78,7 @@
 #include "riskplan/planning/edge_evaluator.hpp"
 #include "riskplan/planning/problem.hpp"
 #include "riskplan/planning/state_cost_nearest.hpp"
+#include "riskplan/planning/thread_pool.hpp"
 
 namespace riskplan::planning {
 
@@ -57,6 +99,25 @@ struct TreeStats {
   std::int64_t pruned_nodes = 0;         ///< excluded from the search after the bound tightened
   std::int64_t ensemble_rollouts = 0;    ///< edges tracked under all of M
   std::int64_t solutions = 0;            ///< times the best cost improved
+  // replanning since the tree was started (advance, updateObstacles, seed)
+  std::int64_t kept_nodes = 0;           ///< nodes the last advance kept
+  std::int64_t dropped_nodes = 0;        ///< nodes advance and updateObstacles removed
+  std::int64_t rechecked_edges = 0;      ///< kept edges re-simulated against new obstacles
+  std::int64_t recosted_edges = 0;       ///< kept edges whose CVaR was recomputed
+  std::int64_t seeded_nodes = 0;         ///< nodes inserted by replaying a path
+};
+
+/// What one advance, updateObstacles or seed did.
+struct ReplanReport {
+  std::int64_t kept = 0;       ///< nodes kept
+  std::int64_t dropped = 0;    ///< nodes removed (off the new root's subtree, or their edge now collides)
+  std::int64_t rechecked = 0;  ///< edges re-simulated against the new obstacles
+  std::int64_t recosted = 0;   ///< edges whose CVaR was recomputed
+  std::int64_t seeded = 0;     ///< nodes inserted by replaying a path
+  bool reconnected = false;    ///< advance: x lay on the path, the tree was re-rooted there
+  bool has_solution = false;   ///< a solution survives (its cost re-based)
+  double cost = 0.0;           ///< its cost
+  double time_s = 0.0;         ///< wall time of the operation
 };
 
 /// How the tree grew: one point each time the node count reaches a multiple of 1000.
@@ -67,10 +128,10 @@ struct GrowthPoint {
 };
 
 struct Timings {
-  double total_s = 0.0;
-  double ensemble_s = 0.0;       ///< closed-loop tracking under M
-  double reference_s = 0.0;      ///< nominal candidate rollouts + collision checks
-  double nearest_s = 0.0;
+  double total_s = 0.0;            ///< wall time of the search
+  double ensemble_s = 0.0;         ///< closed-loop tracking under M (summed over the threads)
+  double reference_s = 0.0;        ///< nominal candidate rollouts + collision checks (summed over the threads)
+  double nearest_s = 0.0;          ///< nearest-node queries (summed over the threads)
   double first_solution_s = -1.0;  ///< -1 when none
 };
 
@@ -86,15 +147,18 @@ struct AoRrtResult {
   Eigen::VectorXd edge_cvar;                    ///< (K,) CVaR of the violation (m s)
   Eigen::VectorXd edge_cost;                    ///< (K,)
   Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> dense;     ///< (sum n + 1, 6): t, x, y, theta, v_x, omega
-  std::vector<CostTracePoint> trace;            ///< best cost versus time (non-increasing)
+  std::vector<CostTracePoint> trace;            ///< best cost versus time (non-increasing between replans)
   std::vector<GrowthPoint> growth;              ///< tree size versus iterations and time
   TreeStats stats;
   Timings timings;
+  int threads = 1;                              ///< threads the search ran on
 };
 
 class AoRrtPlanner {
  public:
+  /// The planner keeps its own copy of `problem` (updateObstacles and advance change it).
   AoRrtPlanner(const PlanningProblem& problem, AoRrtOptions options);
+  ~AoRrtPlanner();
 
   /// Plan from scratch until a budget is spent. `should_stop` (optional) is
   /// polled about every 10 ms; when it returns true the planner returns what
@@ -104,14 +168,30 @@ class AoRrtPlanner {
   /// options().time_limit seconds and options().max_iterations more
   /// iterations. Times, statistics and the trace accumulate across calls.
   AoRrtResult grow(const std::function<bool()>& should_stop = {});
+  /// The tree's current best plan, without searching.
+  AoRrtResult result() const;
   /// Forget the tree: the next grow() starts from the seed again.
   void clear();
 
-  /// The tree after plan(): (nodes, 6) rows [x, y, theta, v_x, omega, cost] and parent indices (-1 root).
+  /// The committed prefix ends `time_s` seconds along the best path, at state x (header comment).
+  ReplanReport advance(const State& x, double time_s);
+  /// New obstacles for the kept tree (header comment); the rover, workspace and goal are unchanged.
+  ReplanReport updateObstacles(const risk::ObstacleField& field);
+  /// Replay `controls` (K, 2) with `substeps` (K,) from the root as new nodes, up to the first invalid edge.
+  ReplanReport seed(const Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>& controls,
+                    const Eigen::Ref<const Eigen::VectorXi>& substeps);
+
+  /// The tree: (nodes, 6) rows [x, y, theta, v_x, omega, cost] and parent indices (-1 root).
   Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> treeNodes() const;
   Eigen::VectorXi treeParents() const;
+  /// Each node's edge from its parent: (nodes, 2) controls, (nodes,) substeps and edge costs (the root's are 0).
+  Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> treeControls() const;
+  Eigen::VectorXi treeSubsteps() const;
+  Eigen::VectorXd treeEdgeCosts() const;
 
   const AoRrtOptions& options() const { return options_; }
+  const PlanningProblem& problem() const { return problem_; }
+  int threads() const;
   /// Change options between calls (validated). The seed takes effect at the next clear().
   void setOptions(const AoRrtOptions& options);
 
@@ -124,39 +204,66 @@ class AoRrtPlanner {
     int substeps;
     double edge_cvar;
     double edge_cost;
+    double spread;          ///< m: how far any tracked rollout strays from the reference (0 untracked)
+    Eigen::Vector2d center; ///< the reference's bounding disc: centre (m) ...
+    double reach;           ///< ... and radius (m)
     bool pruned;
   };
-  /// One extension: the kept candidate's control, substeps and nominal rollout.
-  struct Extension {
-    Control u = Control::Zero();
-    int substeps = 0;
+  struct Candidate {
+    Control u;
+    int n;
   };
+  /// One iteration's random numbers, drawn in order.
+  struct Draw {
+    State xs;
+    double cs = 0.0;
+    bool bounded = false;
+    std::vector<Candidate> candidates;
+  };
+  /// One iteration computed against the tree at the batch start.
+  struct Outcome {
+    enum Kind { kNoNode, kInvalid, kBound, kReady } kind = kNoNode;
+    int near = -1;
+    Node node{};
+    double nominal = 0.0;
+    double h = 0.0;
+    bool tracked = false;
+  };
+  struct Worker;
 
   double heuristic(const State& x) const;
   void start();
-  State sampleState(double* cost_bound);
-  Extension bestCandidate(const State& x_near, const State& sample);
-  /// One iteration: sample, nearest, best candidate, cost-bound checks, closed-loop ensemble, insert, goal
-  /// check. `now_s` gives the search time for the trace. False when the whole tree is pruned (the bound is
-  /// optimal within the tree).
-  bool iterate(const std::function<double()>& now_s);
-  /// A solution reached at node `index` with cost `cost`: record it and prune the tree above it.
+  void rebuildEvaluators();
+  Draw draw();
+  void evaluate(const Draw& d, double c_best, Outcome& out, Worker& w) const;
+  /// Insert one outcome in order; false when the whole tree is pruned (no node to extend).
+  bool apply(const Outcome& out, const std::function<double()>& now_s);
+  /// The node an edge (u, n) from `parent` makes, tracked under M; false when the reference is invalid.
+  bool makeNode(int parent, const State& from, const Control& u, int n, Worker& w, Node& out) const;
   void acceptSolution(int index, double cost, double t_s);
   void insertNode(const Node& node);
   void pruneAbove(double c_best);
+  /// Keep the nodes flagged in `keep` (parents before children), renumbered in order; re-rooting costs,
+  /// best solution, pruning and the nearest-neighbour index are rebuilt.
+  void compact(const std::vector<char>& keep, double cost_offset);
+  void refreshBest();
+  std::vector<int> bestChain() const;
   AoRrtResult snapshot(bool cancelled) const;
   void extractPath(int goal_node, AoRrtResult& out) const;
 
-  const PlanningProblem& problem_;
+  PlanningProblem problem_;
   AoRrtOptions options_;
+  double margin_ = 0.0;  // the hard check's clearance, holdable from the current root
   // the search, kept across grow() calls
   bool started_ = false;
   std::mt19937_64 rng_;
   std::vector<Node> nodes_;
   StateCostNearest index_;
-  std::unique_ptr<EdgeEvaluator> evaluator_;
-  EnsembleResult ensemble_;
-  Trajectory candidate_, best_candidate_;
+  std::unique_ptr<ThreadPool> pool_;
+  std::vector<std::unique_ptr<Worker>> workers_;
+  std::vector<State> waypoints_;  // the previous best path's states ahead of the root (advance, updateObstacles)
+  std::vector<Outcome> pending_;  // the rest of a batch an iteration budget cut short, applied by the next grow()
+  std::size_t pending_next_ = 0;
   double c_best_ = 0.0;
   int best_node_ = -1;
   TreeStats stats_;

@@ -45,7 +45,15 @@ inline constexpr double kMaxTimeLimit = 1e6;
   X(double, clearance_margin, kDefaultClearanceMargin, "[0, 10]", "m",                                         \
     "hard check: every nominal substep keeps at least this rover-disc clearance to the nominal obstacles "     \
     "(less only if the start is closer: then the start's clearance); 0 = contact only")                       \
-  X(int, max_nodes, 200000, "[2, 5e7]", "-", "tree size limit (memory guard); planning stops when reached")
+  X(int, max_nodes, 200000, "[2, 5e7]", "-", "tree size limit (memory guard); planning stops when reached")  \
+  X(double, waypoint_bias, 0.3, "[0, 1]", "-",                                                               \
+    "after advance or updateObstacles: the probability of sampling a state of the previous best path (the "   \
+    "waypoint cache of Bruce & Veloso's ERRT) instead of a uniform one; a fresh tree has no cache")            \
+  X(int, threads, 0, "[0, 256]", "-",                                                                         \
+    "threads the batches run on; 0 = the hardware's (the plan does not depend on it, only the speed)")        \
+  X(int, batch, 16, "[1, 4096]", "-",                                                                         \
+    "iterations drawn together and extended against the tree as it stood before them (in parallel); the "   \
+    "plan depends on the seed and the batch; 1 = the sequential algorithm")
 
 struct AoRrtOptions {
 #define RISKPLAN_DECLARE_FIELD(type, name, value, domain, unit, doc) type name{value};

@@ -31,6 +31,7 @@ using Trajectory = Eigen::Matrix<double, Eigen::Dynamic, 5, Eigen::RowMajor>;  /
 struct EnsembleResult {
   Eigen::VectorXd violation;   ///< (M,) per-scenario violation v_m (m s)
   double cvar = 0.0;           ///< CVaR_alpha of violation (m s)
+  double spread = 0.0;         ///< m: the farthest any tracked rollout's position strays from the reference's
   /// Tracked states, only when requested: scenario m, substep i at row m * (n + 1) + i; (M (n + 1), 5).
   Trajectory tracked;
 };

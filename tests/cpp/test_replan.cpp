@@ -1,0 +1,281 @@
+// AO-RRT that replans (planning/aorrt.hpp): the same plan on any thread count,
+// resumable across batch boundaries, a tree re-rooted where the committed
+// prefix ends, and a tree re-checked against new obstacles whose kept edges
+// are valid and whose costs are honest (each checked here independently, by
+// re-simulating and re-tracking every kept edge from scratch); the thread
+// pool and the plan service.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <stdexcept>
+
+#include "riskplan/io/plan_service.hpp"
+#include "riskplan/planning/aorrt.hpp"
+#include "riskplan/planning/thread_pool.hpp"
+
+using namespace riskplan;
+using geometry::Circle;
+
+namespace {
+
+planning::Disturbances grid3x3(double l, double e) {
+  planning::Disturbances W(2, 9);
+  for (int i = 0; i < 9; ++i) W.col(i) << l * (i / 3 - 1), e * (i % 3 - 1);
+  return W;
+}
+
+std::string modelPath() { return std::string(RISKPLAN_SOURCE_DIR) + "/python/riskplan/models/default_model.json"; }
+
+planning::PlanningProblem makeProblem(std::vector<risk::Obstacle> obstacles) {
+  planning::State start, goal;
+  start << 0.5, 2.0, 0.0, 0.0, 0.0;
+  goal << 5.5, 2.0, 0.0, 0.0, 0.0;
+  return planning::PlanningProblem(dynamics::RoverModel(dynamics::loadModelFile(modelPath())),
+                                   risk::ObstacleField(std::move(obstacles), 0.2), {6.0, 4.0}, start, goal, 0.3, 0.0,
+                                   grid3x3(0.13, 0.5));
+}
+
+std::vector<risk::Obstacle> rocks() { return {{Circle({3.0, 2.0}, 0.5), 0.1}, {Circle({1.8, 3.2}, 0.3), 0.05}}; }
+
+planning::AoRrtOptions options(std::int64_t iterations, int threads = 1, std::uint64_t seed = 1) {
+  planning::AoRrtOptions o;
+  o.max_iterations = iterations;
+  o.time_limit = 600.0;
+  o.seed = seed;
+  o.threads = threads;
+  o.risk_weight = 50.0;
+  o.alpha = 0.05;
+  return o;
+}
+
+/// Every node's edge re-simulated from its parent and re-tracked under M on `problem` from scratch: the reference
+/// is valid with the margin and ends at the node's state, and the node's cost is its parent's plus the edge's.
+void expectHonestTree(const planning::AoRrtPlanner& planner, const planning::PlanningProblem& problem,
+                      const planning::AoRrtOptions& o) {
+  const auto nodes = planner.treeNodes();
+  const auto parents = planner.treeParents();
+  const auto controls = planner.treeControls();
+  const auto substeps = planner.treeSubsteps();
+  const auto edge_costs = planner.treeEdgeCosts();
+  planning::EdgeEvaluator ev(problem, o.control, o.alpha, problem.holdableMargin(o.clearance_margin));
+  planning::Trajectory ref;
+  planning::EnsembleResult ens;
+  ASSERT_EQ(parents[0], -1);
+  EXPECT_EQ(nodes(0, 5), 0.0);
+  for (Eigen::Index i = 1; i < nodes.rows(); ++i) {
+    const int p = parents[i];
+    ASSERT_GE(p, 0);
+    ASSERT_LT(p, i);  // parents before children
+    const planning::State from = nodes.row(p).head<5>().transpose();
+    const planning::Control u = controls.row(i).transpose();
+    ASSERT_TRUE(ev.reference(from, u, substeps[i], ref)) << "node " << i << ": its edge now meets an obstacle";
+    EXPECT_LE((ref.row(substeps[i]) - nodes.row(i).head<5>()).cwiseAbs().maxCoeff(), 1e-12) << "node " << i;
+    ev.track(ref, u, ens);
+    const double cost = planning::edgeCost(o, u, substeps[i] * problem.model.params().dt, ens.cvar);
+    EXPECT_NEAR(edge_costs[i], cost, 1e-12 * std::max(1.0, cost)) << "node " << i << ": a stale edge cost";
+    EXPECT_NEAR(nodes(i, 5), nodes(p, 5) + edge_costs[i], 1e-9 * std::max(1.0, nodes(i, 5))) << "node " << i;
+  }
+}
+
+}  // namespace
+
+TEST(ThreadPool, VisitsEveryIndexOnceAndRethrows) {
+  planning::ThreadPool pool(3);
+  EXPECT_EQ(pool.size(), 3);
+  for (int n : {0, 1, 7, 1000}) {
+    std::vector<std::atomic<int>> seen(n);
+    std::set<int> workers;
+    std::mutex m;
+    pool.parallelFor(n, [&](int i, int w) {
+      seen[i].fetch_add(1);
+      std::lock_guard<std::mutex> lock(m);
+      workers.insert(w);
+    });
+    for (int i = 0; i < n; ++i) EXPECT_EQ(seen[i].load(), 1);
+    for (int w : workers) EXPECT_TRUE(w >= 0 && w < 3);
+  }
+  EXPECT_THROW(pool.parallelFor(50, [](int i, int) { if (i == 17) throw std::runtime_error("17"); }),
+               std::runtime_error);
+  std::atomic<int> after{0};
+  pool.parallelFor(10, [&](int, int) { after.fetch_add(1); });  // still usable
+  EXPECT_EQ(after.load(), 10);
+  EXPECT_THROW(planning::ThreadPool(0), std::invalid_argument);
+}
+
+TEST(Replan, TheSamePlanOnAnyThreadCountAndAcrossBatchBoundaries) {
+  const auto problem = makeProblem(rocks());
+  planning::AoRrtPlanner one(problem, options(1500, 1)), four(problem, options(1500, 4));
+  const auto a = one.plan(), b = four.plan();
+  EXPECT_EQ(b.threads, 4);
+  ASSERT_TRUE(a.has_solution);
+  EXPECT_EQ(a.cost, b.cost);
+  EXPECT_EQ(one.treeNodes(), four.treeNodes());
+  // 700 + 800 iterations (neither a multiple of the batch) build what 1500 build
+  planning::AoRrtPlanner split(problem, options(700, 2));
+  split.plan();
+  split.setOptions(options(800, 2));
+  split.grow();
+  EXPECT_EQ(split.treeNodes(), one.treeNodes());
+}
+
+TEST(Replan, AdvanceToAKnotKeepsItsSubtreeWithRebasedCosts) {
+  const auto problem = makeProblem(rocks());
+  const auto o = options(3000);
+  planning::AoRrtPlanner planner(problem, o);
+  const auto before = planner.plan();
+  ASSERT_TRUE(before.has_solution);
+  ASSERT_GE(before.controls.rows(), 3);
+  const double t = before.durations.head(2).sum();  // the second knot
+  const planning::State x = before.states.row(2).transpose();
+  const auto report = planner.advance(x, t);
+  EXPECT_TRUE(report.reconnected);
+  EXPECT_GT(report.kept, 1);
+  EXPECT_EQ(report.kept + report.dropped, before.stats.nodes);
+  ASSERT_TRUE(report.has_solution);
+  const auto after = planner.result();
+  EXPECT_EQ(after.states.row(0), before.states.row(2));
+  // the rest of the old best path is kept, its cost re-based on the new root
+  EXPECT_NEAR(after.cost, before.cost - before.edge_cost.head(2).sum(), 1e-9);
+  EXPECT_EQ(after.states.bottomRows(1), before.states.bottomRows(1));
+  auto moved = problem;
+  moved.start = x;
+  expectHonestTree(planner, moved, o);
+  // the kept tree grows on
+  planning::AoRrtOptions more = o;
+  more.max_iterations = 500;
+  planner.setOptions(more);
+  const auto grown = planner.grow();
+  EXPECT_LE(grown.cost, after.cost);
+  expectHonestTree(planner, moved, o);
+}
+
+TEST(Replan, AdvanceInsideAnEdgeJoinsTheRootToTheEdgesEnd) {
+  const auto problem = makeProblem(rocks());
+  const auto o = options(3000);
+  planning::AoRrtPlanner planner(problem, o);
+  const auto before = planner.plan();
+  ASSERT_TRUE(before.has_solution);
+  ASSERT_GE(before.substeps[0], 3);
+  const int s = 2;  // two substeps into the first edge: the dense row of that instant
+  const planning::State x = before.dense.row(s).tail<5>().transpose();
+  const auto report = planner.advance(x, s * problem.model.params().dt);
+  EXPECT_TRUE(report.reconnected);
+  const auto after = planner.result();
+  ASSERT_TRUE(after.has_solution);
+  EXPECT_EQ(after.states.row(0), x.transpose());
+  EXPECT_EQ(after.states.row(1), before.states.row(1));  // the edge's own end
+  EXPECT_EQ(after.substeps[0], before.substeps[0] - s);
+  EXPECT_EQ(after.states.bottomRows(1), before.states.bottomRows(1));
+  auto moved = problem;
+  moved.start = x;
+  expectHonestTree(planner, moved, o);
+}
+
+TEST(Replan, AdvanceOffThePathStartsThereAndReplaysTheRest) {
+  const auto problem = makeProblem(rocks());
+  const auto o = options(3000);
+  planning::AoRrtPlanner planner(problem, o);
+  const auto before = planner.plan();
+  ASSERT_TRUE(before.has_solution);
+  planning::State x = before.states.row(1).transpose();
+  x[1] += 0.02;  // the rover is 2 cm off the plan's knot
+  const auto report = planner.advance(x, before.durations[0]);
+  EXPECT_FALSE(report.reconnected);
+  EXPECT_EQ(report.kept, 1);
+  EXPECT_GT(report.seeded, 0);
+  auto moved = problem;
+  moved.start = x;
+  expectHonestTree(planner, moved, o);
+  EXPECT_EQ(planner.result().states.row(0), x.transpose());
+  EXPECT_THROW(planner.advance(planning::State::Constant(-1.0), 0.0), std::invalid_argument);  // off the workspace
+  EXPECT_THROW(planner.advance(x, -1.0), std::invalid_argument);
+}
+
+TEST(Replan, NewObstaclesLeaveOnlyValidEdgesWithHonestCosts) {
+  const auto problem = makeProblem(rocks());
+  const auto o = options(4000);
+  planning::AoRrtPlanner planner(problem, o);
+  const auto before = planner.plan();
+  ASSERT_TRUE(before.has_solution);
+  // a rock across the middle of the plan, and the small rock taken away
+  const Eigen::Vector2d mid = before.dense.row(before.dense.rows() / 2).segment<2>(1).transpose();
+  std::vector<risk::Obstacle> changed = {rocks()[0], {Circle(mid + Eigen::Vector2d(0.0, 0.3), 0.12), 0.05}};
+  const risk::ObstacleField field(changed, 0.2);
+  const auto report = planner.updateObstacles(field);
+  EXPECT_GT(report.dropped, 0);
+  EXPECT_GT(report.recosted, 0);
+  EXPECT_EQ(report.kept + report.dropped, before.stats.nodes);
+  auto updated = problem;
+  updated.field = std::make_shared<const risk::ObstacleField>(field);
+  updated.checker = std::make_shared<const collision::FootprintChecker>(field, problem.workspace);
+  expectHonestTree(planner, updated, o);
+  EXPECT_EQ(planner.problem().field->obstacles().size(), 2u);
+  // the same map again changes nothing
+  const auto again = planner.updateObstacles(field);
+  EXPECT_EQ(again.dropped, 0);
+  EXPECT_EQ(again.rechecked, 0);
+  planning::AoRrtOptions more = o;
+  more.max_iterations = 1000;
+  planner.setOptions(more);
+  const auto grown = planner.grow();
+  EXPECT_TRUE(grown.has_solution);
+  expectHonestTree(planner, updated, o);
+  EXPECT_THROW(planner.updateObstacles(risk::ObstacleField(changed, 0.3)), std::invalid_argument);  // another rover
+}
+
+TEST(Replan, SeedReplaysAPathUpToItsFirstInvalidEdge) {
+  const auto problem = makeProblem(rocks());
+  const auto o = options(3000);
+  planning::AoRrtPlanner source(problem, o);
+  const auto path = source.plan();
+  ASSERT_TRUE(path.has_solution);
+  planning::AoRrtPlanner planner(problem, options(1));
+  const auto report = planner.seed(path.controls, path.substeps);
+  EXPECT_EQ(report.seeded, path.controls.rows());
+  ASSERT_TRUE(report.has_solution);  // the replayed path reaches the goal again: a solution
+  EXPECT_NEAR(report.cost, path.cost, 1e-9 * path.cost);
+  Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> bad = path.controls;
+  EXPECT_THROW(planner.seed(bad, path.substeps.head(1)), std::invalid_argument);
+}
+
+TEST(PlanService, AnswersEveryRequestOnOneLineAndKeepsItsTree) {
+  const auto file = dynamics::loadModelFile(modelPath());
+  io::ScenarioData s;
+  s.name = "test";
+  s.workspace = {6.0, 4.0};
+  s.robot_radius = 0.2;
+  s.start << 0.5, 2.0, 0.0, 0.0, 0.0;
+  s.goal << 5.5, 2.0, 0.0, 0.0, 0.0;
+  s.goal_tolerance_position = 0.3;
+  s.obstacles = rocks();
+  io::ConformalData c;
+  c.confidence = 0.95;
+  c.linear = {-0.13, 0.13};
+  c.angular = {-0.5, 0.5};
+  c.n_linear = c.n_angular = 3;
+  c.grid = grid3x3(0.13, 0.5);
+  io::PlanService service(s, dynamics::RoverModel(file), c, options(0));
+  const auto ask = [&](const std::string& line) { return nlohmann::json::parse(service.handle(line)); };
+  const auto planned = ask(R"({"op": "plan", "iterations": 1500})");
+  ASSERT_TRUE(planned["ok"].get<bool>()) << planned.dump();
+  EXPECT_EQ(planned["format"], "riskplan.trajectory/1");
+  EXPECT_TRUE(planned["timings"].contains("request_s") && planned["timings"].contains("plan_s"));
+  const auto nodes = planned["stats"]["nodes"].get<long>();
+  const auto more = ask(R"({"op": "plan", "iterations": 500})");
+  EXPECT_GT(more["stats"]["nodes"].get<long>(), nodes);  // the same tree grew on
+  for (const char* bad : {"{", "[1, 2]", R"({"op": 3})", R"({"op": "fly"})", R"({"op": "plan", "iterations": -1})",
+                          R"({"op": "advance", "state": [1, 2], "time": 0})", R"({"op": "plan", "speed": 1})",
+                          R"({"op": "update", "scenario": {"obstacles": []}})"}) {
+    const auto answer = ask(bad);
+    EXPECT_TRUE(answer.contains("error")) << bad;
+    EXPECT_TRUE(answer.contains("timings")) << bad;
+  }
+  const auto stats = ask(R"({"op": "stats"})");
+  EXPECT_EQ(stats["errors"].get<long>(), 8);
+  EXPECT_FALSE(service.done());
+  EXPECT_TRUE(ask(R"({"op": "quit"})")["ok"].get<bool>());
+  EXPECT_TRUE(service.done());
+}
