@@ -102,7 +102,12 @@ def dumps_json(doc, indent: int | None = 1) -> str:
 
 
 def _temporary_beside(path: Path) -> Path:
+    """A new empty file beside ``path`` with the permissions a plain ``open`` would give it (mkstemp's are 0600:
+    the files riskplan writes are meant to be read by others, as any file the user's umask allows)."""
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.fchmod(fd, 0o666 & ~umask)
     os.close(fd)
     return Path(tmp)
 

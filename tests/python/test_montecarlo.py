@@ -77,13 +77,36 @@ def test_bad_input():
 
 def test_vectorised_plant_equals_the_simulator():
     from riskplan.dynamics.simulator import SlipTerrain, true_acceleration
-    from riskplan.evaluation.montecarlo import _true_accel
+    from riskplan.dynamics.simulator import plant_acceleration
     t = SlipTerrain()
     rng = np.random.default_rng(8)
     v, w = rng.uniform(-0.5, 0.6, 500), rng.uniform(-1.2, 1.2, 500)
     u = rng.uniform([-0.3, -1.2], [0.6, 1.2], (500, 2))
     n = rng.normal(0, 0.5, (500, 2))
-    a, al = _true_accel(t, v, w, u, n)
+    a, al = plant_acceleration(t, v, w, u, n)
     for i in range(500):
         ref = true_acceleration(t, (v[i], w[i]), (u[i, 0], u[i, 1]), (n[i, 0], n[i, 1]))
         assert a[i] == pytest.approx(ref[0], abs=1e-14) and al[i] == pytest.approx(ref[1], abs=1e-14)
+
+
+@pytest.mark.parametrize("name", ["training", "sand", "side-slope"])
+def test_vectorised_plant_steps_as_the_simulator_on_every_terrain(name):
+    """plant_step (N rovers, the Monte Carlo's and the drive's) integrates what simulate() integrates, the
+    side slope's sideways creep and yaw pull included (noise off, so both see the same inputs)."""
+    from dataclasses import replace
+
+    from riskplan.dynamics.simulator import TERRAINS, plant_step, simulate
+    t = replace(TERRAINS[name], noise_v=0.0, noise_omega=0.0)
+    rng = np.random.default_rng(3)
+    commands = np.repeat(rng.uniform([-0.2, -1.0], [0.5, 1.0], (20, 2)), 10, axis=0)  # 2 s at 100 Hz
+    truth = simulate(commands, t, np.random.default_rng(0), x0=[1.0, 2.0, 0.3, 0.0, 0.0])["true_state"]
+    x = np.array([[1.0, 2.0, 0.3, 0.0, 0.0]])
+    sub = int(round(1.0 / (t.sample_rate * t.sim_dt)))
+    for k in range(len(commands) - 1):
+        for _ in range(sub):
+            x = plant_step(t, x, commands[k:k + 1], np.zeros((1, 2)), 1.0 / (t.sample_rate * sub))
+        np.testing.assert_allclose(x[0], truth[k + 1], atol=1e-12)
+    if name == "side-slope":  # the slope pulls the rover off its commanded line
+        flat = simulate(commands, replace(t, lateral_drift=0.0, yaw_bias=0.0), np.random.default_rng(0),
+                        x0=[1.0, 2.0, 0.3, 0.0, 0.0])["true_state"]
+        assert np.max(np.hypot(*(truth[:, :2] - flat[:, :2]).T)) > 0.05

@@ -237,6 +237,81 @@ def test_bag_topic_choice_errors_name_the_topics(tmp_path, capsys):
     assert "no PointCloud2 topic '/points'" in capsys.readouterr().err
 
 
+def _one_cloud_bag(folder, extra=None):
+    """A rosbag2 MCAP holding one PointCloud2 on /points (and ``extra(writer)``'s channels)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    pts = np.random.default_rng(0).uniform(1, 2, (40, 3)).astype(np.float32)
+    with Writer(folder, version=8, storage_plugin=StoragePlugin.MCAP) as w:
+        conn = w.add_connection("/points", "sensor_msgs/msg/PointCloud2", typestore=ROS2)
+        msg = _cloud_msg(ROS2, pts, "map", 5)
+        w.write(conn, 5, ROS2.serialize_cdr(msg, msg.__msgtype__))
+        if extra is not None:
+            extra(w)
+    return pts
+
+
+_NEVER = "\n    sec: 2147483647\n    nsec: 4294967295"
+QOS_DEPTH_5 = ("- history: 1\n  depth: 5\n  reliability: 1\n  durability: 2\n  deadline:" + _NEVER + "\n  lifespan:"
+               + _NEVER + "\n  liveliness: 1\n  liveliness_lease_duration:" + _NEVER
+               + "\n  avoid_ros_namespace_conventions: false")  # rosbag2's (v8) QoS string, as ros2 bag record writes
+
+
+def test_a_bag_whose_metadata_qos_differs_from_the_mcaps_still_reads(tmp_path, capsys):
+    """rosbags returns no messages when metadata.yaml's QoS string differs from the MCAP channel's (as on 3 of
+    rosbag2's own test bags); riskplan reads the storage file's own channel and says so."""
+    bag = tmp_path / "qos"
+    pts = _one_cloud_bag(bag)
+    meta_file = bag / "metadata.yaml"
+    meta = yaml.safe_load(meta_file.read_text())
+    for t in meta["rosbag2_bagfile_information"]["topics_with_message_count"]:
+        t["topic_metadata"]["offered_qos_profiles"] = QOS_DEPTH_5
+    meta_file.write_text(yaml.safe_dump(meta))
+    with AnyReader([bag], default_typestore=ROS2) as r:  # what rosbags alone gives: nothing
+        assert not list(r.messages(connections=[c for c in r.connections if c.topic == "/points"]))
+    from riskplan.ros.bag_clouds import read_bag_cloud
+    cloud = read_bag_cloud(bag, origin=[0, 0, 0])
+    np.testing.assert_array_equal(cloud.points, pts.astype(float))
+    assert "metadata.yaml" in cloud.note and "depth: 5" in cloud.note
+    assert _perceive_cli(bag, tmp_path / "s.yaml", "--origin", "0", "0", "0") == 0
+    assert "read from the storage file directly" in capsys.readouterr().err
+
+
+SERVICE_EVENT_DEF = """service_msgs/ServiceEventInfo info
+example_interfaces/srv/AddTwoInts_Request[<=1] request
+example_interfaces/srv/AddTwoInts_Response[<=1] response
+================================================================================
+MSG: service_msgs/ServiceEventInfo
+uint8 event_type
+builtin_interfaces/Time stamp
+char[16] client_gid
+int64 sequence_number
+"""
+
+
+def test_a_bag_with_service_event_channels_reads_its_clouds(tmp_path, capsys):
+    """rosbags cannot open a rosbag2 with service-event channels at all (it parses every channel's definition);
+    riskplan reads the PointCloud2 with ROS 2 Humble's definitions and notes what could not be parsed."""
+    def service(w):
+        c = w.add_connection("/add_two_ints/_service_event", "example_interfaces/srv/AddTwoInts_Event",
+                             msgdef=SERVICE_EVENT_DEF, rihs01="RIHS01_" + "0" * 64)
+        w.write(c, 6, bytes(48))
+
+    bag = tmp_path / "service"
+    pts = _one_cloud_bag(bag, service)
+    with pytest.raises(Exception):
+        with AnyReader([bag], default_typestore=ROS2):
+            pass
+    from riskplan.ros.bag_clouds import read_bag_cloud
+    cloud = read_bag_cloud(bag, origin=[0, 0, 0])
+    np.testing.assert_array_equal(cloud.points, pts.astype(float))
+    assert "Humble" in cloud.note
+    bare = read_bag_cloud(bag / "service.mcap", origin=[0, 0, 0])  # the bare MCAP reads too, either way
+    np.testing.assert_array_equal(bare.points, pts.astype(float))
+    assert _perceive_cli(bag, tmp_path / "s.yaml", "--origin", "0", "0", "0") == 0
+    assert "could not be parsed" in capsys.readouterr().err
+
+
 # -- the plan as a bag ---------------------------------------------------------------------------------------------
 
 def _yaw(q):
@@ -281,6 +356,8 @@ def test_plan_bag_matches_trajectory_json(tmp_path):
     (_, markers), = seen["/riskplan/obstacles"]
     assert len(markers.markers) == 4 * len(scenario.obstacles)
     assert {m.ns for m in markers.markers} == {"nominal", "sigma_outer", "sigma_inner", "label"}
+    meta = yaml.safe_load((tmp_path / "plan" / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 8  # ROS 2 Humble reads 8 and fails on 9 (docs/ros.md); pinned as ros.BAG_VERSION
     (_, grid), = seen["/riskplan/risk_map"]
     cells = map_cells(scenario, 0.05)
     assert (grid.info.height, grid.info.width) == cells.shape

@@ -15,7 +15,7 @@ from riskplan.errors import RiskplanError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from riskplan.cli import dynamics_cmds, experiment_cmds, perceive_cmds, plan_cmds, scenario_cmds
+    from riskplan.cli import drive_cmds, dynamics_cmds, experiment_cmds, perceive_cmds, plan_cmds, scenario_cmds
 
     parser = argparse.ArgumentParser(prog="riskplan", description="Risk-aware kinodynamic planning for rovers.")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
@@ -24,6 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     dynamics_cmds.register(sub)
     plan_cmds.register(sub)
     perceive_cmds.register(sub)
+    drive_cmds.register(sub)
     experiment_cmds.register(sub)
     return parser
 

@@ -141,6 +141,8 @@ def _read_input(args):
         when = f"the message at {args.time:g} s" if args.time is not None else f"{bag.n_messages} message(s)"
         print(f"note: {bag.topic}: {when}, {len(bag.points)} points in frame {bag.frame!r}, sensor origin(s) from "
               f"{bag.origin_source}", file=sys.stderr)
+        if bag.note:
+            print(f"note: {bag.note}", file=sys.stderr)
         return bag.origins, bag.points, bag.dropped_nonfinite
     if args.topic is not None or args.time is not None:
         raise RiskplanError(f"--topic and --time apply to ROS bags; {args.cloud} is a cloud file")

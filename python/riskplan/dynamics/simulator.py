@@ -7,12 +7,20 @@ The true plant (integrated with RK4 at ``sim_dt``, sampled at ``sample_rate``):
     omega_eff = omega_cmd (1 - s_w(|omega_cmd|))                          yaw slip
     s_v(a)    = slip_v0 + slip_v1 * a / v_ref      (grows with commanded speed)
     s_w(a)    = slip_w0 + slip_w1 * a / omega_ref  (grows with commanded turn rate)
-    v_x_dot   = sat_a((v_eff - v_x) / tau_v + n_v)    omega_dot = sat_alpha((omega_eff - omega) / tau_w + n_w)
+    v_x_dot   = sat_a((v_eff - v_x) / tau_v + n_v)    omega_dot = sat_alpha((omega_eff - omega) / tau_w + n_w + yaw_bias)
     v_x, omega saturated at v_max, omega_max
+    x_dot     = v_x cos(theta) - lateral_drift sin(theta),  y_dot = v_x sin(theta) + lateral_drift cos(theta)
 
 with coloured (Ornstein-Uhlenbeck) process noise n on the accelerations and
 white measurement noise on every logged channel. All parameters documented
-in :class:`SlipTerrain`; every run is seeded.
+in :class:`SlipTerrain`; every run is seeded. ``TERRAINS`` names the plants
+the project validates on: the training terrain the bundled model learned
+from, and two it never saw (sand that slips more, a side slope that pulls
+sideways and turns the rover).
+
+:func:`plant_step` integrates N rovers at once (the Monte Carlo, the drive
+loop); :func:`true_acceleration` is its scalar twin, which :func:`simulate`
+uses for the logs (tests/python/test_montecarlo.py holds the two equal).
 """
 
 from __future__ import annotations
@@ -50,9 +58,76 @@ class SlipTerrain:
     meas_omega: float = 0.008    # rad/s
     sim_dt: float = 0.005        # s, integration step (RK4)
     sample_rate: float = 100.0   # Hz, motion-capture rate
+    lateral_drift: float = 0.0   # m/s, sideways creep of a side slope (to the rover's left when > 0)
+    yaw_bias: float = 0.0        # rad/s^2, the yaw acceleration a side slope exerts
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+#: The ground-truth plants by name (``riskplan plan --terrain``, ``riskplan drive --terrain``): the training terrain
+#: the bundled model learned from, sand (longitudinal slip 1.5x, yaw slip 1.3x) and a side slope (a constant
+#: 3 cm/s sideways creep and a 0.1 rad/s^2 yaw pull).
+TERRAINS = {
+    "training": SlipTerrain(),
+    "sand": SlipTerrain(slip_v0=1.5 * 0.04, slip_v1=1.5 * 0.16, slip_w0=1.3 * 0.08, slip_w1=1.3 * 0.20),
+    "side-slope": SlipTerrain(lateral_drift=0.03, yaw_bias=0.1),
+}
+
+
+def terrain(name: str) -> SlipTerrain:
+    """The named plant of :data:`TERRAINS`; RiskplanError for another name."""
+    from riskplan.errors import RiskplanError
+
+    if name not in TERRAINS:
+        raise RiskplanError(f"terrain: expected one of {', '.join(TERRAINS)}, got {name!r}")
+    return TERRAINS[name]
+
+
+def plant_acceleration(t: SlipTerrain, v, w, u, n):
+    """:func:`true_acceleration` for N rovers at once: v (N,), w (N,) the velocity states, u (N, 2) commands,
+    n (N, 2) noise; (v_x_dot (N,), omega_dot (N,))."""
+    s_v = t.slip_v0 + t.slip_v1 * np.abs(u[:, 0]) / t.v_ref
+    s_w = t.slip_w0 + t.slip_w1 * np.abs(u[:, 1]) / t.omega_ref
+    v_eff = u[:, 0] * (1 - s_v) * (1 - t.turn_drag * np.abs(u[:, 1]))
+    w_eff = u[:, 1] * (1 - s_w)
+    a = np.clip((v_eff - v) / t.tau_v + n[:, 0], -t.accel_max, t.accel_max)
+    al = np.clip((w_eff - w) / t.tau_omega + n[:, 1] + t.yaw_bias, -t.alpha_max, t.alpha_max)
+    return a, al
+
+
+def plant_step(terrain: SlipTerrain, x, u, noise, h: float):
+    """One RK4 step of h s of the true plant for N rovers at once: x (N, 5), u (N, 2), noise (N, 2); (N, 5)."""
+    d = terrain.lateral_drift
+
+    def f(z):
+        a, al = plant_acceleration(terrain, z[:, 3], z[:, 4], u, noise)
+        c, s = np.cos(z[:, 2]), np.sin(z[:, 2])
+        return np.stack([z[:, 3] * c - d * s, z[:, 3] * s + d * c, z[:, 4], a, al], axis=1)
+
+    k1 = f(x)
+    k2 = f(x + 0.5 * h * k1)
+    k3 = f(x + 0.5 * h * k2)
+    k4 = f(x + h * k3)
+    x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
+    x[:, 3] = np.clip(x[:, 3], -terrain.v_max, terrain.v_max)
+    x[:, 4] = np.clip(x[:, 4], -terrain.omega_max, terrain.omega_max)
+    return x
+
+
+class PlantNoise:
+    """The plant's coloured (Ornstein-Uhlenbeck) acceleration noise for N rovers, stepped every h s (seeded by
+    the caller's generator): stationary std (noise_v, noise_omega), correlation time noise_corr_time."""
+
+    def __init__(self, terrain: SlipTerrain, n: int, h: float, rng: np.random.Generator):
+        self.decay = float(np.exp(-h / terrain.noise_corr_time))
+        self.kick = np.array([terrain.noise_v, terrain.noise_omega]) * np.sqrt(1 - self.decay ** 2)
+        self.value = np.zeros((n, 2))
+        self.rng = rng
+
+    def step(self) -> np.ndarray:
+        self.value = self.decay * self.value + self.kick * self.rng.standard_normal(self.value.shape)
+        return self.value
 
 
 def excitation(duration: float, rate: float, params: "_core.RoverParams", rng: np.random.Generator) -> np.ndarray:
@@ -93,7 +168,7 @@ def true_acceleration(terrain: SlipTerrain, v, u, noise):
     v_eff = u[0] * (1.0 - s_v) * (1.0 - terrain.turn_drag * abs(u[1]))
     w_eff = u[1] * (1.0 - s_w)
     a = (v_eff - v[0]) / terrain.tau_v + noise[0]
-    al = (w_eff - v[1]) / terrain.tau_omega + noise[1]
+    al = (w_eff - v[1]) / terrain.tau_omega + noise[1] + terrain.yaw_bias
     return (min(max(a, -terrain.accel_max), terrain.accel_max),
             min(max(al, -terrain.alpha_max), terrain.alpha_max))
 
@@ -118,9 +193,12 @@ def simulate(commands: np.ndarray, terrain: SlipTerrain, rng: np.random.Generato
     cos, sin = np.cos, np.sin
     acc = true_acceleration
 
+    drift = terrain.lateral_drift
+
     def f(s, u, nz):
         a = acc(terrain, (s[3], s[4]), u, nz)
-        return (s[3] * float(cos(s[2])), s[3] * float(sin(s[2])), s[4], a[0], a[1])
+        c, sn = float(cos(s[2])), float(sin(s[2]))
+        return (s[3] * c - drift * sn, s[3] * sn + drift * c, s[4], a[0], a[1])
 
     for k in range(n):
         truth[k] = (px, py, th, vx, om)

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from riskplan.dynamics import load_model
-from riskplan.dynamics.simulator import SlipTerrain
+from riskplan.dynamics.simulator import PlantNoise, SlipTerrain, plant_step
 from riskplan.evaluation.worlds import checked_displacement
 from riskplan.planning.control import DEFAULT_CONTROL
 from riskplan.planning.tracking import kanayama_command
@@ -60,18 +60,6 @@ class MonteCarloResult:
     seed: int
 
 
-def _true_accel(t: SlipTerrain, v, w, u, n):
-    """simulator.true_acceleration over N runs at once (arrays (N,), (N,), (N, 2), (N, 2)); the scalar
-    form there stays scalar for the simulator's speed, and tests/python/test_montecarlo.py holds the two equal."""
-    s_v = t.slip_v0 + t.slip_v1 * np.abs(u[:, 0]) / t.v_ref
-    s_w = t.slip_w0 + t.slip_w1 * np.abs(u[:, 1]) / t.omega_ref
-    v_eff = u[:, 0] * (1 - s_v) * (1 - t.turn_drag * np.abs(u[:, 1]))
-    w_eff = u[:, 1] * (1 - s_w)
-    a = np.clip((v_eff - v) / t.tau_v + n[:, 0], -t.accel_max, t.accel_max)
-    al = np.clip((w_eff - w) / t.tau_omega + n[:, 1], -t.alpha_max, t.alpha_max)
-    return a, al
-
-
 def slip_adjusted_feedforward(model, dense) -> np.ndarray:
     """(T, 2) feed-forward commands for a dense reference (T, 6) [t, x, y, theta, v_x, omega].
 
@@ -86,22 +74,6 @@ def slip_adjusted_feedforward(model, dense) -> np.ndarray:
     from riskplan import _core
 
     return np.asarray(_core.slip_adjusted_feedforward(model.rover_model(), np.ascontiguousarray(dense, dtype=float)))
-
-
-def _plant_rk4(terrain: SlipTerrain, x, u, noise, h: float):
-    """One RK4 step of h s of the true plant for N runs at once: x (N, 5), u (N, 2), noise (N, 2)."""
-    def f(z):
-        a, al = _true_accel(terrain, z[:, 3], z[:, 4], u, noise)
-        return np.stack([z[:, 3] * np.cos(z[:, 2]), z[:, 3] * np.sin(z[:, 2]), z[:, 4], a, al], axis=1)
-
-    k1 = f(x)
-    k2 = f(x + 0.5 * h * k1)
-    k3 = f(x + 0.5 * h * k2)
-    k4 = f(x + h * k3)
-    x = x + (h / 6.0) * (k1 + 2 * k2 + 2 * k3 + k4)
-    x[:, 3] = np.clip(x[:, 3], -terrain.v_max, terrain.v_max)
-    x[:, 4] = np.clip(x[:, 4], -terrain.omega_max, terrain.omega_max)
-    return x
 
 
 def _check(dense, runs: int) -> np.ndarray:
@@ -138,10 +110,8 @@ def monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, model=None, te
     delta = rng.normal(0.0, 1.0, (N, len(sig))) * sig   # drawn either way: a fixed world keeps the same noise
     if displacement is not None:
         delta = np.tile(displacement, (N, 1))
-    decay = math.exp(-h / terrain.noise_corr_time)
-    kick = np.array([terrain.noise_v, terrain.noise_omega]) * math.sqrt(1 - decay ** 2)
+    noise = PlantNoise(terrain, N, h, rng)
     x = np.tile(dense[0, 1:], (N, 1))
-    noise = np.zeros((N, 2))
     collided = np.zeros(N, dtype=bool)
     sq_err, max_err = 0.0, 0.0
 
@@ -156,8 +126,7 @@ def monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, model=None, te
     for i in range(T - 1):
         u = np.clip(kanayama_command(gains, x, dense[i, 1:4], ff[i]), u_lo, u_hi)
         for _ in range(sub_steps):
-            noise = decay * noise + kick * rng.standard_normal((N, 2))
-            x = _plant_rk4(terrain, x, u, noise, h)
+            x = plant_step(terrain, x, u, noise.step(), h)
         check(x)
         e = np.linalg.norm(x[:, :2] - dense[i + 1, 1:3], axis=1)
         sq_err += float(np.sum(e ** 2))

@@ -59,12 +59,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
-from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
 from riskplan import _core
 from riskplan.option_table import OptionTable, option
-from riskplan.risk.grid import cell_centres
+from riskplan.risk.grid import cell_centres, grid_graph, grid_path
 from riskplan.scenario.model import core_shape
 
 _MARGIN_M = _core.DEFAULT_CLEARANCE_MARGIN   # AO-RRT's hard-check margin and the SCP's d_safe (m)
@@ -95,6 +94,9 @@ class ViewPlan:
         route is) or no view would help (``reason``).
     drive_m: length of a grid route from the start to the view through the safe seen region (m).
     unknown_ahead_m: length of the optimistic route through unknown cells past the view (m).
+    approach: (P, 2) m, the way from the start to the view (the optimistic route's cells up to it; for
+        :func:`route_view`, the planned route up to it), None without a view. A rover that must stop farther
+        back than the view walks back along it.
     """
 
     route_seen: bool
@@ -102,35 +104,7 @@ class ViewPlan:
     drive_m: float
     unknown_ahead_m: float
     reason: str
-
-
-_NEIGHBOURS = [(1, 0), (0, 1), (1, 1), (1, -1)]   # each undirected 8-neighbour pair once
-
-
-def _grid_graph(passable: np.ndarray, cost: np.ndarray, cell: float):
-    """Sparse symmetric graph over the (nx, ny) grid's cells (C-order indices): passable 8-neighbours,
-    weighted by the step length (m) times the mean of the two cells' cost factors."""
-    nx, ny = passable.shape
-    index = np.arange(nx * ny).reshape(nx, ny)
-    rows, cols, weights = [], [], []
-    for di, dj in _NEIGHBOURS:
-        a = (slice(0, nx - di), slice(max(0, -dj), ny - max(0, dj)))
-        b = (slice(di, nx), slice(max(0, dj), ny - max(0, -dj)))
-        ok = passable[a] & passable[b]
-        step = cell * np.hypot(di, dj)
-        rows.append(index[a][ok])
-        cols.append(index[b][ok])
-        weights.append(step * 0.5 * (cost[a][ok] + cost[b][ok]))
-    r, c, w = (np.concatenate(v) for v in (rows, cols, weights))
-    n = nx * ny
-    return coo_matrix((np.r_[w, w], (np.r_[r, c], np.r_[c, r])), shape=(n, n)).tocsr()
-
-
-def _path(predecessors: np.ndarray, target: int) -> list:
-    path = [target]
-    while predecessors[path[-1]] >= 0:
-        path.append(int(predecessors[path[-1]]))
-    return path[::-1]
+    approach: np.ndarray | None = None
 
 
 def _nearest(mask: np.ndarray, centres: np.ndarray, point: np.ndarray, within: float):
@@ -211,10 +185,10 @@ def _optimistic_view(g: _SeenGrid, result, scenario, options: NextViewOptions) -
         passable.ravel()[g.start] = True
         if end is None:
             break
-        dist, pred = dijkstra(_grid_graph(passable, cost, cell), indices=g.start, return_predecessors=True)
+        dist, pred = dijkstra(grid_graph(passable, cost, cell), indices=g.start, return_predecessors=True)
         if not np.isfinite(dist[end]):
             break
-        path = _path(pred, end)
+        path = grid_path(pred, end)
         on_region = region.ravel()[path]
         if on_region.all():
             return ViewPlan(True, None, 0.0, 0.0, "the optimistic route lies in the seen space")
@@ -225,9 +199,9 @@ def _optimistic_view(g: _SeenGrid, result, scenario, options: NextViewOptions) -
         if len(origins) == 0 or np.min(np.linalg.norm(origins - view, axis=1)) >= options.min_spacing_m:
             steps = np.linalg.norm(np.diff(centres[path[last:]], axis=0), axis=1)
             unknown_ahead = float(np.sum(steps * ~g.seen.ravel()[ahead]))
-            drive = dijkstra(_grid_graph(region, np.ones_like(cost), cell), indices=g.start)[path[last]]
+            drive = dijkstra(grid_graph(region, np.ones_like(cost), cell), indices=g.start)[path[last]]
             return ViewPlan(g.route_seen, view.copy(), float(drive), unknown_ahead,
-                            "where the optimistic route leaves the seen space")
+                            "where the optimistic route leaves the seen space", centres[path[:last + 1]].copy())
         # too close to an earlier origin: block the route's cells off the region within min_spacing_m past the view
         # (the shadow that origin already looked into) and try again
         near = [k for k in ahead if np.linalg.norm(centres[k] - view) <= max(options.min_spacing_m, 2 * cell)
@@ -268,7 +242,8 @@ def route_view(result, scenario, route, options: NextViewOptions = NextViewOptio
             at = max(0.0, along[a] - back)
             view = np.array([np.interp(at, along, p[:, 0]), np.interp(at, along, p[:, 1])])
             if len(origins) == 0 or np.min(np.linalg.norm(origins - view, axis=1)) >= options.min_spacing_m:
+                upto = along < at
                 return ViewPlan(True, view, float(at), float(along[b - 1] - along[a]),
-                                "before the planned route skims unknown space")
+                                "before the planned route skims unknown space", np.vstack([p[upto], view]))
     return ViewPlan(True, None, 0.0, 0.0, "every stretch of the route that skims unknown space was looked at "
                                           "from nearby already")

@@ -6,6 +6,7 @@ Messages are (de)serialised by the pure-Python ``rosbags`` library:
 - :mod:`riskplan.ros.tf`: a small ``/tf`` + ``/tf_static`` buffer (frames, origins);
 - :mod:`riskplan.ros.bag_clouds`: point clouds out of ROS 1 / ROS 2 bags (sqlite3, MCAP);
 - :mod:`riskplan.ros.plan_bag`: a plan as a rosbag2 (MCAP) for Foxglove, RViz, ``ros2 bag play``;
+- :mod:`riskplan.ros.drive_bag`: a drive (riskplan.drive) as a rosbag2 (MCAP);
 - :mod:`riskplan.ros.map_server`: the RiskMap as a nav2 ``map_server`` YAML + PGM;
 - :mod:`riskplan.ros.nav2`: what a ``ComputePathToPose`` action server needs (error codes, poses).
 
@@ -13,6 +14,10 @@ Nothing here imports rclpy: a ROS 2 node wraps these functions (see docs/ros.md)
 """
 
 ROS2_DISTRO = "ROS2_HUMBLE"  # the message definitions bags are written with (rosbags' typestore)
+
+#: rosbag2 metadata version every bag riskplan writes: ROS 2 Humble's reader (rosbag2 0.15) reads 8 and fails on 9,
+#: where offered_qos_profiles became a YAML list ("bad conversion", rosbag2 #2013); docs/ros.md
+BAG_VERSION = 8
 
 
 def typestore():

@@ -22,7 +22,7 @@ z-up, and the perception's ground fit needs z up.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -54,6 +54,7 @@ class BagCloud:
     stamps_ns: tuple
     dropped_nonfinite: int
     origin_source: str      # "tf" or "--origin"
+    note: str = ""          # how the bag was read, when not the plain way (for the user's log)
 
 
 def _reader(path: Path):
@@ -66,6 +67,53 @@ def _reader(path: Path):
     return AnyReader([path], default_typestore=typestore())
 
 
+class _HumbleReader:
+    """A rosbag2 read without the bag's own type definitions: every message this module reads (PointCloud2,
+    TFMessage) is deserialised with ROS 2 Humble's definitions (riskplan.ros.typestore). For bags with channels
+    whose definitions rosbags cannot parse (service events, ``example_interfaces/srv/AddTwoInts_Event``), which
+    AnyReader refuses to open at all. ``path``: a rosbag2 folder or a bare .mcap / .db3 file."""
+
+    def __init__(self, path: Path):
+        from rosbags.rosbag2 import Reader
+
+        from riskplan.ros import typestore
+
+        self._reader = Reader(path)
+        self._types = typestore()
+
+    def open(self):
+        self._reader.open()
+
+    def close(self):
+        self._reader.close()
+
+    def __enter__(self):
+        self.open()
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    @property
+    def connections(self):
+        return self._reader.connections
+
+    @property
+    def start_time(self) -> int:
+        return self._reader.start_time
+
+    def messages(self, connections=()):
+        return self._reader.messages(connections=connections)
+
+    def deserialize(self, raw, msgtype):
+        return self._types.deserialize_cdr(raw, msgtype)
+
+
+class _NoMessages(RiskplanError):
+    """The topic exists but yields no message (see :func:`_read_storage`)."""
+
+
 def read_bag_cloud(path, topic: str | None = None, time_s: float | None = None, origin=None) -> BagCloud:
     """Read and merge the PointCloud2 messages of ``topic`` (see the module doc)."""
     path = Path(path)
@@ -74,13 +122,89 @@ def read_bag_cloud(path, topic: str | None = None, time_s: float | None = None, 
     if origin is not None:
         origin = np.asarray(origin, dtype=float).reshape(-1, 3)
     try:
-        with _reader(path) as reader:
-            return _read(reader, path, topic, time_s, origin)
+        reader = _reader(path)
+        reader.open()
     except RiskplanError:
         raise
     except Exception as e:  # noqa: BLE001 - rosbags' reader errors: a corrupt or unsupported bag
-        first = str(e).splitlines()[0] if str(e) else ""
-        raise RiskplanError(f"{path}: cannot read the bag: {type(e).__name__}: {first}") from None
+        problem = _problem(e)
+        if path.suffix.lower() == ".bag":
+            raise RiskplanError(f"{path}: cannot read the bag: {problem}") from None
+        return _read_humble(path, topic, time_s, origin, problem)
+    try:
+        return _read(reader, path, topic, time_s, origin)
+    except _NoMessages as e:
+        return _read_storage(path, topic, time_s, origin, e)
+    except RiskplanError:
+        raise
+    except Exception as e:  # noqa: BLE001 - rosbags' reader errors: a corrupt or unsupported bag
+        raise RiskplanError(f"{path}: cannot read the bag: {_problem(e)}") from None
+    finally:
+        reader.close()
+
+
+def _problem(e: Exception) -> str:
+    first = str(e).splitlines()[0] if str(e) else ""
+    return f"{type(e).__name__}: {first}"
+
+
+def _read_humble(path: Path, topic, time_s, origin, problem: str) -> BagCloud:
+    """The bag as :class:`_HumbleReader` reads it, after AnyReader could not open it (``problem``)."""
+    try:
+        with _HumbleReader(path) as reader:
+            cloud = _read(reader, path, topic, time_s, origin)
+    except _NoMessages as e:
+        cloud = _read_storage(path, topic, time_s, origin, e, humble=True)
+    except RiskplanError as e:
+        raise RiskplanError(f"{e} (and the bag's own type definitions could not be read: {problem})") from None
+    except Exception as e:  # noqa: BLE001 - rosbags' reader errors
+        raise RiskplanError(f"{path}: cannot read the bag: {problem}; without its type definitions: "
+                            f"{_problem(e)}") from None
+    return replace(cloud, note=f"read with ROS 2 Humble's message definitions, as the bag's own could not be "
+                               f"parsed ({problem})")
+
+
+def _read_storage(path: Path, topic, time_s, origin, empty: _NoMessages, humble: bool = False) -> BagCloud:
+    """A topic that metadata.yaml lists but that yields no message. rosbags matches metadata.yaml's connection,
+    its QoS string included, against the storage's own, and where rosbag2 wrote the two differently (3 of
+    rosbag2's own test bags) it returns nothing. Read the folder's storage files bare, with their own channels."""
+    files = sorted(p for p in path.iterdir() if p.suffix.lower() in (".mcap", ".db3")) if path.is_dir() else []
+    clouds = []
+    for f in files:
+        try:
+            with (_HumbleReader(f) if humble else _reader(f)) as reader:
+                clouds.append(_read(reader, path, topic, time_s, origin))
+        except _NoMessages:
+            continue
+    if not clouds:
+        raise empty
+    cloud = clouds[0] if len(clouds) == 1 else _merge(clouds)
+    return replace(cloud, note=f"{cloud.topic} read from the storage file{'s' if len(files) > 1 else ''} "
+                               f"directly: metadata.yaml's record of it does not match the storage's "
+                               f"({_listed_qos(path, cloud.topic)})")
+
+
+def _listed_qos(path: Path, topic: str) -> str:
+    """What metadata.yaml says of a topic's offered QoS (for the user's note)."""
+    try:
+        import yaml
+
+        meta = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        listed = [t["topic_metadata"] for t in meta.get("topics_with_message_count", [])
+                  if t["topic_metadata"]["name"] == topic]
+        qos = listed[0].get("offered_qos_profiles", "") if listed else ""
+        return f"its offered_qos_profiles there: {str(qos)[:80]!r}"
+    except Exception:  # noqa: BLE001 - only a note
+        return "metadata.yaml unreadable"
+
+
+def _merge(clouds: list) -> BagCloud:
+    first = clouds[0]
+    return replace(first, points=np.concatenate([c.points for c in clouds]),
+                   origins=_distinct([o for c in clouds for o in c.origins]),
+                   n_messages=sum(c.n_messages for c in clouds),
+                   stamps_ns=tuple(t for c in clouds for t in c.stamps_ns),
+                   dropped_nonfinite=sum(c.dropped_nonfinite for c in clouds))
 
 
 def _read(reader, path: Path, topic, time_s, origin) -> BagCloud:
@@ -102,7 +226,7 @@ def _read(reader, path: Path, topic, time_s, origin) -> BagCloud:
     conns = [c for c in reader.connections if c.topic == topic]
     entries = [(t, conn, raw) for conn, t, raw in reader.messages(connections=conns)]
     if not entries:
-        raise RiskplanError(f"{path}: topic {topic} has no messages")
+        raise _NoMessages(f"{path}: topic {topic} has no messages")
     if time_s is not None:
         target = reader.start_time + int(round(time_s * 1e9))
         entries = [min(entries, key=lambda e: abs(e[0] - target))]
@@ -150,7 +274,7 @@ def write_cloud_bag(path, clouds, origins, frame: str = "map", sensor_frame: str
     the ``frame -> sensor_frame`` transform on ``/tf`` at the same stamp. ``period_s`` apart, from ``start_ns``."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from riskplan.ros import typestore
+    from riskplan.ros import BAG_VERSION, typestore
     from riskplan.ros.pointcloud2 import header, message_from_xyz
 
     ts = typestore()
@@ -159,7 +283,7 @@ def write_cloud_bag(path, clouds, origins, frame: str = "map", sensor_frame: str
     origins = np.asarray(origins, dtype=float).reshape(-1, 3)
     if len(origins) != len(clouds):
         raise RiskplanError(f"write_cloud_bag: {len(clouds)} clouds but {len(origins)} origins")
-    with Writer(path, version=8, storage_plugin=StoragePlugin.MCAP) as w:
+    with Writer(path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP) as w:
         c_cloud = w.add_connection(topic, "sensor_msgs/msg/PointCloud2", typestore=ts)
         c_tf = w.add_connection("/tf", "tf2_msgs/msg/TFMessage", typestore=ts)
         for i, (pts, o) in enumerate(zip(clouds, origins)):

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from riskplan.errors import RiskplanError
-from riskplan.ros import typestore
+from riskplan.ros import BAG_VERSION, typestore
 from riskplan.ros.map_server import map_cells
 from riskplan.ros.pointcloud2 import header
 from riskplan.scenario.model import CircleObstacle, Scenario
@@ -166,7 +166,7 @@ def write_plan_bag(folder, scenario: Scenario, trajectory: dict, start_ns: int,
     m = _Messages(ts)
     t_knots = np.concatenate([[0.0], np.cumsum(durations)])
     folder = Path(folder)
-    with Writer(folder, version=8, storage_plugin=StoragePlugin.MCAP) as w:
+    with Writer(folder, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP) as w:
         conns = {}
         for key, (topic, msgtype) in TOPICS.items():
             qos = [_latched_qos()] if key in LATCHED else []

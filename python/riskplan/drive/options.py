@@ -1,0 +1,113 @@
+"""Options of a simulated mission (``riskplan.drive``), split by job, each a table (riskplan.option_table):
+
+- :class:`CameraOptions`: the simulated stereo camera on the mast;
+- :class:`DrivePlanning`: how plans are made, checked and charged to the simulated clock;
+- :class:`DriveOptions`: the loop itself (its cycle, the committed horizon, the rover's localisation drift,
+  the terrain, what the rover knows at the start), holding the other two.
+
+Units: seconds of simulated time, metres, degrees for the camera's angles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from riskplan.option_table import OptionTable, option
+
+#: what the rover may know at the start (DriveOptions.knowledge)
+KNOWLEDGE = ("none", "prior", "world")
+
+#: the risk budget's default (DrivePlanning.risk_budget, riskplan plan --risk-budget): see riskplan.risk_budget
+DEFAULT_RISK_BUDGET = 0.01
+
+
+@dataclass(frozen=True)
+class CameraOptions(OptionTable):
+    """The mast camera (riskplan.perception.simulate.StereoSensor) as the drive uses it."""
+
+    fov_deg: float = option(110.0, "(0, 360]", "deg", "horizontal field of view centred on the heading: a mast "
+                                                     "camera sees 90-120 degrees ahead; 360 is the all-round rig")
+    range_m: float = option(6.0, "(0, inf)", "m", "farthest return")
+    step_deg: float = option(1.0, "(0, 10]", "deg", "ray spacing in azimuth and elevation (1 degree: 5 cm between "
+                                                    "rays at 3 m, returns dense enough that their spacing adds "
+                                                    "nothing to sigma there)")
+    height_m: float = option(0.6, "(0, inf)", "m", "the camera above the ground")
+
+
+@dataclass(frozen=True)
+class DrivePlanning(OptionTable):
+    """How the drive plans: a fresh AO-RRT tree of ``first_iterations`` for a first plan or a new goal, then
+    ``replan_iterations`` more on the kept tree at each replan (riskplan.planning.replan), each plan refined by
+    SCP when ``refine``; a plan is driven only when its predicted collision probability on the map of the moment
+    is within ``risk_budget``. The simulated clock charges each plan ``iteration_s`` per iteration and
+    ``refine_s`` per refinement, so a drive does not depend on the machine that simulates it."""
+
+    first_iterations: int = option(6000, "[1, 1000000000]", "-", "AO-RRT iterations of a plan from a fresh tree")
+    replan_iterations: int = option(2000, "[1, 1000000000]", "-", "AO-RRT iterations of a replan on the kept tree")
+    refine: bool = option(False, "", "-",
+                          "refine every new plan with SCP (the AO-RRT plan stays when it fails). Off by default: "
+                          "on perceived maps one refinement takes seconds on this project's 2-core machines "
+                          "(docs/drive.md), longer than a cycle")
+    risk_weight: float = option(100.0, "[0, inf)", "1/(m s)", "AO-RRT's w_risk (0: risk-neutral)")
+    risk_budget: float = option(DEFAULT_RISK_BUDGET, "(0, 1]", "-",
+                                "the largest predicted collision probability a driven plan may have, on the map "
+                                "of the moment (riskplan.risk_budget says why this default)")
+    iteration_s: float = option(75e-6, "[0, inf)", "s", "simulated time charged per AO-RRT iteration (about one "
+                                                       "core of this project's machines)")
+    refine_s: float = option(0.5, "[0, inf)", "s", "simulated time charged per SCP refinement")
+    flip_margin: float = option(0.1, "[0, 1]", "-",
+                                "an improvement replan replaces a plan that still passes its check only when it "
+                                "is cheaper by this fraction (no flip-flopping between sides of a rock)")
+    improve_every: int = option(0, "[0, 1000]", "-", "cycles between improvement replans of a plan that passes its "
+                                                     "check (0: replan only when the check fails)")
+    seed: int = option(1, "[0, inf)", "-", "AO-RRT's seed (each plan adds the cycle's number)")
+
+
+@dataclass(frozen=True)
+class DriveOptions(OptionTable):
+    """One simulated mission (riskplan.drive.drive). Each cycle the rover captures, perceives everything seen so
+    far, checks the plan it drives on that map, replans from the end of the committed prefix when the check
+    fails, and drives ``cycle_s`` of its plan; the plan always holds ``commit_s`` committed seconds ahead, ending
+    where the rover can stop safely."""
+
+    cycle_s: float = option(1.0, "(0, 60]", "s", "simulated time between two plan checks: what the rover drives "
+                                                "of its plan per cycle")
+    commit_s: float = option(2.0, "(0, 60]", "s", "the committed horizon (>= cycle_s): the plan the rover drives "
+                                                 "whatever the planner does; a replan starts where it ends")
+    capture_every: int = option(1, "[1, 1000]", "-", "a capture every this many cycles")
+    max_time_s: float = option(240.0, "(0, 100000]", "s", "the mission's simulated time limit")
+    drift_per_m: float = option(0.02, "[0, inf)", "-", "localisation drift per metre driven (visual odometry's "
+                                                      "1-2%): the believed pose wanders from the true one by this "
+                                                      "times the distance, in x and y")
+    terrain: str = option("training", "", "-", "the ground-truth plant (riskplan.dynamics.simulator.TERRAINS)")
+    knowledge: str = option("none", "", "-",
+                            "what the rover knows at the start: none (the workspace, start and goal; it perceives "
+                            "the rest), prior (the scenario's obstacles as a coarse orbital map, sigma grown by "
+                            "prior_sigma_m, no unknown space; captures add to it) or world (the drawn world itself, "
+                            "every boundary at the perception's sigma floor: the oracle)")
+    prior_sigma_m: float = option(0.1, "[0, inf)", "m", "the prior's extra boundary uncertainty, in quadrature")
+    view_clearance_m: float = option(0.15, "[0, inf)", "m",
+                                     "a view point (where the rover drives to look again) is pulled back along "
+                                     "its approach until the rover disc there keeps this much off the map, unknown "
+                                     "space included: 3 sigma of an unknown-space boundary (UnknownSpaceOptions."
+                                     "sigma_m 0.05 m); the route there must still pass the risk budget")
+    stop_after: int = option(3, "[1, 1000]", "-", "cycles in a row with no plan to drive before the rover gives up "
+                                                  "(standing still: stopped_no_route or stopped_budget)")
+    camera: CameraOptions = option(default_factory=CameraOptions, doc="the mast camera")
+    planning: DrivePlanning = option(default_factory=DrivePlanning, doc="how plans are made and checked")
+
+    def cross_checks(self):
+        from riskplan.dynamics.simulator import TERRAINS
+
+        problems = []
+        if self.commit_s < self.cycle_s:
+            problems.append(f"commit_s ({self.commit_s:g} s) must be >= cycle_s ({self.cycle_s:g} s): the rover "
+                            f"drives cycle_s of the committed plan each cycle")
+        if self.knowledge not in KNOWLEDGE:
+            problems.append(f"knowledge must be one of {', '.join(KNOWLEDGE)}, got {self.knowledge!r}")
+        if self.terrain not in TERRAINS:
+            problems.append(f"terrain must be one of {', '.join(TERRAINS)}, got {self.terrain!r}")
+        return problems
+
+
+__all__ = ["CameraOptions", "DEFAULT_RISK_BUDGET", "DriveOptions", "DrivePlanning"]

@@ -1,0 +1,147 @@
+"""How a drive plans: riskplan's planner (AO-RRT on a kept tree, then SCP), and the check every plan must pass
+before it is driven.
+
+A drive planner has
+
+- ``name``;
+- ``plan(scenario, t0, route, cycle)`` -> :class:`PlanOutcome`: a Route starting at mission time ``t0`` from
+  the scenario's start (None when it found none), the simulated time the plan is charged, and what it did;
+- ``check(rows, scenario)`` -> :class:`RouteCheck`: whether the route ahead (dense rows) may be driven on the
+  map of the moment;
+- ``every_cycle``: replan every cycle (a costmap stack) rather than when the check fails;
+- ``looks``: when no route may be driven, drive to a place that shows more (riskplan.drive.views);
+- ``map_of(doc)``: the perceived scenario document as this planner uses it (a costmap stack drops unknown
+  space, as nav2 does by default).
+
+The mission (riskplan.drive.mission) calls ``plan`` when the route ahead fails the check or leads nowhere (every
+cycle for ``every_cycle``), and, with ``improve_every``, to try a better plan. The peers of the drive benchmark
+are riskplan.drive.peers.
+
+:class:`RiskplanPlanner`: the goal's tree is kept across replans (riskplan.planning.replan.Replanner: advanced
+to the new start, updated with the new map, seeded with the rest of the route it was driving), grown by
+``replan_iterations``; a new goal (a view point) takes a fresh tree of ``first_iterations``. With ``refine``, the
+best AO-RRT plan is refined by SCP and kept when riskplan.plan's acceptance rule accepts it. A plan whose
+predicted collision probability on the map exceeds the risk budget, or that meets the map, is not driven.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from riskplan.drive.route import Route
+from riskplan.planning import aorrt_options
+from riskplan.planning.collision_probability import collision_probability
+from riskplan.planning.replan import Replanner
+
+
+@dataclass(frozen=True)
+class PlanOutcome:
+    route: Route | None        # the plan as a route from t0 (None: nothing to drive)
+    charged_s: float           # simulated planning time
+    wall_s: float              # measured planning time (s)
+    info: dict = field(default_factory=dict)  # status, collision_probability, iterations, warm, refined, why
+
+
+@dataclass(frozen=True)
+class RouteCheck:
+    ok: bool
+    collision_probability: float  # predicted, of the route ahead on the map (nan: nothing ahead)
+    reason: str                   # why it failed ("" when ok)
+
+
+def check_route(rows: np.ndarray, scenario, budget: float, model, conformal, control) -> RouteCheck:
+    """The check a route ahead (dense rows (T, 6)) must pass on the map of the moment: every nominal substep in
+    the free space (no perceived footprint, no unknown space) and a predicted collision probability within
+    ``budget``."""
+    if len(rows) < 2:
+        return RouteCheck(True, 0.0, "")
+    if not scenario.is_valid(rows[:, 1:3]).all():
+        return RouteCheck(False, 1.0, "the route ahead meets the map (a seen rock or unseen space)")
+    p = collision_probability(scenario, rows, model, conformal, control).probability
+    if p > budget:
+        return RouteCheck(False, p, f"the route ahead is over the risk budget ({p:.3g} > {budget:g})")
+    return RouteCheck(True, p, "")
+
+
+class RiskplanPlanner:
+    """riskplan's planner in a drive (module docstring); ``risk_weight`` overrides the options' (0: the
+    risk-neutral peer)."""
+
+    name = "riskplan"
+    every_cycle = False
+    looks = True
+
+    def __init__(self, planning, model, conformal, risk_weight: float | None = None, refiner: str | None = None,
+                 name: str | None = None):
+        self.o = planning
+        self.model, self.conformal = model, conformal
+        self.name = name or self.name
+        self.risk_weight = planning.risk_weight if risk_weight is None else float(risk_weight)
+        self.refiner = refiner if refiner is not None else ("scp" if planning.refine else "none")
+        self.trees: dict = {}       # goal (x, y) -> (Replanner, mission time of its root), oldest first
+        self.keep_trees = 2         # the mission goal's tree and the latest view's
+        self.plans = 0
+
+    def options(self, iterations: int, cycle: int):
+        return aorrt_options(risk_weight=self.risk_weight, max_iterations=int(iterations), time_limit=600.0,
+                             seed=int(self.o.seed) + int(cycle))
+
+    @staticmethod
+    def map_of(doc: dict) -> dict:
+        return doc
+
+    def check(self, rows, scenario) -> RouteCheck:
+        from riskplan.planning.control import DEFAULT_CONTROL
+        return check_route(rows, scenario, self.o.risk_budget, self.model, self.conformal, DEFAULT_CONTROL)
+
+    def plan(self, scenario, t0: float, route: Route | None, cycle: int) -> PlanOutcome:
+        self.plans += 1
+        wall = time.perf_counter()
+        key = tuple(round(float(v), 6) for v in scenario.goal) + (float(scenario.goal_tolerance_position),)
+        kept = self.trees.get(key)
+        info = {"warm": kept is not None}
+        if kept is None:
+            tree = Replanner(scenario, self.options(self.o.first_iterations, cycle), self.model, self.conformal)
+            iterations = self.o.first_iterations
+            plan = tree.plan()
+        else:
+            tree, tree_t0 = kept
+            info["advance"] = tree.advance(scenario.start, max(0.0, t0 - tree_t0))
+            info["update"] = tree.update(scenario)
+            if route is not None:  # the rest of the route it drove, replayed from the new start
+                controls, substeps = route.remaining(t0)
+                if len(controls):
+                    seeded = tree.seed(controls, substeps)
+                    info["seed"] = seeded
+                    if seeded["has_solution"]:  # the old route's cost on AO-RRT's scale, for the flip margin
+                        info["previous_cost"] = float(seeded["cost"])
+            iterations = self.o.replan_iterations
+            plan = tree.plan(iterations)
+        self.trees.pop(key, None)
+        self.trees[key] = (tree, t0)
+        while len(self.trees) > self.keep_trees:  # the goal's and the latest view's: the oldest goes
+            self.trees.pop(next(iter(self.trees)))
+        info.update(status=plan.status, iterations=int(iterations), cost=float(plan.cost))
+        charged = iterations * self.o.iteration_s
+        if not plan.has_solution:
+            return PlanOutcome(None, charged, time.perf_counter() - wall, info)
+        final = plan
+        if self.refiner != "none":
+            from riskplan.end_to_end import refine_plan, refine_options
+            refined, note = refine_plan(scenario, plan, self.refiner, self.model, self.conformal,
+                                        refine_options({"progress": False}))
+            charged += self.o.refine_s
+            info["refined"] = refined is not None
+            if refined is not None:
+                final = refined
+            else:
+                info["refiner_error"] = note
+        dt = self.model.rover.dt
+        info["collision_probability"] = float(final.metrics["collision_probability"])
+        return PlanOutcome(Route.of_plan(t0, final, dt), charged, time.perf_counter() - wall, info)
+
+
+__all__ = ["PlanOutcome", "RiskplanPlanner", "RouteCheck", "check_route"]

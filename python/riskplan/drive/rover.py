@@ -1,0 +1,92 @@
+"""The simulated rover of a drive: the ground-truth plant, the pose the rover believes, and the tracking
+controller that closes the loop on the belief.
+
+- The plant is the Monte Carlo's (riskplan.dynamics.simulator.plant_step, RK4 at dt / ``sub_steps``) on the
+  drive's terrain, with its coloured acceleration noise.
+- The believed pose is the true one plus a localisation error that random-walks in x and y by ``drift_per_m``
+  times each step's distance (visual odometry's drift; heading and velocities are taken as measured well).
+- The controller is the planners' Kanayama law with slip-adjusted feed-forward
+  (riskplan.evaluation.montecarlo.slip_adjusted_feedforward), fed the *believed* pose: the rover follows its
+  plan as it believes it is doing, so its true path carries the drift.
+- A run collides when the rover disc meets an obstacle of the true world at any step.
+
+Units: metres, seconds, radians.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from riskplan.dynamics.simulator import PlantNoise, SlipTerrain, plant_step
+from riskplan.evaluation.montecarlo import slip_adjusted_feedforward
+from riskplan.planning.tracking import kanayama_command
+
+
+class Rover:
+    """One rover on the true plant (module docstring); ``rng`` seeds its plant noise and its drift."""
+
+    def __init__(self, start, model, control, terrain: SlipTerrain, drift_per_m: float, rng: np.random.Generator,
+                 sub_steps: int = 5):
+        self.true = np.array(start, dtype=float)
+        self.error = np.zeros(2)                     # believed - true position (m)
+        self.model, self.control, self.terrain = model, control, terrain
+        self.drift_per_m = float(drift_per_m)
+        self.rng = rng
+        p = model.rover
+        self.dt, self.sub = p.dt, int(sub_steps)
+        self.u_lo, self.u_hi = np.array([p.v_cmd_min, p.omega_cmd_min]), np.array([p.v_cmd_max, p.omega_cmd_max])
+        self.noise = PlantNoise(terrain, 1, self.dt / self.sub, rng)
+        self.distance_m = 0.0
+        self.believed_log: list = []                 # (5,) the believed state after each step, in order
+
+    @property
+    def believed(self) -> np.ndarray:
+        """(5,) the pose the rover believes it is at, with its (measured) velocities."""
+        b = self.true.copy()
+        b[:2] += self.error
+        return b
+
+    def _step(self, u: np.ndarray) -> None:
+        before = self.true[:2].copy()
+        x = self.true[None, :]
+        for _ in range(self.sub):
+            x = plant_step(self.terrain, x, u[None, :], self.noise.step(), self.dt / self.sub)
+        self.true = x[0]
+        d = float(np.hypot(*(self.true[:2] - before)))
+        self.distance_m += d
+        if self.drift_per_m > 0 and d > 0:
+            self.error += self.rng.normal(0.0, self.drift_per_m * d, 2)
+        self.believed_log.append(self.believed)
+
+    def track(self, rows: np.ndarray, world) -> tuple:
+        """Track dense reference rows (T, 6) for their T - 1 steps, on the belief; the true states after each
+        step (T - 1, 5) and the index of the first step that meets the true ``world`` (None when none)."""
+        ff = slip_adjusted_feedforward(self.model, rows) if len(rows) >= 2 else np.zeros((0, 2))
+        out, hit = [], None
+        for i in range(len(rows) - 1):
+            u = np.clip(kanayama_command(self.control, self.believed, rows[i, 1:4], ff[i]), self.u_lo, self.u_hi)
+            self._step(u)
+            out.append(self.true.copy())
+            if hit is None and len(world.obstacles) and world.sdf(self.true[None, :2])[0] < 0.0:
+                hit = i
+        return np.array(out).reshape(-1, 5), hit
+
+    def hold(self, steps: int, world) -> tuple:
+        """Command a stop for ``steps`` steps (the rover brakes, then stands); as :meth:`track`."""
+        out, hit = [], None
+        for i in range(int(steps)):
+            self._step(np.zeros(2))
+            out.append(self.true.copy())
+            if hit is None and len(world.obstacles) and world.sdf(self.true[None, :2])[0] < 0.0:
+                hit = i
+        return np.array(out).reshape(-1, 5), hit
+
+
+def braking_path(model, state, seconds: float = 1.5) -> np.ndarray:
+    """(n + 1, 5) the nominal model's states when the rover commands a stop at ``state`` (5,): where it comes to
+    rest. A committed prefix ends where this path is clear."""
+    n = max(1, int(round(seconds / model.rover.dt)))
+    return np.asarray(model.rover_model().rollout(np.asarray(state, dtype=float), np.zeros(2), n, np.zeros(2)))
+
+
+__all__ = ["Rover", "braking_path"]
