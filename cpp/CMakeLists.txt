@@ -16,6 +16,7 @@ add_library(riskplan_core STATIC
   src/planning/control_options.cpp
   src/planning/aorrt_options.cpp
   src/planning/thread_pool.cpp
+  src/planning/chance.cpp
   src/planning/aorrt.cpp
   src/planning/path_score.cpp
   src/planning/trajectory_metrics.cpp

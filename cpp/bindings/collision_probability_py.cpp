@@ -4,6 +4,7 @@
 #include <pybind11/stl.h>
 
 #include "bindings.hpp"
+#include "riskplan/planning/chance.hpp"
 #include "riskplan/planning/collision_probability.hpp"
 
 namespace py = pybind11;
@@ -60,6 +61,15 @@ void bind_collision_probability(py::module_& m) {
       },
       py::arg("problem"), py::arg("control"), py::arg("dense"), py::arg("spread"),
       "P(collision) of a dense plan (T, 6) tracked under the spread (planning/collision_probability.hpp).");
+  m.def(
+      "nominal_risk",
+      [](const risk::ObstacleField& field, const Eigen::MatrixXd& xy) {
+        if (xy.cols() < 2) throw std::invalid_argument("nominal_risk: expected positions (N, >= 2) m");
+        return nominalRisk(field, xy);
+      },
+      py::arg("field"), py::arg("xy"),
+      "P_nom = 1 - prod_i Phi(c_i / sigma_i) of the positions (N, >= 2) m: the nominal boundary risk of a path, "
+      "AO-RRT's chance constraint (planning/chance.hpp).");
 }
 
 }  // namespace riskplan::bindings

@@ -104,6 +104,7 @@ py::dict statsDict(const TreeStats& s) {
   d["rechecked_edges"] = s.rechecked_edges;
   d["recosted_edges"] = s.recosted_edges;
   d["seeded_nodes"] = s.seeded_nodes;
+  d["chance_pruned"] = s.chance_pruned;
   return d;
 }
 
@@ -128,6 +129,8 @@ void bindPlanResult(py::module_& m) {
       .def_readonly("durations", &AoRrtResult::durations)
       .def_readonly("edge_cvar", &AoRrtResult::edge_cvar)
       .def_readonly("edge_cost", &AoRrtResult::edge_cost)
+      .def_readonly("nominal_risk", &AoRrtResult::nominal_risk,
+                    "P_nom of the path: its nominal boundary risk, AO-RRT's chance constraint (chance.hpp)")
       .def_readonly("dense", &AoRrtResult::dense)
       .def_property_readonly("trace",
                              [](const AoRrtResult& r) {
@@ -273,6 +276,7 @@ void bindStageMetrics(py::module_& m) {
 
 void bind_planning(py::module_& m) {
   m.attr("DEFAULT_CLEARANCE_MARGIN") = kDefaultClearanceMargin;
+  m.attr("DEFAULT_RISK_BUDGET") = kDefaultRiskBudget;
   bindOptions(m);
   bindProblem(m);
   bindEdgeEvaluator(m);

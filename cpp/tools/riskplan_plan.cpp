@@ -4,12 +4,12 @@
 //
 //   riskplan_plan --scenario scenario.json --model model.json --conformal conformal.json
 //                 [--options options.json] [--time-limit S] [--max-iterations N] [--seed N]
-//                 [--risk-weight W] [--threads N] --out trajectory.json
+//                 [--risk-weight W] [--threads N] [--risk-budget P] --out trajectory.json
 //   riskplan_plan --serve --scenario ... --model ... --conformal ... [--options ...]
 //                 (a planning service on stdin/stdout: io/plan_service.hpp)
 //
-// Exit status: 0 solved (or the service ended), 3 no solution within the budget, 2 bad input; --help prints the
-// usage.
+// Exit status: 0 solved (or the service ended), 3 no solution within the budget or a plan over the risk budget
+// (written, its status over_risk_budget), 2 bad input; --help prints the usage.
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -19,6 +19,7 @@
 
 #include "riskplan/io/json_io.hpp"
 #include "riskplan/io/plan_service.hpp"
+#include "riskplan/planning/chance.hpp"
 
 using namespace riskplan;
 
@@ -26,6 +27,7 @@ namespace {
 constexpr const char* kUsage =
     "usage: riskplan_plan --scenario S.json --model M.json --conformal C.json --out T.json\n"
     "       [--options O.json] [--time-limit S] [--max-iterations N] [--seed N] [--risk-weight W] [--threads N]\n"
+    "       [--risk-budget P]\n"
     "       riskplan_plan --serve --scenario S.json --model M.json --conformal C.json [--options O.json]\n"
     "\n"
     "Plans the scenario with risk-aware AO-RRT (C++, no Python) and writes the\n"
@@ -41,9 +43,11 @@ constexpr const char* kUsage =
     "  --seed N              seed of the planner's generator (non-negative integer)\n"
     "  --risk-weight W       w_risk, weight of the edge CVaR (0 = risk-neutral)\n"
     "  --threads N           threads (0 = the hardware's; the plan does not depend on it)\n"
+    "  --risk-budget P       the largest predicted collision probability a plan may have (default 0.01): one\n"
+    "                        above it is written with status over_risk_budget, exit 3\n"
     "  --serve               a planning service: JSON-lines requests on stdin (plan, advance, update, stats,\n"
     "                        quit), one JSON answer line each on stdout; the tree is kept between requests\n"
-    "exit status: 0 solved (or the service ended), 3 no solution within the budget, 2 bad input\n";
+    "exit status: 0 solved (or the service ended), 3 no solution or over the risk budget, 2 bad input\n";
 
 int usage(const std::string& msg) {
   std::cerr << "error: " << msg << "\n" << kUsage;
@@ -87,7 +91,7 @@ int serveRequests(const io::ScenarioData& s, const dynamics::RoverModel& model, 
 
 int main(int argc, char** argv) {
   std::string scenario, model, conformal, options_path, out;
-  std::string time_limit, seed, risk_weight, max_iterations, threads;
+  std::string time_limit, seed, risk_weight, max_iterations, threads, risk_budget;
   bool serve = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -111,6 +115,7 @@ int main(int argc, char** argv) {
     else if (a == "--risk-weight") risk_weight = v;
     else if (a == "--max-iterations") max_iterations = v;
     else if (a == "--threads") threads = v;
+    else if (a == "--risk-budget") risk_budget = v;
     else return usage("unknown option " + a);
   }
   if (scenario.empty() || model.empty() || conformal.empty() || (out.empty() && !serve))
@@ -129,6 +134,9 @@ int main(int argc, char** argv) {
     if (!threads.empty()) options.threads = static_cast<int>(parseCount("--threads", threads, 256));
     if (!risk_weight.empty()) options.risk_weight = parseNumber("--risk-weight", risk_weight);
     options.validate();
+    const double budget = risk_budget.empty() ? planning::kDefaultRiskBudget : parseNumber("--risk-budget", risk_budget);
+    if (!(budget > 0.0 && budget <= 1.0))
+      throw std::invalid_argument("--risk-budget: expected a probability in (0, 1], got " + risk_budget);
     const io::ScenarioData s = io::readScenarioJson(scenario);
     const io::ConformalData m = io::parseConformal(io::readJsonFile(conformal), conformal);
     if (serve) return serveRequests(s, dynamics::RoverModel(dynamics::loadModelFile(model)), m, options);
@@ -138,11 +146,17 @@ int main(int argc, char** argv) {
     planning::AoRrtPlanner planner(problem, options);
     const planning::AoRrtResult r = planner.plan();
     const planning::TrackingSpread spread = io::trackingSpread(m);
-    io::writeFileAtomic(out, io::trajectoryJson(s.name, problem, r, options, &spread).dump(1) + "\n");
-    std::cout << s.name << ": " << planning::toString(r.status);
-    if (r.has_solution) std::cout << ", cost " << r.cost << ", " << r.controls.rows() << " edges";
+    nlohmann::json doc = io::trajectoryJson(s.name, problem, r, options, &spread);
+    doc["risk_budget"] = budget;
+    const bool over = r.has_solution && doc["metrics"]["collision_probability"].get<double>() > budget;
+    if (over) doc["status"] = "over_risk_budget";
+    io::writeFileAtomic(out, doc.dump(1) + "\n");
+    std::cout << s.name << ": " << doc["status"].get<std::string>();
+    if (r.has_solution)
+      std::cout << ", cost " << r.cost << ", " << r.controls.rows() << " edges, collision probability "
+                << doc["metrics"]["collision_probability"].get<double>();
     std::cout << ", " << r.stats.iterations << " iterations in " << r.timings.total_s << " s -> " << out << "\n";
-    return r.has_solution ? 0 : 3;
+    return r.has_solution && !over ? 0 : 3;
   } catch (const std::invalid_argument& e) {  // every reader and validator reports bad input this way
     std::cerr << "error: " << e.what() << "\n";
     return 2;

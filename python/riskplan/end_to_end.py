@@ -2,7 +2,7 @@
 
     result = riskplan.plan(riskplan.load_scenario("paper"), refiner="scp",
                            aorrt={"risk_weight": 50.0, "alpha": 0.01, "seed": 3})
-    result.status        # "refined_scp", "aorrt_only", "fallback_aorrt", "no_solution", "cancelled"
+    result.status        # "refined_scp", "aorrt_only", "fallback_aorrt", "over_risk_budget", "no_solution", ...
     result.final.metrics # R_traj, control cost, min clearance, ... of the last good stage
     result.stages        # {"aorrt": AoRrtPlan, "scp": RefineResult}
 
@@ -15,8 +15,15 @@ the refiner's status is one it documents as a solution, its re-simulated
 trajectory stays in the free space and ends in the goal region, and it
 follows its optimised knots within ``RefineOptions.accept_deviation``.
 Otherwise, or when the refiner raises, the AO-RRT trajectory is kept
-(``status == "fallback_aorrt"``) with the reason in ``refiner_error``. The
-CLI's ``riskplan plan`` is this function.
+(``status == "fallback_aorrt"``) with the reason in ``refiner_error``; so it
+is when the refined plan's predicted collision probability exceeds the risk
+budget and the AO-RRT plan's does not.
+
+The risk budget (riskplan.planning.risk_budget, default 0.01): a final plan
+whose ``collision_probability`` exceeds it is returned for inspection with
+status ``over_risk_budget`` (``result.within_budget`` False). With
+``chance_constraint``, AO-RRT prunes every branch whose nominal boundary risk
+already exceeds the budget. The CLI's ``riskplan plan`` is this function.
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ from typing import TYPE_CHECKING
 from riskplan.dynamics import ConformalSet, RoverModelFile, load_conformal, load_model
 from riskplan.errors import RiskplanError
 from riskplan.planning import AoRrtPlan, aorrt_options, build_problem, plan_aorrt
+from riskplan.planning.risk_budget import DEFAULT_RISK_BUDGET, checked_budget, within_budget
 from riskplan.planning.trajectory_io import trajectory_document
 from riskplan.refine.options import RefineOptions
 from riskplan.scenario.model import Scenario
@@ -44,10 +52,12 @@ class PlanResult:
 
     status: "refined_scp" / "refined_ipopt" (the refiner ran; its own status,
     e.g. "converged" or "max_iterations", is ``stages[refiner].status``),
-    "aorrt_only" (refiner "none"), "fallback_aorrt" (the refiner failed;
-    see ``refiner_error``), "no_solution" or "cancelled" (AO-RRT found
-    nothing). ``final_stage`` names the stage whose trajectory is the result
-    ("" when there is none).
+    "aorrt_only" (refiner "none"), "fallback_aorrt" (the refiner failed, or
+    its plan alone broke the risk budget; see ``refiner_error``),
+    "over_risk_budget" (the final plan's predicted collision probability
+    exceeds ``risk_budget``; the plan is there to inspect), "no_solution" or
+    "cancelled" (AO-RRT found nothing). ``final_stage`` names the stage whose
+    trajectory is the result ("" when there is none).
     """
 
     scenario: str
@@ -57,10 +67,16 @@ class PlanResult:
     refiner: str
     refiner_error: str = ""
     options: dict = field(default_factory=dict, repr=False)
+    risk_budget: float = DEFAULT_RISK_BUDGET
 
     @property
     def has_solution(self) -> bool:
         return bool(self.final_stage)
+
+    @property
+    def within_budget(self) -> bool:
+        """Whether there is a final plan and its predicted collision probability meets the risk budget."""
+        return self.has_solution and within_budget(self.final.metrics["collision_probability"], self.risk_budget)
 
     @property
     def final(self):
@@ -97,16 +113,18 @@ def refine_options(overrides: RefineOptions | dict | None = None) -> RefineOptio
 
 
 def refine_plan(scenario: Scenario, plan: AoRrtPlan, refiner: str, model: RoverModelFile,
-                conformal: ConformalSet, options: RefineOptions, problem=None):
+                conformal: ConformalSet, options: RefineOptions, problem=None, warm=None, advance: float = 0.0):
     """(refined result or None, failure note). Non-convergence is a status; an exception is a failure. The
-    refined stage's metrics are on the scale of ``plan`` (its AO-RRT options)."""
+    refined stage's metrics are on the scale of ``plan`` (its AO-RRT options). ``warm``, ``advance``: the SCP's
+    warm start from a previous refinement (riskplan.refine.refine_scp)."""
     from riskplan.refine import refine_ipopt, refine_scp
 
     fn = {"scp": refine_scp, "ipopt": refine_ipopt}[refiner]
     scoring = aorrt_options(**plan.options)
+    more = {"warm": warm, "advance": advance} if refiner == "scp" and warm is not None else {}
     try:
         result = fn(scenario, plan.states, plan.controls, plan.substeps, model, conformal, options,
-                    problem=problem, scoring=scoring)
+                    problem=problem, scoring=scoring, **more)
     except (ArithmeticError, ValueError, RuntimeError, ImportError) as e:
         return None, f"{type(e).__name__}: {e}"
     problem_text = accept_refined(scenario, refiner, result, options)
@@ -133,25 +151,43 @@ def accept_refined(scenario: Scenario, refiner: str, result, options: RefineOpti
 
 def plan(scenario: Scenario, refiner: str = "scp", model: RoverModelFile | None = None,
          conformal: ConformalSet | None = None, aorrt: dict | None = None,
-         refine: RefineOptions | dict | None = None) -> PlanResult:
+         refine: RefineOptions | dict | None = None, risk_budget: float = DEFAULT_RISK_BUDGET,
+         chance_constraint: bool = False) -> PlanResult:
     """Plan ``scenario`` with AO-RRT (keyword overrides of AoRrtOptions in ``aorrt``), then refine with
     ``refiner`` ("scp", "ipopt" or "none"; ``refine`` holds RefineOptions or their nested overrides, used by
-    both refiners)."""
+    both refiners); the final plan held to ``risk_budget`` (module docstring), and with ``chance_constraint``
+    AO-RRT's search too."""
     if refiner not in REFINERS:
         raise RiskplanError(f"refiner: expected one of {', '.join(REFINERS)}, got {refiner!r}")
+    budget = checked_budget(risk_budget)
     model = model if model is not None else load_model()
     conformal = conformal if conformal is not None else load_conformal()
     ropts = refine_options(refine)
     problem = build_problem(scenario, model, conformal)
-    first = plan_aorrt(scenario, model, conformal, problem=problem, **(aorrt or {}))
+    overrides = dict(aorrt or {})
+    if chance_constraint:
+        overrides.setdefault("risk_budget", budget)
+    first = plan_aorrt(scenario, model, conformal, problem=problem, **overrides)
     stages = {"aorrt": first}
-    options = {"aorrt": first.options, "refiner": refiner, "refine": ropts.to_dict()}
+    options = {"aorrt": first.options, "refiner": refiner, "refine": ropts.to_dict(), "risk_budget": budget,
+               "chance_constraint": bool(chance_constraint)}
+
+    def result(status, final_stage, error=""):
+        if final_stage and not within_budget(stages[final_stage].metrics["collision_probability"], budget):
+            status = "over_risk_budget"
+        return PlanResult(scenario.name, status, final_stage, MappingProxyType(stages), refiner, error, options,
+                          budget)
+
     if not first.has_solution:
-        return PlanResult(scenario.name, first.status, "", MappingProxyType(stages), refiner, options=options)
+        return result(first.status, "")
     if refiner == "none":
-        return PlanResult(scenario.name, "aorrt_only", "aorrt", MappingProxyType(stages), refiner, options=options)
+        return result("aorrt_only", "aorrt")
     refined, note = refine_plan(scenario, first, refiner, model, conformal, ropts, problem)
     if refined is None:
-        return PlanResult(scenario.name, "fallback_aorrt", "aorrt", MappingProxyType(stages), refiner, note, options)
+        return result("fallback_aorrt", "aorrt", note)
     stages[refiner] = refined
-    return PlanResult(scenario.name, f"refined_{refiner}", refiner, MappingProxyType(stages), refiner, options=options)
+    p_refined, p_first = refined.metrics["collision_probability"], first.metrics["collision_probability"]
+    if not within_budget(p_refined, budget) and within_budget(p_first, budget):
+        return result("fallback_aorrt", "aorrt", f"the refined plan's collision_probability {p_refined:.3g} exceeds "
+                                                 f"the risk budget {budget:g}; the AO-RRT plan's {p_first:.3g} meets it")
+    return result(f"refined_{refiner}", refiner)

@@ -80,7 +80,95 @@ void expectHonestTree(const planning::AoRrtPlanner& planner, const planning::Pla
   }
 }
 
+/// Each node's path from the root re-simulated from the tree's controls (the root's state first): its nominal
+/// boundary risk P_nom, from scratch, for every node.
+std::vector<double> nodeNominalRisks(const planning::AoRrtPlanner& planner, const planning::PlanningProblem& problem) {
+  const auto nodes = planner.treeNodes();
+  const auto parents = planner.treeParents();
+  const auto controls = planner.treeControls();
+  const auto substeps = planner.treeSubsteps();
+  std::vector<std::vector<planning::NearClearance>> near(nodes.rows());
+  std::vector<double> out(nodes.rows(), 0.0);
+  for (Eigen::Index i = 1; i < nodes.rows(); ++i) {
+    planning::State x = nodes.row(parents[i]).head<5>().transpose();
+    Eigen::MatrixXd xy(substeps[i] + 1, 2);
+    xy.row(0) = x.head<2>().transpose();
+    for (int k = 1; k <= substeps[i]; ++k) {
+      x = problem.model.step(x, controls.row(i).transpose(), dynamics::Disturbance::Zero());
+      xy.row(k) = x.head<2>().transpose();
+    }
+    near[i] = planning::mergeNear(near[parents[i]], planning::nearClearances(*problem.field, xy));
+    out[i] = planning::nominalRisk(*problem.field, near[i]);
+  }
+  return out;
+}
+
+double normalCdf(double z) { return 0.5 * std::erfc(-z / std::sqrt(2.0)); }
+
 }  // namespace
+
+TEST(Chance, NominalRiskIsOneMinusTheProductOfEachObstaclesPhi) {
+  const risk::ObstacleField field({{Circle({1.0, 0.0}, 0.3), 0.1}, {Circle({0.0, 1.5}, 0.2), 0.05},
+                                   {Circle({5.0, 5.0}, 0.2), 0.05}},  // far: beyond 6 sigma, left out
+                                  0.2);
+  Eigen::MatrixXd xy(3, 2);
+  xy << 0.0, 0.0, 0.2, 0.3, 0.0, 0.9;
+  const double c0 = std::min({std::hypot(1.0, 0.0), std::hypot(0.8, 0.3), std::hypot(1.0, 0.9)}) - 0.3 - 0.2;
+  const double c1 = std::min({1.5, std::hypot(0.2, 1.2), 0.6}) - 0.2 - 0.2;
+  const double expected = 1.0 - normalCdf(c0 / 0.1) * normalCdf(c1 / 0.05);
+  EXPECT_NEAR(planning::nominalRisk(field, xy), expected, 1e-14);
+  const auto near = planning::nearClearances(field, xy);
+  ASSERT_EQ(near.size(), 2u);  // the far rock adds less than 1e-9
+  // split anywhere, the parts' summaries merged give the whole path's
+  EXPECT_NEAR(planning::nominalRisk(field, planning::mergeNear(planning::nearClearances(field, xy.topRows(2)),
+                                                               planning::nearClearances(field, xy.bottomRows(2)))),
+              expected, 1e-14);
+  EXPECT_EQ(planning::nominalRisk(field, Eigen::MatrixXd::Constant(1, 2, 8.0)), 0.0);
+}
+
+TEST(Chance, ABudgetPrunesEveryBranchAboveItAndStaysExactThroughReplanning) {
+  const auto problem = makeProblem(rocks());
+  auto o = options(6000);
+  o.risk_budget = 0.02;
+  planning::AoRrtPlanner planner(problem, o);
+  const auto first = planner.plan();
+  EXPECT_GT(first.stats.chance_pruned, 0);
+  auto check = [&](const planning::PlanningProblem& p) {
+    for (double r : nodeNominalRisks(planner, p)) EXPECT_LE(r, o.risk_budget + 1e-12);
+  };
+  check(problem);
+  ASSERT_TRUE(first.has_solution);  // the wide way round meets the budget
+  {
+    EXPECT_LE(first.nominal_risk, o.risk_budget);
+    // a new rock beside the path: every node that now breaks the budget is gone, the rest are exact
+    const Eigen::Vector2d mid = first.dense.row(first.dense.rows() / 2).segment<2>(1).transpose();
+    std::vector<risk::Obstacle> changed = {rocks()[0], rocks()[1], {Circle(mid + Eigen::Vector2d(0.0, 0.45), 0.1), 0.1}};
+    const risk::ObstacleField field(changed, 0.2);
+    planner.updateObstacles(field);
+    auto updated = problem;
+    updated.field = std::make_shared<const risk::ObstacleField>(field);
+    updated.checker = std::make_shared<const collision::FootprintChecker>(field, problem.workspace);
+    check(updated);
+    expectHonestTree(planner, updated, o);
+    // advance: the driven prefix no longer counts
+    const auto now = planner.result();
+    ASSERT_TRUE(now.has_solution);
+    ASSERT_GE(now.controls.rows(), 2);
+    {
+      planner.advance(now.states.row(1).transpose(), now.durations[0]);
+      auto moved = updated;
+      moved.start = now.states.row(1).transpose();
+      check(moved);
+    }
+  }
+  // without a budget the same search keeps branches above it
+  auto off = options(3000);
+  planning::AoRrtPlanner free(problem, off);
+  free.plan();
+  const auto risks = nodeNominalRisks(free, problem);
+  EXPECT_GT(*std::max_element(risks.begin(), risks.end()), o.risk_budget);
+  EXPECT_EQ(free.result().stats.chance_pruned, 0);
+}
 
 TEST(ThreadPool, VisitsEveryIndexOnceAndRethrows) {
   planning::ThreadPool pool(3);

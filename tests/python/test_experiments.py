@@ -31,7 +31,7 @@ FAST_AORRT = {"max_iterations": 1500, "time_limit": 120.0}
 
 def test_plan_one_call_refiner_none_and_no_solution():
     s = riskplan.load_scenario("corridor")
-    r = riskplan.plan(s, refiner="none", aorrt=dict(FAST_AORRT, seed=3))
+    r = riskplan.plan(s, refiner="none", aorrt=dict(FAST_AORRT, seed=3), risk_budget=1.0)
     assert r.status == "aorrt_only" and r.final_stage == "aorrt" and r.has_solution
     assert r.metrics["joint_collision_risk"] == r.stages["aorrt"].metrics["joint_collision_risk"]
     doc = r.trajectory_document()
@@ -53,7 +53,8 @@ def test_plan_refiner_exception_falls_back_to_aorrt(monkeypatch):
         raise ArithmeticError("injected")
 
     monkeypatch.setattr(riskplan.refine, "refine_scp", broken)
-    r = riskplan.plan(riskplan.load_scenario("corridor"), refiner="scp", aorrt=dict(FAST_AORRT, seed=3))
+    r = riskplan.plan(riskplan.load_scenario("corridor"), refiner="scp", aorrt=dict(FAST_AORRT, seed=3),
+                      risk_budget=1.0)
     assert r.status == "fallback_aorrt" and r.final_stage == "aorrt" and "injected" in r.refiner_error
     assert r.trajectory_document()["stages"]["scp"]["status"] == "failed"
 

@@ -31,7 +31,8 @@ def _cli(*args, **kw):
 
 def test_cli_plan_refiner_none_writes_trajectory_and_figure(tmp_path):
     # an iteration budget, not a time limit: a loaded machine must not turn this into "no solution"
-    proc = _cli("plan", "corridor", "--refiner", "none", "--max-iterations", "3000", "--seed", "2", "--out", tmp_path)
+    proc = _cli("plan", "corridor", "--refiner", "none", "--max-iterations", "3000", "--seed", "2", "--risk-budget", "1",
+                "--out", tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "aorrt" in proc.stdout and "R_traj" in proc.stdout
     doc = read_trajectory(tmp_path / "trajectory.json")
@@ -46,7 +47,7 @@ def test_cli_plan_refiner_none_writes_trajectory_and_figure(tmp_path):
     assert doc["stages"]["aorrt"]["metrics"] == doc["metrics"]
     assert (tmp_path / "plan.png").read_bytes()[:4] == b"\x89PNG"
     assert doc["metrics"]["min_clearance"] >= 0.05 - 1e-12  # the default clearance margin
-    wide = _cli("plan", "corridor", "--refiner", "none", "--max-iterations", "3000", "--seed", "2",
+    wide = _cli("plan", "corridor", "--refiner", "none", "--max-iterations", "3000", "--seed", "2", "--risk-budget", "1",
                 "--clearance-margin", "0.15", "--out", tmp_path / "wide")
     assert wide.returncode == 0, wide.stderr
     doc = read_trajectory(tmp_path / "wide" / "trajectory.json")
@@ -80,9 +81,19 @@ def test_onboard_tool_plans_from_json_without_python(tmp_path):
     budget = tmp_path / "budget.json"  # an iteration budget: the machine's load must not decide the outcome
     budget.write_text(json.dumps({"max_iterations": 3000, "time_limit": 120.0}))
     proc = subprocess.run([str(ONBOARD), "--scenario", scen, "--model", default_model_path(), "--conformal",
-                           default_conformal_path(), "--options", budget, "--seed", "4", "--out", out],
-                          capture_output=True, text=True, env=env)
+                           default_conformal_path(), "--options", budget, "--seed", "4", "--risk-budget", "1", "--out",
+                           out], capture_output=True, text=True, env=env)
     assert proc.returncode == 0, proc.stderr
+    assert json.loads(out.read_text())["risk_budget"] == 1.0
+    # the default budget (0.01, one definition: riskplan.planning.risk_budget) judges the same plan
+    strict = subprocess.run([str(ONBOARD), "--scenario", scen, "--model", default_model_path(), "--conformal",
+                             default_conformal_path(), "--options", budget, "--seed", "4", "--risk-budget", "1e-12",
+                             "--out", tmp_path / "strict.json"], capture_output=True, text=True, env=env)
+    assert strict.returncode == 3 and "over_risk_budget" in strict.stdout
+    assert json.loads((tmp_path / "strict.json").read_text())["status"] == "over_risk_budget"
+    bad = subprocess.run([str(ONBOARD), "--scenario", scen, "--model", default_model_path(), "--conformal",
+                          default_conformal_path(), "--risk-budget", "2", "--out", out], capture_output=True, text=True)
+    assert bad.returncode == 2 and "--risk-budget" in bad.stderr
     doc = read_trajectory(out)
     s = riskplan.load_scenario("paper")
     states = np.array(doc["states"])
@@ -92,7 +103,8 @@ def test_onboard_tool_plans_from_json_without_python(tmp_path):
     opts = json.dumps({"max_iterations": 1500, "time_limit": 60.0, "seed": 9})
     (tmp_path / "o.json").write_text(opts)
     subprocess.run([str(ONBOARD), "--scenario", scen, "--model", default_model_path(), "--conformal",
-                    default_conformal_path(), "--options", tmp_path / "o.json", "--out", out], check=True,
+                    default_conformal_path(), "--options", tmp_path / "o.json", "--risk-budget", "1", "--out", out],
+                   check=True,
                    capture_output=True)
     py = plan_aorrt(s, max_iterations=1500, time_limit=60.0, seed=9)
     assert py.has_solution
@@ -206,7 +218,7 @@ def test_edge_evaluator_rejects_a_reference_without_substeps():
 
 
 def test_cli_plan_validate_writes_the_monte_carlo_collision_rate(tmp_path):
-    proc = _cli("plan", "corridor", "--refiner", "none", "--max-iterations", "3000", "--seed", "2",
+    proc = _cli("plan", "corridor", "--refiner", "none", "--max-iterations", "3000", "--seed", "2", "--risk-budget", "1",
                 "--validate", "100", "--validate-seed", "3", "--out", tmp_path)
     assert proc.returncode == 0, proc.stderr
     v = read_trajectory(tmp_path / "trajectory.json")["validation"]

@@ -176,7 +176,7 @@ def test_the_one_shot_tools_iteration_budget_lifts_its_time_limit(tmp_path):
     out = tmp_path / "t.json"
     proc = subprocess.run([str(onboard_tool()), "--scenario", str(scen), "--model", str(default_model_path()),
                            "--conformal", str(default_conformal_path()), "--max-iterations", "2000", "--threads", "1",
-                           "--out", str(out)], capture_output=True, text=True, timeout=300)
+                           "--risk-budget", "1", "--out", str(out)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads(out.read_text())
     aorrt = doc["stages"]["aorrt"]

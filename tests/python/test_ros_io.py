@@ -321,6 +321,7 @@ def _yaw(q):
 def test_plan_bag_matches_trajectory_json(tmp_path):
     out, bag = tmp_path / "out", tmp_path / "plan.mcap"
     assert cli(["plan", "paper", "--refiner", "none", "--max-iterations", "2000", "--seed", "2", "--no-progress",
+                "--risk-budget", "1",
                 "--out", str(out), "--bag", str(bag)]) == 0
     doc = json.loads((out / "trajectory.json").read_text())
     dense, states = np.array(doc["dense"]), np.array(doc["states"])
@@ -416,6 +417,7 @@ def test_status_codes_cover_every_plan_status():
     # less the refiners' own statuses and the refiner "none"
     assert documented - {"converged", "max_iterations", "none"} == set(STATUS_ERROR_CODES)
     assert STATUS_ERROR_CODES["no_solution"] == ComputePathToPoseError.NO_VALID_PATH
+    assert STATUS_ERROR_CODES["over_risk_budget"] == ComputePathToPoseError.NO_VALID_PATH
     assert all(STATUS_ERROR_CODES[s] == 0 for s in ("refined_scp", "refined_ipopt", "aorrt_only", "fallback_aorrt"))
 
 
@@ -428,8 +430,11 @@ def test_compute_path_to_pose_codes():
     assert compute_path_to_pose(s, [*centre, 0.0], [7.5, 3.0, 0.0]).error_code == E.START_OCCUPIED
     assert compute_path_to_pose(s, [0.5, 3.0, 0.0], [*centre, 0.0]).error_code == E.GOAL_OCCUPIED
     ok = compute_path_to_pose(s, [0.5, 3.0, 0.0], [7.5, 3.0, 0.0], refiner="none",
-                              aorrt={"max_iterations": 3000, "time_limit": 300.0, "seed": 1})
+                              aorrt={"max_iterations": 3000, "time_limit": 300.0, "seed": 1}, risk_budget=1.0)
     assert ok.error_code == E.NONE and ok.error_msg == ""
+    risky = compute_path_to_pose(s, [0.5, 3.0, 0.0], [7.5, 3.0, 0.0], refiner="none",
+                                 aorrt={"max_iterations": 3000, "time_limit": 300.0, "seed": 1}, risk_budget=1e-9)
+    assert risky.error_code == E.NO_VALID_PATH and "risk budget" in risky.error_msg and len(risky.poses) == 0
     np.testing.assert_array_equal(ok.poses, np.asarray(ok.result.final.dense)[:, 1:4])
     assert ok.result.final.states[0][:2].tolist() == [0.5, 3.0]
     few = compute_path_to_pose(s, [0.5, 3.0, 0.0], [7.5, 3.0, 0.0], refiner="none",

@@ -45,7 +45,8 @@ def initial(small):
 @pytest.fixture(scope="module")
 def refined(small, initial):
     return refine_scp(small, initial.states, initial.controls, initial.substeps,
-                      options=RefineOptions.from_overrides({"progress": False, "stop": {"max_iterations": 80}}))
+                      options=RefineOptions.from_overrides({"progress": False, "stop": {"max_iterations": 80},
+                                                            "step": {"curvature": "none"}}))  # the paper's step
 
 
 def test_jacobians_match_finite_differences(small, initial):
@@ -109,7 +110,8 @@ def _cvxpy_solve(prob: RefineProblem, lin, xbar, ubar, goal, trust_scale):
 def test_subproblem_matches_cvxpy_over_several_iterations(small, initial, alpha):
     """alpha M <= 1 (M = 9 here) assembles the CVaR without its slacks (their minimum is 0); 0.5 keeps them."""
     # a tight Clarabel tolerance on both sides: the comparison is of the assembly, not of stopping rules
-    o = RefineOptions.from_overrides({"progress": False, "objective": {"alpha": alpha}, "solver": {"tolerance": 1e-9}})
+    o = RefineOptions.from_overrides({"progress": False, "objective": {"alpha": alpha}, "solver": {"tolerance": 1e-9},
+                                      "step": {"curvature": "none"}})  # the paper's subproblem, as CVXPY writes it
     prob = RefineProblem(small, load_model(), load_conformal(), initial.substeps, o)
     assert prob.sub.L.cvar_slacks == (alpha * prob.M > 1)
     xbar, ubar = np.array(initial.states), np.array(initial.controls)
@@ -243,3 +245,37 @@ def test_ipopt_solves_the_same_problem(small, initial, refined):
     assert np.all(small.sdf(r.states[:, :2]) >= r.options["objective"]["d_safe"] - 1e-6)
     # a local optimum of the same objective, near SCP's (measured 1.3% apart here; the benchmark reports the gap)
     assert r.cost == pytest.approx(refined.cost, rel=0.02)
+
+
+def test_a_warm_refinement_after_a_replan_starts_from_the_last_one(small, initial):
+    """refine_scp(warm=, advance=): the previous refinement past the committed prefix, re-attached to the new
+    start, refined on the new map; a cold refinement, with the reason, when that start meets the new map."""
+    o = RefineOptions.from_overrides({"progress": False, "stop": {"max_iterations": 80}})
+    first = refine_scp(small, initial.states, initial.controls, initial.substeps, options=o)
+    assert first.converged
+    d = np.asarray(first.dense)
+    i = len(d) // 3
+    t, x = float(d[i, 0]), d[i, 1:]
+    doc = small.to_dict()
+    doc["start"] = x.tolist()
+    doc["obstacles"].append({"circle": {"center": [3.7, 0.3], "radius": 0.15}, "sigma": 0.05})  # off the path
+    moved = riskplan.scenario_from_dict(doc, source="moved")
+    cold_start = plan_aorrt(moved, max_iterations=3000, time_limit=60.0, seed=1, risk_weight=0.0)
+    assert cold_start.has_solution
+    args = (moved, cold_start.states, cold_start.controls, cold_start.substeps)
+    cold = refine_scp(*args, options=o)
+    warm = refine_scp(*args, options=o, warm=first, advance=t)
+    assert warm.metrics["warm_start"] == "warm"
+    assert len(warm.log) < len(cold.log)
+    assert warm.cost <= cold.cost * 1.005
+    np.testing.assert_allclose(warm.states[0], x, atol=1e-12)          # re-attached to the new start
+    assert moved.is_valid(np.asarray(warm.dense)[:, 1:3]).all()
+    # a rock dropped across the rest of the old plan: the warm start would meet it, so the refinement is cold
+    ahead = d[(i + len(d)) // 2, 1:3]
+    doc["obstacles"].append({"circle": {"center": ahead.tolist(), "radius": 0.1}, "sigma": 0.02})
+    blocked = riskplan.scenario_from_dict(doc, source="blocked")
+    again = plan_aorrt(blocked, max_iterations=3000, time_limit=60.0, seed=1, risk_weight=0.0)
+    assert again.has_solution
+    r = refine_scp(blocked, again.states, again.controls, again.substeps, options=o, warm=first, advance=t)
+    assert r.metrics["warm_start"].startswith("cold: the previous plan's rest meets the new map")
+    assert blocked.is_valid(np.asarray(r.dense)[:, 1:3]).all()

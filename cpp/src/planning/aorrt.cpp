@@ -174,6 +174,7 @@ bool AoRrtPlanner::makeNode(int parent, const State& from, const Control& u, int
   if (!ok) return false;
   const double T = n * problem_.model.params().dt;
   out = Node{w.best.row(n).transpose(), 0.0, parent, u, n, 0.0, 0.0, 0.0, Eigen::Vector2d::Zero(), 0.0, false};
+  if (!chanceHolds(nodes_[parent], w.best, out)) return false;
   if (options_.risk_weight > 0.0) {
     const auto t_ens = Clock::now();
     w.evaluator.track(w.best, u, w.ensemble);
@@ -186,6 +187,28 @@ bool AoRrtPlanner::makeNode(int parent, const State& from, const Control& u, int
   out.center = 0.5 * (lo + hi);
   out.reach = ((w.best.leftCols<2>().rowwise() - out.center.transpose()).rowwise().norm()).maxCoeff();
   return true;
+}
+
+bool AoRrtPlanner::chanceHolds(const Node& parent, const Trajectory& ref, Node& node) const {
+  if (!budgetOn()) return true;
+  node.edge_near = nearClearances(*problem_.field, ref.leftCols<2>());
+  node.path_near = mergeNear(parent.path_near, node.edge_near);
+  node.chance = nominalRisk(*problem_.field, node.path_near);
+  return node.chance <= options_.risk_budget;
+}
+
+void AoRrtPlanner::refreshChance() {
+  if (!budgetOn()) return;
+  for (auto& nd : nodes_) {
+    if (nd.parent < 0) {
+      nd.edge_near.clear();
+      nd.path_near.clear();
+      nd.chance = 0.0;
+      continue;
+    }
+    nd.path_near = mergeNear(nodes_[nd.parent].path_near, nd.edge_near);  // parents come first
+    nd.chance = nominalRisk(*problem_.field, nd.path_near);
+  }
 }
 
 void AoRrtPlanner::evaluate(const Draw& d, double c_best, Outcome& out, Worker& w) const {
@@ -228,6 +251,10 @@ void AoRrtPlanner::evaluate(const Draw& d, double c_best, Outcome& out, Worker& 
     out.kind = Outcome::kBound;
     return;
   }
+  if (!chanceHolds(near, w.best, node)) {  // before the ensemble: a branch that cannot meet the budget
+    out.kind = Outcome::kChance;
+    return;
+  }
   // closed-loop ensemble under M, CVaR edge cost
   if (o.risk_weight > 0.0) {
     const auto t_ens = Clock::now();
@@ -249,6 +276,7 @@ bool AoRrtPlanner::apply(const Outcome& out, const std::function<double()>& now_
     case Outcome::kNoNode: return false;
     case Outcome::kInvalid: ++stats_.invalid_extensions; return true;
     case Outcome::kBound: ++stats_.bound_rejections; return true;
+    case Outcome::kChance: ++stats_.chance_pruned; return true;
     case Outcome::kReady: break;
   }
   if (out.tracked) ++stats_.ensemble_rollouts;
@@ -418,6 +446,7 @@ void AoRrtPlanner::compact(const std::vector<char>& keep, double cost_offset) {
       index_.prune(static_cast<int>(i));
     }
   }
+  refreshChance();  // a new root: the driven prefix no longer counts
 }
 
 ReplanReport AoRrtPlanner::seed(const Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>& controls,
@@ -545,6 +574,7 @@ ReplanReport AoRrtPlanner::advance(const State& x, double time_s) {
       child.spread = joined.spread;
       child.center = joined.center;
       child.reach = joined.reach;
+      child.edge_near = joined.edge_near;
       if (options_.risk_weight > 0.0) ++stats_.ensemble_rollouts;
       compact(keep, offset);
       // the root goes in front; every kept index moves up by one
@@ -618,6 +648,13 @@ ReplanReport AoRrtPlanner::updateObstacles(const risk::ObstacleField& field) {
   const auto& old_obstacles = problem_.field->obstacles();
   const std::vector<risk::Obstacle> added = missingFrom(field.obstacles(), old_obstacles);
   const std::vector<risk::Obstacle> removed = missingFrom(old_obstacles, field.obstacles());
+  std::vector<int> to_new(old_obstacles.size(), -1);  // an unchanged obstacle's index in the new field
+  for (std::size_t i = 0; i < old_obstacles.size(); ++i)
+    for (std::size_t j = 0; j < field.obstacles().size(); ++j)
+      if (sameObstacle(old_obstacles[i], field.obstacles()[j])) {
+        to_new[i] = static_cast<int>(j);
+        break;
+      }
   problem_.field = std::make_shared<const risk::ObstacleField>(field);
   problem_.checker = std::make_shared<const collision::FootprintChecker>(*problem_.field, problem_.workspace);
   rebuildEvaluators();  // they hold the problem's field; the margin holdable from the root may change too
@@ -647,21 +684,49 @@ ReplanReport AoRrtPlanner::updateObstacles(const risk::ObstacleField& field) {
       continue;
     }
     const Node& parent = nodes_[nd.parent];
-    bool recheck = false, recost = false;
+    bool recheck = false, recost = false, rechance = false;
+    // the changed obstacles the edge's ensemble may feel: within spread + kappa sigma of its reference disc.
+    // A removal only lowers a CVaR, so an edge at CVaR 0 cannot feel one.
+    std::vector<const risk::Obstacle*> feel;
     for (const auto& o : added) {
       const double c = clearance(o, nd);
       recheck = recheck || c < margin_ + 1e-9;
-      recost = recost || (options_.risk_weight > 0.0 && c - nd.spread - kappa * o.sigma < 1e-9);
+      if (options_.risk_weight > 0.0 && c - nd.spread - kappa * o.sigma < 1e-9) feel.push_back(&o);
+      rechance = rechance || (budgetOn() && c < kNearSigmas * o.sigma);
     }
-    for (const auto& o : removed)
-      recost = recost || (options_.risk_weight > 0.0 && clearance(o, nd) - nd.spread - kappa * o.sigma < 1e-9);
-    if (recheck || recost) {
+    if (nd.edge_cvar > 0.0)
+      for (const auto& o : removed)
+        if (options_.risk_weight > 0.0 && clearance(o, nd) - nd.spread - kappa * o.sigma < 1e-9) feel.push_back(&o);
+    if (!feel.empty() && !recheck && !rechance) {
+      // the finer test on the reference's substeps (every tracked rollout stays within spread of its substep):
+      // a nominal rollout instead of M tracked ones
+      if (!w.evaluator.reference(parent.x, nd.u, nd.substeps, w.candidate)) {
+        recheck = true;
+      } else {
+        for (const risk::Obstacle* o : feel) {
+          double c = kInf;
+          for (Eigen::Index k = 0; k < w.candidate.rows(); ++k)
+            c = std::min(c, geometry::signedDistance(o->shape, w.candidate.row(k).head<2>().transpose()) - r);
+          recost = recost || c - nd.spread - kappa * o->sigma < 1e-9;
+        }
+      }
+    }
+    recost = recost || ((recheck || rechance) && !feel.empty());
+    if (budgetOn()) {  // the edge's near obstacles in the new field's numbering; removed ones go
+      std::vector<NearClearance> mapped;
+      for (const auto& n : nd.edge_near)
+        if (to_new[n.obstacle] >= 0) mapped.push_back({to_new[n.obstacle], n.clearance});
+      std::sort(mapped.begin(), mapped.end(), [](const auto& a, const auto& b) { return a.obstacle < b.obstacle; });
+      nd.edge_near = std::move(mapped);
+    }
+    if (recheck || recost || rechance) {
       Node fresh;
       ++report.rechecked;
       if (!makeNode(nd.parent, parent.x, nd.u, nd.substeps, w, fresh)) {
-        alive[i] = 0;  // the edge now meets an obstacle: it goes, with its subtree
+        alive[i] = 0;  // the edge now meets an obstacle, or its path the budget: it goes, with its subtree
         continue;
       }
+      nd.edge_near = fresh.edge_near;
       if (recost) {
         ++report.recosted;
         if (options_.risk_weight > 0.0) ++stats_.ensemble_rollouts;
@@ -671,6 +736,14 @@ ReplanReport AoRrtPlanner::updateObstacles(const risk::ObstacleField& field) {
       }
     }
     nd.cost = parent.cost + nd.edge_cost;  // parents come first: the costs are honest down the tree
+    if (budgetOn()) {
+      nd.path_near = mergeNear(parent.path_near, nd.edge_near);
+      nd.chance = nominalRisk(*problem_.field, nd.path_near);
+      if (nd.chance > options_.risk_budget) {  // a new obstacle put the path over the budget
+        alive[i] = 0;
+        ++stats_.chance_pruned;
+      }
+    }
   }
   const std::int64_t before = static_cast<std::int64_t>(nodes_.size());
   compact(alive, 0.0);
@@ -747,6 +820,7 @@ void AoRrtPlanner::extractPath(int goal_node, AoRrtResult& out) const {
       out.dense.row(row) << out.dense(row - 1, 0) + dt, x.transpose();
     }
   }
+  out.nominal_risk = nominalRisk(*problem_.field, out.dense.middleCols<2>(1));
 }
 
 Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> AoRrtPlanner::treeNodes() const {

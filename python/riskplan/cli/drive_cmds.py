@@ -1,7 +1,7 @@
 """`riskplan drive SCENARIO --out DIR`: a simulated mission (riskplan.drive) in a world drawn from the scenario:
 DIR/drive.json, DIR/drive.png, and with --animation DIR/drive.gif (or .mp4), with --bag a rosbag2.
 
-Exit status: 0 reached; 3 stopped safely (stopped_no_route, stopped_budget) or out of time; 4 collided (which
+Exit status: 0 reached; 3 stopped safely (stopped_no_route, stopped_budget, stopped_terrain) or out of time; 4 collided (which
 the design must never allow); 130 interrupted (Ctrl-C; the cycles so far are written); 2 bad input. The option
 flags come from the DriveOptions tables (riskplan.cli.option_flags)."""
 
@@ -15,16 +15,20 @@ from riskplan.errors import RiskplanError
 
 DRIVE_FLAGS = {"cycle_s": "--cycle", "commit_s": "--commit", "capture_every": "--capture-every",
                "max_time_s": "--max-time", "drift_per_m": "--drift-per-m", "terrain": "--terrain",
+               "terrain_after": "--terrain-after", "terrain_change_s": "--terrain-change",
                "knowledge": "--knowledge", "stop_after": "--stop-after"}
 PLANNING_FLAGS = {"first_iterations": "--first-iterations", "replan_iterations": "--replan-iterations",
                   "refine": "--refine", "risk_weight": "--risk-weight", "risk_budget": "--risk-budget",
                   "iteration_s": "--iteration-time", "improve_every": "--improve-every",
                   "flip_margin": "--flip-margin"}
 CAMERA_FLAGS = {"fov_deg": "--fov", "range_m": "--range"}
-EXIT = {"reached": 0, "stopped_no_route": 3, "stopped_budget": 3, "timeout": 3, "collided": 4, "interrupted": 130}
+ADAPTIVE_FLAGS = {"enabled": "--no-adapt", "on_shift": "--on-shift"}
+EXIT = {"reached": 0, "stopped_no_route": 3, "stopped_budget": 3, "stopped_terrain": 3, "timeout": 3, "collided": 4,
+        "interrupted": 130}
 
 
 def register(sub) -> None:
+    from riskplan.drive.adaptive import ON_SHIFT, AdaptiveOptions
     from riskplan.drive.options import KNOWLEDGE, CameraOptions, DriveOptions, DrivePlanning
     from riskplan.drive.peers import PEERS
     from riskplan.dynamics.simulator import TERRAINS
@@ -38,9 +42,12 @@ def register(sub) -> None:
     p.add_argument("--planner", default="riskplan", choices=PEERS,
                    help="riskplan (default), or a peer of the drive benchmark (riskplan.drive.peers)")
     flags = option_flags(p, rows(DriveOptions), DRIVE_FLAGS,
-                         choices={"terrain": tuple(TERRAINS), "knowledge": KNOWLEDGE})
+                         choices={"terrain": tuple(TERRAINS), "knowledge": KNOWLEDGE,
+                                  "terrain_after": ("",) + tuple(TERRAINS)})
     flags += option_flags(p, rows(DrivePlanning), PLANNING_FLAGS, prefix="planning.")
     flags += option_flags(p, rows(CameraOptions), CAMERA_FLAGS, prefix="camera.")
+    flags += option_flags(p, rows(AdaptiveOptions), ADAPTIVE_FLAGS, prefix="adaptive.",
+                          choices={"on_shift": ON_SHIFT})
     p.add_argument("--animation", metavar="FILE", help="also write an animation, one frame per cycle (.gif, or .mp4 "
                                                       "with ffmpeg), in the output folder")
     p.add_argument("--bag", metavar="BAG", help="also write the drive as a rosbag2 (MCAP; BAG.mcap or BAG: a new "
@@ -92,6 +99,8 @@ def _drive(args) -> int:
           f"{s['path_flips']} path flips, {s['waited_cycles']} cycles waiting, collisions {s['collisions']}")
     if lat["p50"] is not None:
         print(f"replan latency (measured): p50 {lat['p50']:.3f} s, p99 {lat['p99']:.3f} s over {lat['n']} replans")
+    if s["terrain_shift_t"] is not None:
+        print(f"terrain outside the model: flagged at {s['terrain_shift_t']:.1f} s")
     print(f"wrote {path}")
     if not args.no_figure:
         from riskplan.viz.drive_plot import save_drive_figure

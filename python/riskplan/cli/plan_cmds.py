@@ -42,6 +42,21 @@ def register(sub) -> None:
                         "drawn from their sigma) and report the collision rate with its 95%% interval; written to "
                         "trajectory.json under 'validation' (default 0: none)")
     p.add_argument("--validate-seed", type=int, default=0, help="seed of the validation runs (default 0)")
+    p.add_argument("--rare", action="store_true",
+                   help="with --validate: importance-sample the runs (boundaries drawn from a proposal shifted toward "
+                        "the plan, exact weights) and report the estimate, its relative standard error and a 95%% "
+                        "upper bound, for probabilities too small for plain Monte Carlo (docs/validation.md)")
+    from riskplan.dynamics.simulator import TERRAINS
+    p.add_argument("--terrain", default="training", choices=tuple(TERRAINS),
+                   help="with --validate: the ground-truth plant (training: the one the model learned from; sand, "
+                        "side-slope: ones it never saw; riskplan.dynamics.simulator.TERRAINS)")
+    from riskplan.planning.risk_budget import DEFAULT_RISK_BUDGET
+    p.add_argument("--risk-budget", type=float, default=DEFAULT_RISK_BUDGET, metavar="P",
+                   help="the largest predicted collision probability a plan may have: one above it is written for "
+                        "inspection with status over_risk_budget and exit 3 (default %(default)g; "
+                        "riskplan.planning.risk_budget says why)")
+    p.add_argument("--chance-constraint", action="store_true",
+                   help="prune AO-RRT branches whose nominal boundary risk already exceeds the risk budget")
     p.add_argument("--out", default="out", help="output folder (default: out)")
     p.add_argument("--bag", metavar="BAG",
                    help="also write the plan as a rosbag2 (MCAP) for Foxglove / RViz / ros2 bag play: path, knot "
@@ -72,6 +87,10 @@ def planner_overrides(args) -> tuple:
         raise RiskplanError(f"--validate: expected 0 to {MAX_VALIDATION_RUNS} runs, got {args.validate}")
     if args.validate_seed < 0:
         raise RiskplanError(f"--validate-seed: must be >= 0, got {args.validate_seed}")
+    from riskplan.planning.risk_budget import checked_budget
+    checked_budget(args.risk_budget, "--risk-budget")
+    if (args.rare or args.terrain != "training") and not args.validate:
+        raise RiskplanError(f"{'--rare' if args.rare else '--terrain'} applies to the validation: give --validate N")
     given = overrides(args, args.option_flags, {"refine": {"progress": not args.no_progress}})
     aorrt, refine = {k: v for k, v in given.items() if k != "refine"}, given["refine"]
     if "max_iterations" in aorrt and "time_limit" not in aorrt:
@@ -100,14 +119,23 @@ def _no_solution(scenario, first) -> int:
 
 
 def _validation(args, scenario, result, model) -> dict:
+    from riskplan.dynamics.simulator import terrain
     from riskplan.evaluation import validate_plan
 
     v = validate_plan(scenario, result.final.dense, args.validate, args.validate_seed, model,
-                      progress=not args.no_progress)
-    print(f"validation ({result.final_stage}, {v['runs']} runs on the ground-truth simulator, seed {v['seed']}): "
-          f"collision rate {v['collision_rate']:.3f} [{v['ci95'][0]:.3f}, {v['ci95'][1]:.3f}] (95%), "
-          f"RMS tracking error {v['rms_tracking_error_m']:.3f} m; predicted collision_probability "
-          f"{result.final.metrics['collision_probability']:.3f}")
+                      progress=not args.no_progress, rare=args.rare, terrain=terrain(args.terrain))
+    v["terrain"] = args.terrain
+    predicted = result.final.metrics["collision_probability"]
+    where = f"{result.final_stage}, {v['runs']} runs on the ground-truth simulator ({args.terrain}), seed {v['seed']}"
+    if args.rare:
+        rse = v["relative_std_error"]
+        print(f"validation ({where}, importance sampled): collision probability {v['estimate']:.3g} (relative "
+              f"standard error {'-' if rse is None else f'{rse:.2f}'}, 95% upper bound {v['upper95']:.3g}), "
+              f"RMS tracking error {v['rms_tracking_error_m']:.3f} m; predicted collision_probability {predicted:.3g}")
+        return v
+    print(f"validation ({where}): collision rate {v['collision_rate']:.3f} [{v['ci95'][0]:.3f}, {v['ci95'][1]:.3f}] "
+          f"(95%), RMS tracking error {v['rms_tracking_error_m']:.3f} m; predicted collision_probability "
+          f"{predicted:.3f}")
     return v
 
 
@@ -127,7 +155,8 @@ def _plan(args) -> int:
         bag = bag_folder(args.bag)
     scenario = load_scenario(args.scenario)
     model, conformal = load_model(args.model), load_conformal(args.conformal)
-    result = plan(scenario, args.refiner, model, conformal, aorrt=aorrt, refine=refine)
+    result = plan(scenario, args.refiner, model, conformal, aorrt=aorrt, refine=refine, risk_budget=args.risk_budget,
+                  chance_constraint=args.chance_constraint)
     if not result.has_solution:
         return _no_solution(scenario, result.stages["aorrt"])
     if result.refiner_error:
@@ -135,6 +164,7 @@ def _plan(args) -> int:
               file=sys.stderr)
     print(summary_table({k: (v.status, v.metrics) for k, v in result.stages.items()}))
     doc = result.trajectory_document()
+    doc["risk_budget"] = result.risk_budget
     if args.validate:
         doc["validation"] = _validation(args, scenario, result, model)
     traj = write_trajectory(out / "trajectory.json", doc)
@@ -146,4 +176,10 @@ def _plan(args) -> int:
 
         from riskplan.ros.plan_bag import write_plan_bag
         print(f"wrote {write_plan_bag(bag, scenario, doc, time.time_ns())} (rosbag2, MCAP)")
+    if result.status == "over_risk_budget":
+        print(f"over the risk budget: the plan's predicted collision probability "
+              f"{result.final.metrics['collision_probability']:.3g} exceeds {result.risk_budget:g}; it is written "
+              "for inspection, not to be driven (raise --risk-budget to accept it, or look again where the sigma is "
+              "large)")
+        return 3
     return 0

@@ -37,12 +37,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from riskplan.drive.adaptive import OnlineConformal
 from riskplan.drive.options import DriveOptions
 from riskplan.drive.planners import RiskplanPlanner
 from riskplan.drive.route import Route
 from riskplan.drive.rover import Rover, braking_path
-from riskplan.drive.sensing import capture, clear_of, perceived_map
-from riskplan.drive.views import VIEW_TOLERANCE_M, view_targets
+from riskplan.drive.sensing import capture, clear_of, perceived_map, stabilised
+from riskplan.drive.views import VIEW_TOLERANCE_M, safe_prefix, view_targets
 from riskplan.dynamics import load_conformal, load_model
 from riskplan.dynamics.simulator import terrain as terrain_named
 from riskplan.evaluation.worlds import draw_displacements, realized_world
@@ -51,9 +52,10 @@ from riskplan.perception.uncertainty import SigmaRule
 from riskplan.planning.control import DEFAULT_CONTROL
 from riskplan.scenario.model import Scenario
 
-_OPTIONAL_REASONS = ("every cycle", "improvement", "the route leads to a view, not the goal")
+_OPTIONAL_REASONS = ("every cycle", "improvement", "the route leads to a view, not the goal",
+                     "the disturbance set changed")
 
-STATUSES = ("reached", "stopped_no_route", "stopped_budget", "collided", "timeout", "interrupted")
+STATUSES = ("reached", "stopped_no_route", "stopped_budget", "stopped_terrain", "collided", "timeout", "interrupted")
 
 
 @dataclass(frozen=True)
@@ -127,8 +129,13 @@ class _Mission:
         self.planner = planner if planner is not None else RiskplanPlanner(options.planning, self.model,
                                                                            self.conformal)
         rng = np.random.default_rng(np.random.SeedSequence([self.seed, 7]))
-        self.rover = Rover(scenario.start, self.model, DEFAULT_CONTROL, terrain_named(options.terrain),
-                           options.drift_per_m, rng)
+        plant = terrain_named(options.terrain)
+        self.rover = Rover(scenario.start, self.model, DEFAULT_CONTROL, plant, options.drift_per_m, rng,
+                           sensor_rng=np.random.default_rng(np.random.SeedSequence([self.seed, 11])))
+        self.online = OnlineConformal(self.model, self.conformal, options.adaptive, plant.sample_rate,
+                                      plant.meas_pos) \
+            if options.adaptive.enabled or options.adaptive.on_shift != "record" else None
+        self.planned_with = self.conformal   # the M the planner's trees and checks use
         self.perception = PerceptionOptions(sigma_rule=SigmaRule(drift_per_m=options.drift_per_m))
         self.dt = self.model.rover.dt
         self.on_cycle = on_cycle
@@ -143,6 +150,11 @@ class _Mission:
         self.status = "timeout"
         self.flips = 0
         self.driven_blind = False   # a planner that never replans drives its first route unchecked
+        self.look_spot, self.looks_here = None, 0   # where the rover last turned to look around, and how often
+        self.shift_recorded = False
+        self.terrain_changed = False
+        self.stop_reason = ""       # set: the rover comes to rest and the mission ends with this status
+        self.model_changed = False
 
     def _map(self, x_ce):
         """(PerceptionResult or None, scenario document) of the moment, as the options' knowledge says."""
@@ -152,9 +164,13 @@ class _Mission:
                                                   for ob in self.world_doc["obstacles"]])
             return None, self.planner.map_of(doc)
         prior = self.base if o.knowledge == "prior" else None
-        result, doc = perceived_map(self.captures, self.base, x_ce, [self.rover.believed[:2]], self.perception,
+        older = len(self.captures) - o.keep_recent
+        kept = [c for i, c in enumerate(self.captures) if i >= older or (older - 1 - i) % o.keep_every == 0]
+        result, doc = perceived_map(kept, self.base, x_ce, [self.rover.believed[:2]], self.perception,
                                     prior, o.prior_sigma_m)
-        return result, self.planner.map_of(doc)
+        doc = stabilised(self.planner.map_of(doc), self.maps[-1] if self.maps else None, o.map_tolerance_m,
+                         o.sigma_tolerance)
+        return result, doc
 
     # -- one cycle -----------------------------------------------------------------------------------------------
     def cycle(self, k: int) -> bool:
@@ -162,7 +178,7 @@ class _Mission:
         o, rec = self.o, {"cycle": k, "t": round(self.t, 9)}
         rec["true_pose"] = self.rover.true.tolist()
         rec["believed_pose"] = self.rover.believed.tolist()
-        latency = {"plan_s": 0.0}
+        latency = {"plan_s": 0.0, "replan_s": 0.0}
         t0 = time.perf_counter()
         if k % o.capture_every == 0 and o.knowledge != "world":
             self.captures.append(capture(self.world, self.rover.true, self.rover.believed, o.camera,
@@ -180,7 +196,8 @@ class _Mission:
         self.maps.append(doc)
         latency["perceive_s"] = time.perf_counter() - t1
         scenario = clear_of(doc, x_ce, self.base.goal)
-        rec.update(replanned=False, reason="", plan_status="kept" if moving else "none", waited=False, flip=False,
+        rec.update(replanned=False, deliberated=False, reason="", plan_status="kept" if moving else "none",
+                   waited=False, flip=False,
                    charged_s=0.0, predicted_collision_probability=None)
         t2 = time.perf_counter()
         check = None
@@ -190,7 +207,7 @@ class _Mission:
         latency["check_s"] = time.perf_counter() - t2
         improve = (o.planning.improve_every > 0 and k % o.planning.improve_every == 0 and check is not None
                    and check.ok and self.route_goal == "goal")
-        if self.driven_blind:
+        if self.driven_blind or self.stop_reason:
             pass
         elif scenario is None:
             rec["reason"] = "the map puts the plan's start inside an obstacle"
@@ -202,8 +219,11 @@ class _Mission:
             rec["reason"] = "the route leads to a view, not the goal"
         elif improve:
             rec["reason"] = "improvement"
+        elif self.model_changed:
+            rec["reason"] = "the disturbance set changed"
         elif self.planner.every_cycle:
             rec["reason"] = "every cycle"
+        self.model_changed = False
         if rec["reason"] and scenario is not None:
             self._replan(k, scenario, result, t_ce, check, rec, latency)
         if moving and (scenario is None or (check is not None and not check.ok)) and rec["plan_status"] == "kept":
@@ -214,6 +234,8 @@ class _Mission:
             self._keep_safe_stop(scenario, rec)
         rec["latency"] = latency
         end = self._drive(rec)
+        if end and self.online is not None:
+            end = self._adapt(rec)
         self.cycles.append(rec)
         if self.on_cycle is not None:
             self.on_cycle(rec)
@@ -225,12 +247,29 @@ class _Mission:
         moving = rec["plan_status"] == "kept"
         ahead = self.route if moving else None
         outcome = self.planner.plan(scenario, t_ce, ahead, k)
+        latency["replan_s"] = outcome.wall_s   # the goal's plan alone (views and deliberation come on top)
         charged, info = outcome.charged_s, _flat(outcome.info)
         new, new_check = self._admissible(outcome, scenario, info)
         goal = "goal"
         # the route ahead still passes its check (an improvement try, a costmap's every-cycle replan, or a drive
         # to a view that may now see the goal): a goal route replaces it, or it stays
         optional = moving and check is not None and check.ok
+        refused_for_risk = outcome.route is not None and "budget" in info.get("refused", "")
+        if new is None and refused_for_risk and not optional and getattr(self.planner, "deliberates", False):
+            # the kept tree's best route is too risky and the rover will stop: search afresh, longer
+            again = self.planner.plan(scenario, t_ce, ahead, k, deliberate=True)
+            rec["deliberated"] = True
+            charged += again.charged_s
+            ainfo = _flat(again.info)
+            new, new_check = self._admissible(again, scenario, ainfo)
+            info["deliberate"] = ainfo
+        if new is None and not optional and self.planner.looks and refused_for_risk:
+            # the refused route's safe part: closer, then look again
+            new = safe_prefix(outcome.route, scenario, self.planner.check, self.model)
+            if new is not None:
+                new_check = self.planner.check(new.rows(new.t_start), scenario)
+                goal = "view"
+                info["partial"] = f"the refused route's first {new.length_m():.2f} m, which pass the check"
         if new is None and not optional and self.planner.looks:  # to a place that shows more
             for target in view_targets(result, scenario, outcome.route, o.view_clearance_m):
                 vdoc = dict(scenario.to_dict(), goal=target, goal_tolerance={"position": VIEW_TOLERANCE_M})
@@ -248,6 +287,12 @@ class _Mission:
         latency["plan_s"] = time.perf_counter() - t3
         rec.update(charged_s=charged, plan_info=info, replanned=True)
         ready = self.t + self.dt * np.ceil(charged / self.dt - 1e-9)  # plans land on the controller's steps
+        if new is None and not optional and not moving and self.planner.looks:
+            new = self._look_around(scenario)  # a mast camera sees one way: turn where it stands and look again
+            if new is not None:
+                new_check = self.planner.check(new.rows(new.t_start), scenario)
+                goal = "view"
+                info["look_around"] = f"turn {self.looks_here} where it stands"
         if new is None:
             if not optional:
                 self.no_plan += 1
@@ -280,6 +325,47 @@ class _Mission:
         rec["predicted_collision_probability"] = new_check.collision_probability
         t_from = t_ce if moving else self.route.t_start
         self.plans.append({"t": float(t_from), "goal": goal, "dense": self.route.rows(t_from)})
+
+    def _adapt(self, rec) -> bool:
+        """Take in this cycle's sensor log (riskplan.drive.adaptive); replan with the updated M when it moved; act
+        on the detector. False when the mission ends."""
+        a = self.o.adaptive
+        self.online.add(self.rover.take_log())
+        if self.online.shifted and not self.shift_recorded:
+            self.shift_recorded = True
+            rec["terrain_shift"] = {"t": self.online.shift_t, "cusum": self.online.cusum}
+            if a.on_shift == "stop":  # stop where the committed prefix ends (a safe stop), and plan no more
+                self.stop_reason = "stopped_terrain"
+                if self.route is not None and self.route.t_end > self.t + 1e-9:
+                    self._stop_at(float(self.route.dense[self.route.index(self.t + self.o.commit_s), 0]), rec)
+        if a.enabled and self.online.changed_since(self.planned_with) > a.replan_change:
+            self.planned_with = self.online.current()
+            self.conformal = self.planned_with
+            if hasattr(self.planner, "conformal"):
+                self.planner.conformal = self.planned_with
+            if hasattr(self.planner, "trees"):
+                self.planner.trees.clear()   # built on the old M: the next plan grows a fresh tree
+            rec["model_update"] = {"linear": list(self.planned_with.linear),
+                                   "angular": list(self.planned_with.angular),
+                                   "sustained": dict(self.planned_with.sustained)}
+            self.model_changed = True   # the next cycle replans on the new M (the route ahead stays if none comes)
+        return True
+
+    def _at_rest(self) -> bool:
+        return abs(self.rover.true[3]) < 0.02 and abs(self.rover.true[4]) < 0.05
+
+    def _look_around(self, scenario):
+        """A turn in place by most of the camera's field of view (left first, then on), at most enough turns to
+        have looked all round from here; None once done, or with the all-round camera."""
+        fov = self.o.camera.fov_deg
+        here = np.asarray(self.rover.believed[:2])
+        if self.look_spot is None or np.hypot(*(here - self.look_spot)) > VIEW_TOLERANCE_M:
+            self.look_spot, self.looks_here = here, 0
+        if fov >= 360.0 or self.looks_here >= int(np.ceil(360.0 / (0.9 * fov))) - 1:
+            return None
+        self.looks_here += 1
+        route = turn_in_place(self.model, self.rover.believed, np.radians(0.9 * fov), self.t)
+        return route if self.planner.check(route.dense, scenario).ok else None
 
     def _admissible(self, outcome, scenario, info):
         """(route, RouteCheck) of a planner's outcome when it may be driven, else (None, None) with why in info."""
@@ -318,6 +404,10 @@ class _Mission:
     def _drive(self, rec) -> bool:
         """Drive this cycle; False when the mission ends."""
         o, t_next = self.o, self.t + self.o.cycle_s
+        if o.terrain_after and self.t >= o.terrain_change_s - 1e-9 and not self.terrain_changed:
+            self.rover.terrain = terrain_named(o.terrain_after)   # the ground changes under the rover
+            self.terrain_changed = True
+            rec["terrain_change"] = o.terrain_after
         steps = int(round(o.cycle_s / self.dt))
         hit = None
         path = []
@@ -351,6 +441,9 @@ class _Mission:
         if ended and self.route_goal == "goal" and self.base.in_goal(self.rover.believed):
             self.status = "reached"
             return False
+        if self.stop_reason and (self.route is None or ended) and self._at_rest():
+            self.status = self.stop_reason
+            return False
         if self.no_plan >= o.stop_after and (self.route is None or ended):
             self.status = "stopped_budget" if self.over_budget else "stopped_no_route"
             return False
@@ -361,7 +454,7 @@ class _Mission:
         true = np.array(self.true_path)
         moved = float(np.hypot(*np.diff(true[:, 1:3], axis=0).T).sum()) if len(true) > 1 else 0.0
         replans = [c for c in self.cycles if c["replanned"]]
-        warm = [c for c in replans if c.get("plan_info", {}).get("warm")]
+        warm = [c for c in replans if c.get("plan_info", {}).get("warm") and not c["deliberated"]]
         waited = [c for c in self.cycles if c["waited"]]
         # a wait while the route ahead still passed its check (by design none: such a replan comes in time or is
         # dropped); waits on a route the map invalidated, or with none to drive, are counted apart
@@ -373,8 +466,9 @@ class _Mission:
             "distance_m": moved,
             "goal_error_m": float(np.hypot(*(self.rover.true[:2] - self.base.goal[:2]))),
             # measured on this machine (not part of what a seed determines)
-            "replan_latency_s": _latency([c["latency"]["plan_s"] for c in warm]),
+            "replan_latency_s": _latency([c["latency"]["replan_s"] for c in warm]),
             "plan_latency_s": _latency([c["latency"]["plan_s"] for c in replans]),
+            "deliberations": int(sum(c["deliberated"] for c in self.cycles)),
             "cycle_latency_s": _latency([sum(c["latency"].values()) for c in self.cycles]),
             # charged to the simulated clock (DrivePlanning.iteration_s, refine_s)
             "charged_latency_s": _latency([c["charged_s"] for c in replans]),
@@ -384,6 +478,10 @@ class _Mission:
             "path_flips_per_10m": float(10.0 * self.flips / moved) if moved > 0 else 0.0,
             "cycles": len(self.cycles),
             "captures": len(self.captures),
+            "terrain": self.o.terrain,
+            "terrain_shift_t": self.online.shift_t if self.online is not None else None,
+            "coverage_of_M": self.online.coverage() if self.online is not None else None,
+            "model_updates": int(sum("model_update" in c for c in self.cycles)),
             "predicted_collision_probability": [c["predicted_collision_probability"] for c in replans
                                                 if c["plan_status"] in ("replanned", "view")],
         }
@@ -395,6 +493,34 @@ class _Mission:
 def _latency(values) -> dict:
     """p50 and p99 (s) of measured or charged latencies; None for both when there are none."""
     return {"p50": _percentile(values, 50), "p99": _percentile(values, 99), "n": len(values)}
+
+
+def turn_in_place(model, state, angle_rad: float, t0: float, omega_cmd: float | None = None) -> Route:
+    """A route that turns the rover where it stands by about ``angle_rad`` (left for > 0) at ``omega_cmd``
+    (rad/s; default the rover's largest), then stops: held commands (0, omega) one model step each until the
+    nominal heading has turned far enough, then (0, 0) for a second."""
+    dt = model.rover.dt
+    omega_cmd = model.rover.omega_cmd_max if omega_cmd is None else omega_cmd
+    rover = model.rover_model()
+    x = np.array(state, dtype=float)
+    x[3:] = 0.0
+    start, rows, controls = x[2], [np.r_[0.0, x]], []
+    omega = float(np.sign(angle_rad) or 1.0) * omega_cmd
+    while abs(x[2] - start) < abs(angle_rad) - abs(x[4]) * model.rover.tau_omega and len(controls) < 10000:
+        u = np.array([0.0, omega])
+        x = np.asarray(rover.rollout(x, u, 1, np.zeros(2)))[-1]
+        controls.append(u)
+        rows.append(np.r_[len(controls) * dt, x])
+    for _ in range(int(round(1.0 / dt))):
+        x = np.asarray(rover.rollout(x, np.zeros(2), 1, np.zeros(2)))[-1]
+        controls.append(np.zeros(2))
+        rows.append(np.r_[len(controls) * dt, x])
+
+    class _Plan:
+        pass
+    plan = _Plan()
+    plan.controls, plan.substeps, plan.dense = np.array(controls), np.ones(len(controls), dtype=int), np.array(rows)
+    return Route.of_plan(t0, plan, dt)
 
 
 def _flat(info: dict) -> dict:

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from riskplan.drive.adaptive import AdaptiveOptions
 from riskplan.option_table import OptionTable, option
+from riskplan.planning.risk_budget import DEFAULT_RISK_BUDGET
 
 #: what the rover may know at the start (DriveOptions.knowledge)
 KNOWLEDGE = ("none", "prior", "world")
 
-#: the risk budget's default (DrivePlanning.risk_budget, riskplan plan --risk-budget): see riskplan.risk_budget
-DEFAULT_RISK_BUDGET = 0.01
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,13 @@ class DrivePlanning(OptionTable):
 
     first_iterations: int = option(6000, "[1, 1000000000]", "-", "AO-RRT iterations of a plan from a fresh tree")
     replan_iterations: int = option(2000, "[1, 1000000000]", "-", "AO-RRT iterations of a replan on the kept tree")
+    deliberate_iterations: int = option(30000, "[1, 1000000000]", "-",
+                                        "AO-RRT iterations of a fresh tree when the kept tree's best route is refused "
+                                        "for its risk: the rover stops or stands, and may think longer")
+    chance_constraint: bool = option(False, "", "-",
+                                     "prune AO-RRT branches whose nominal boundary risk exceeds the risk budget "
+                                     "(AoRrtOptions.risk_budget); off: it leaves out the tracking error and steers "
+                                     "to routes at the budget's edge, which the check then refuses (docs/drive.md)")
     refine: bool = option(False, "", "-",
                           "refine every new plan with SCP (the AO-RRT plan stays when it fails). Off by default: "
                           "on perceived maps one refinement takes seconds on this project's 2-core machines "
@@ -51,9 +58,11 @@ class DrivePlanning(OptionTable):
     risk_weight: float = option(100.0, "[0, inf)", "1/(m s)", "AO-RRT's w_risk (0: risk-neutral)")
     risk_budget: float = option(DEFAULT_RISK_BUDGET, "(0, 1]", "-",
                                 "the largest predicted collision probability a driven plan may have, on the map "
-                                "of the moment (riskplan.risk_budget says why this default)")
-    iteration_s: float = option(75e-6, "[0, inf)", "s", "simulated time charged per AO-RRT iteration (about one "
-                                                       "core of this project's machines)")
+                                "of the moment (riskplan.planning.risk_budget says why this default)")
+    iteration_s: float = option(150e-6, "[0, inf)", "s",
+                                "simulated time charged per AO-RRT iteration: what a replan on a kept tree costs "
+                                "on perceived maps on this project's 2-core machines, its update included "
+                                "(docs/drive.md)")
     refine_s: float = option(0.5, "[0, inf)", "s", "simulated time charged per SCP refinement")
     flip_margin: float = option(0.1, "[0, 1]", "-",
                                 "an improvement replan replaces a plan that still passes its check only when it "
@@ -75,11 +84,23 @@ class DriveOptions(OptionTable):
     commit_s: float = option(2.0, "(0, 60]", "s", "the committed horizon (>= cycle_s): the plan the rover drives "
                                                  "whatever the planner does; a replan starts where it ends")
     capture_every: int = option(1, "[1, 1000]", "-", "a capture every this many cycles")
+    keep_recent: int = option(8, "[1, 100000]", "-", "captures perceived each cycle: the most recent this many ...")
+    keep_every: int = option(4, "[1, 100000]", "-",
+                             "... and every this many of the older ones (what the rover saw further back, thinned: "
+                             "the perception's cost grows with the captures it holds)")
+    map_tolerance_m: float = option(0.02, "[0, inf)", "m",
+                                    "a perceived boundary that moved less than this since the last cycle (and whose "
+                                    "sigma changed by less than sigma_tolerance) keeps its last form: re-perceiving "
+                                    "jitters boundaries by millimetres, and each change costs the kept tree a "
+                                    "re-costing (riskplan.drive.sensing.stabilised)")
+    sigma_tolerance: float = option(0.1, "[0, inf)", "-", "the relative sigma change map_tolerance_m goes with")
     max_time_s: float = option(240.0, "(0, 100000]", "s", "the mission's simulated time limit")
     drift_per_m: float = option(0.02, "[0, inf)", "-", "localisation drift per metre driven (visual odometry's "
                                                       "1-2%): the believed pose wanders from the true one by this "
                                                       "times the distance, in x and y")
     terrain: str = option("training", "", "-", "the ground-truth plant (riskplan.dynamics.simulator.TERRAINS)")
+    terrain_after: str = option("", "", "-", "a plant the ground changes to at terrain_change_s (\"\": none)")
+    terrain_change_s: float = option(0.0, "[0, inf)", "s", "when the ground changes to terrain_after")
     knowledge: str = option("none", "", "-",
                             "what the rover knows at the start: none (the workspace, start and goal; it perceives "
                             "the rest), prior (the scenario's obstacles as a coarse orbital map, sigma grown by "
@@ -94,6 +115,8 @@ class DriveOptions(OptionTable):
     stop_after: int = option(3, "[1, 1000]", "-", "cycles in a row with no plan to drive before the rover gives up "
                                                   "(standing still: stopped_no_route or stopped_budget)")
     camera: CameraOptions = option(default_factory=CameraOptions, doc="the mast camera")
+    adaptive: AdaptiveOptions = option(default_factory=AdaptiveOptions,
+                                       doc="M kept honest online, and the terrain-shift detector")
     planning: DrivePlanning = option(default_factory=DrivePlanning, doc="how plans are made and checked")
 
     def cross_checks(self):
@@ -107,6 +130,8 @@ class DriveOptions(OptionTable):
             problems.append(f"knowledge must be one of {', '.join(KNOWLEDGE)}, got {self.knowledge!r}")
         if self.terrain not in TERRAINS:
             problems.append(f"terrain must be one of {', '.join(TERRAINS)}, got {self.terrain!r}")
+        if self.terrain_after and self.terrain_after not in TERRAINS:
+            problems.append(f"terrain_after must be \"\" or one of {', '.join(TERRAINS)}, got {self.terrain_after!r}")
         return problems
 
 

@@ -83,11 +83,12 @@ class RiskplanPlanner:
         self.refiner = refiner if refiner is not None else ("scp" if planning.refine else "none")
         self.trees: dict = {}       # goal (x, y) -> (Replanner, mission time of its root), oldest first
         self.keep_trees = 2         # the mission goal's tree and the latest view's
+        self.refined: dict = {}     # goal -> (its last RefineResult, mission time of its start)
         self.plans = 0
 
-    def options(self, iterations: int, cycle: int):
+    def options(self, iterations: int, cycle: int, risk_budget: float = 1.0):
         return aorrt_options(risk_weight=self.risk_weight, max_iterations=int(iterations), time_limit=600.0,
-                             seed=int(self.o.seed) + int(cycle))
+                             seed=int(self.o.seed) + int(cycle), risk_budget=float(risk_budget))
 
     @staticmethod
     def map_of(doc: dict) -> dict:
@@ -97,15 +98,22 @@ class RiskplanPlanner:
         from riskplan.planning.control import DEFAULT_CONTROL
         return check_route(rows, scenario, self.o.risk_budget, self.model, self.conformal, DEFAULT_CONTROL)
 
-    def plan(self, scenario, t0: float, route: Route | None, cycle: int) -> PlanOutcome:
+    deliberates = True
+
+    def plan(self, scenario, t0: float, route: Route | None, cycle: int, deliberate: bool = False) -> PlanOutcome:
+        """A plan from the kept tree of this goal (a fresh one of ``first_iterations`` for a new goal).
+        ``deliberate``: a fresh tree of ``deliberate_iterations``, for when the kept tree's best route was refused
+        for its risk (the tree it replaces keeps its route when this one finds none)."""
         self.plans += 1
         wall = time.perf_counter()
         key = tuple(round(float(v), 6) for v in scenario.goal) + (float(scenario.goal_tolerance_position),)
-        kept = self.trees.get(key)
-        info = {"warm": kept is not None}
+        kept = None if deliberate else self.trees.get(key)
+        info = {"warm": kept is not None, "deliberate": bool(deliberate)}
         if kept is None:
-            tree = Replanner(scenario, self.options(self.o.first_iterations, cycle), self.model, self.conformal)
-            iterations = self.o.first_iterations
+            iterations = self.o.deliberate_iterations if deliberate else self.o.first_iterations
+            budget = self.o.risk_budget if self.o.chance_constraint else 1.0
+            tree = Replanner(scenario, self.options(iterations, cycle + (7919 if deliberate else 0), budget),
+                             self.model, self.conformal)
             plan = tree.plan()
         else:
             tree, tree_t0 = kept
@@ -120,6 +128,9 @@ class RiskplanPlanner:
                         info["previous_cost"] = float(seeded["cost"])
             iterations = self.o.replan_iterations
             plan = tree.plan(iterations)
+        if deliberate and not plan.has_solution:  # keep the tree that has a route
+            return PlanOutcome(None, iterations * self.o.iteration_s, time.perf_counter() - wall,
+                               dict(info, status=plan.status, iterations=int(iterations)))
         self.trees.pop(key, None)
         self.trees[key] = (tree, t0)
         while len(self.trees) > self.keep_trees:  # the goal's and the latest view's: the oldest goes
@@ -130,13 +141,17 @@ class RiskplanPlanner:
             return PlanOutcome(None, charged, time.perf_counter() - wall, info)
         final = plan
         if self.refiner != "none":
-            from riskplan.end_to_end import refine_plan, refine_options
+            from riskplan.end_to_end import refine_options, refine_plan
+            last = self.refined.get(key)   # the goal's last refinement: the SCP's warm start
             refined, note = refine_plan(scenario, plan, self.refiner, self.model, self.conformal,
-                                        refine_options({"progress": False}))
+                                        refine_options({"progress": False}),
+                                        warm=last[0] if last else None, advance=t0 - last[1] if last else 0.0)
             charged += self.o.refine_s
             info["refined"] = refined is not None
             if refined is not None:
                 final = refined
+                info["warm_start"] = refined.metrics.get("warm_start", "cold")
+                self.refined = {key: (refined, t0)}
             else:
                 info["refiner_error"] = note
         dt = self.model.rover.dt

@@ -10,9 +10,9 @@ Top-level keys, for other tools to read:
   replanned, view, stopping), ``predicted_collision_probability`` (of the route ahead on that cycle's map; null
   when there is none), ``replanned`` and ``reason``, ``waited``, ``flip``, ``charged_s`` (the simulated time
   charged to its plan), ``plan_info`` and ``latency`` (each stage's measured seconds: capture_s, perceive_s,
-  check_s, plan_s);
-- ``summary``: collisions, replans, time_to_goal_s, distance_m, replan_latency_s {p50, p99, n} (measured, warm
-  replans), plan_latency_s, cycle_latency_s, charged_latency_s, waited_cycles, waited_cycles_plan_valid,
+  check_s, plan_s (all planning of the cycle) and replan_s (the goal's plan alone));
+- ``summary``: collisions, replans, time_to_goal_s, distance_m, replan_latency_s {p50, p99, n} (measured: the goal's
+  plan on the kept tree, without views or deliberation), plan_latency_s, cycle_latency_s, charged_latency_s, waited_cycles, waited_cycles_plan_valid,
   path_flips, path_flips_per_10m, goal_error_m, cycles, captures, predicted_collision_probability (per adopted
   plan).
 

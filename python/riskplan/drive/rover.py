@@ -26,7 +26,7 @@ class Rover:
     """One rover on the true plant (module docstring); ``rng`` seeds its plant noise and its drift."""
 
     def __init__(self, start, model, control, terrain: SlipTerrain, drift_per_m: float, rng: np.random.Generator,
-                 sub_steps: int = 5):
+                 sub_steps: int = 5, sensor_rng: np.random.Generator | None = None):
         self.true = np.array(start, dtype=float)
         self.error = np.zeros(2)                     # believed - true position (m)
         self.model, self.control, self.terrain = model, control, terrain
@@ -38,6 +38,12 @@ class Rover:
         self.noise = PlantNoise(terrain, 1, self.dt / self.sub, rng)
         self.distance_m = 0.0
         self.believed_log: list = []                 # (5,) the believed state after each step, in order
+        # what the rover's own sensors log at every plant substep (riskplan.drive.adaptive reads it): measured
+        # v_x and omega (the motion sensors' noise, as in the training logs), the command, and the pose it
+        # believes (odometry, with the position sensor's noise)
+        self.sensor_rng = sensor_rng if sensor_rng is not None else np.random.default_rng(0)
+        self.clock = 0.0
+        self.sensor_log = {k: [] for k in ("t", "v_x", "omega", "v_cmd", "omega_cmd", "x", "y", "theta")}
 
     @property
     def believed(self) -> np.ndarray:
@@ -49,8 +55,17 @@ class Rover:
     def _step(self, u: np.ndarray) -> None:
         before = self.true[:2].copy()
         x = self.true[None, :]
+        h = self.dt / self.sub
+        t = self.terrain
         for _ in range(self.sub):
-            x = plant_step(self.terrain, x, u[None, :], self.noise.step(), self.dt / self.sub)
+            x = plant_step(t, x, u[None, :], self.noise.step(), h)
+            self.clock += h
+            noise = self.sensor_rng.standard_normal(5) * (t.meas_v, t.meas_omega, t.meas_pos, t.meas_pos,
+                                                          t.meas_theta)
+            for k, v in (("t", self.clock), ("v_x", x[0, 3] + noise[0]), ("omega", x[0, 4] + noise[1]),
+                         ("v_cmd", u[0]), ("omega_cmd", u[1]), ("x", x[0, 0] + self.error[0] + noise[2]),
+                         ("y", x[0, 1] + self.error[1] + noise[3]), ("theta", x[0, 2] + noise[4])):
+                self.sensor_log[k].append(float(v))
         self.true = x[0]
         d = float(np.hypot(*(self.true[:2] - before)))
         self.distance_m += d
@@ -80,6 +95,14 @@ class Rover:
             if hit is None and len(world.obstacles) and world.sdf(self.true[None, :2])[0] < 0.0:
                 hit = i
         return np.array(out).reshape(-1, 5), hit
+
+
+    def take_log(self) -> dict:
+        """The sensor log rows since the last call (columns of equal length), emptied."""
+        out = {k: np.asarray(v) for k, v in self.sensor_log.items()}
+        for v in self.sensor_log.values():
+            v.clear()
+        return out
 
 
 def braking_path(model, state, seconds: float = 1.5) -> np.ndarray:

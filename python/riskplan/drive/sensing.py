@@ -20,6 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from riskplan.angles import wrap_angle
 from riskplan.perception import PerceptionOptions, perceive
 from riskplan.perception.pipeline import PerceptionResult, to_scenario_dict
 from riskplan.perception.simulate import StereoSensor, simulate_cloud
@@ -38,7 +39,7 @@ class Capture:
 def capture(world, true_pose, believed_pose, camera, seed: int, t: float = 0.0) -> Capture:
     """One capture of ``world`` (the true scenario) from ``true_pose`` (5,), registered at ``believed_pose``, at
     mission time ``t`` (s)."""
-    heading = float(np.degrees(true_pose[2]))
+    heading = float(np.degrees(wrap_angle(float(true_pose[2]))))
     half = 0.5 * camera.fov_deg
     azimuth = (-180.0, 180.0) if camera.fov_deg >= 360.0 else (heading - half, heading + half)
     sensor = StereoSensor(origin=(float(true_pose[0]), float(true_pose[1]), camera.height_m), azimuth_deg=azimuth,
@@ -81,6 +82,45 @@ def perceived_map(captures, base, start, keep_clear, options: PerceptionOptions,
     return result, doc
 
 
+def _vertices(o: dict) -> np.ndarray:
+    return np.asarray(o["polygon"], dtype=float)
+
+
+def _same_within(new: dict, old: dict, tolerance_m: float, sigma_tolerance: float) -> bool:
+    """Whether two obstacle documents differ by less than the tolerances: the boundary by ``tolerance_m`` (m;
+    circles: centre and radius, polygons: every vertex of each within it of the other's), sigma by the fraction
+    ``sigma_tolerance``, and the kind not at all."""
+    if new.get("kind", "rock") != old.get("kind", "rock"):
+        return False
+    if abs(new["sigma"] - old["sigma"]) > sigma_tolerance * old["sigma"]:
+        return False
+    if "circle" in new and "circle" in old:
+        a, b = new["circle"], old["circle"]
+        return (np.hypot(*(np.subtract(a["center"], b["center"]))) + abs(a["radius"] - b["radius"])) <= tolerance_m
+    if "polygon" in new and "polygon" in old:
+        a, b = _vertices(new), _vertices(old)
+        d = np.hypot(*(a[:, None, :] - b[None, :, :]).transpose(2, 0, 1))
+        return bool(d.min(axis=1).max() <= tolerance_m and d.min(axis=0).max() <= tolerance_m)
+    return False
+
+
+def stabilised(doc: dict, previous: dict | None, tolerance_m: float, sigma_tolerance: float) -> dict:
+    """The map ``doc`` with each obstacle that differs from one of ``previous``'s by less than the tolerances
+    replaced by that one (see :func:`_same_within`). Perceiving every capture again moves each boundary by a
+    few millimetres from cycle to cycle; a replanner that keeps its tree re-tracks every edge near an obstacle
+    that changed, so such jitter, far below the boundaries' sigma, would cost a full re-costing per cycle."""
+    if not previous:
+        return doc
+    old = list(previous.get("obstacles", []))
+    out = []
+    for o in doc["obstacles"]:
+        match = next((p for p in old if _same_within(o, p, tolerance_m, sigma_tolerance)), None)
+        if match is not None:
+            old.remove(match)
+        out.append(match if match is not None else o)
+    return dict(doc, obstacles=out)
+
+
 def clear_of(doc: dict, start, goal):
     """The scenario of ``doc`` with start and goal set, or None when either lies inside a perceived obstacle
     (the rover cannot plan from there on this map)."""
@@ -93,4 +133,4 @@ def clear_of(doc: dict, start, goal):
         return None
 
 
-__all__ = ["Capture", "PerceptionResult", "capture", "clear_of", "perceived_map"]
+__all__ = ["Capture", "PerceptionResult", "capture", "clear_of", "perceived_map", "stabilised"]

@@ -19,6 +19,12 @@ sub_dt with RK4.
 
 Returned: collision rate with its 95% Wilson interval, and the RMS position
 tracking error over all runs and steps (m).
+
+Rare events (:func:`importance_monte_carlo`): plain Monte Carlo with no
+collision in N runs only bounds the rate by about 3 / N, so confirming 1e-4
+takes about 30 000 clean runs. Importance sampling draws the boundary
+displacements from a proposal shifted toward the plan and weighs each run by
+its exact likelihood ratio: an unbiased estimate with its standard error.
 """
 
 from __future__ import annotations
@@ -97,23 +103,35 @@ def monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, model=None, te
     dense = _check(dense, runs)
     if displacement is not None:
         displacement = checked_displacement(scenario, displacement, "monte_carlo")
+    rng = np.random.default_rng(seed)
+    sig = scenario.sigmas
+    delta = rng.normal(0.0, 1.0, (runs, len(sig))) * sig   # drawn either way: a fixed world keeps the same noise
+    if displacement is not None:
+        delta = np.tile(displacement, (runs, 1))
+    collided, sq_err, max_err = _runs(scenario, dense, delta, rng, model, terrain, control, sub_steps, progress)
+    k = int(collided.sum())
+    T = len(dense)
+    return MonteCarloResult(runs=runs, collisions=k, collision_rate=k / runs, ci95=wilson_interval(k, runs),
+                            rms_tracking_error_m=math.sqrt(sq_err / (runs * (T - 1))), max_tracking_error_m=max_err,
+                            per_run_collided=collided, seed=seed)
+
+
+def _runs(scenario, dense, delta, rng, model, terrain, control, sub_steps, progress, tracking: bool = True):
+    """(collided (N,) bool, summed squared tracking error (m^2), max tracking error (m)) of N = len(delta) runs
+    with boundary displacements ``delta`` (N, n) m; ``tracking`` False: the rover follows the reference
+    exactly (no plant, no noise)."""
     model = model if model is not None else load_model()
     gains = control if control is not None else DEFAULT_CONTROL
     p = model.rover
     u_lo, u_hi = np.array([p.v_cmd_min, p.omega_cmd_min]), np.array([p.v_cmd_max, p.omega_cmd_max])
-    rng = np.random.default_rng(seed)
-    N, T = runs, len(dense)
+    N, T = len(delta), len(dense)
     h = float(dense[1, 0] - dense[0, 0]) / sub_steps
     ff = slip_adjusted_feedforward(model, dense)
-    # per-run boundary displacements and process noise
-    sig = scenario.sigmas
-    delta = rng.normal(0.0, 1.0, (N, len(sig))) * sig   # drawn either way: a fixed world keeps the same noise
-    if displacement is not None:
-        delta = np.tile(displacement, (N, 1))
-    noise = PlantNoise(terrain, N, h, rng)
+    noise = PlantNoise(terrain, N, h, rng) if tracking else None
     x = np.tile(dense[0, 1:], (N, 1))
     collided = np.zeros(N, dtype=bool)
     sq_err, max_err = 0.0, 0.0
+    sig = scenario.sigmas
 
     def check(x):
         nonlocal collided
@@ -124,9 +142,12 @@ def monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, model=None, te
     check(x)
     bar = _progress_bar(T - 1) if progress else None
     for i in range(T - 1):
-        u = np.clip(kanayama_command(gains, x, dense[i, 1:4], ff[i]), u_lo, u_hi)
-        for _ in range(sub_steps):
-            x = plant_step(terrain, x, u, noise.step(), h)
+        if tracking:
+            u = np.clip(kanayama_command(gains, x, dense[i, 1:4], ff[i]), u_lo, u_hi)
+            for _ in range(sub_steps):
+                x = plant_step(terrain, x, u, noise.step(), h)
+        else:
+            x = np.tile(dense[i + 1, 1:], (N, 1))
         check(x)
         e = np.linalg.norm(x[:, :2] - dense[i + 1, 1:3], axis=1)
         sq_err += float(np.sum(e ** 2))
@@ -135,10 +156,78 @@ def monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, model=None, te
             bar.update(1)
     if bar is not None:
         bar.close()
-    k = int(collided.sum())
-    return MonteCarloResult(runs=N, collisions=k, collision_rate=k / N, ci95=wilson_interval(k, N),
-                            rms_tracking_error_m=math.sqrt(sq_err / (N * (T - 1))), max_tracking_error_m=max_err,
-                            per_run_collided=collided, seed=seed)
+    return collided, sq_err, max_err
+
+
+@dataclass(frozen=True)
+class ImportanceResult:
+    """A rare-event estimate of the collision probability (:func:`importance_monte_carlo`): ``estimate`` (the
+    weighted mean, unbiased), ``relative_std_error`` (its standard error over the estimate; inf when it is 0),
+    ``upper95`` (one-sided 95% bound: estimate + 1.645 standard errors), ``runs``, ``hits`` (runs that collided
+    under the proposal), ``shifted`` (indices of the obstacles with a proposal component), ``seed``; and
+    ``collision_rate`` / ``ci95`` of the unweighted runs are not given: under the proposal they mean nothing."""
+
+    runs: int
+    hits: int
+    estimate: float
+    relative_std_error: float
+    upper95: float
+    shifted: tuple
+    defensive: float
+    rms_tracking_error_m: float
+    seed: int
+
+
+def importance_monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, model=None,
+                           terrain: SlipTerrain = SlipTerrain(), control=None, sub_steps: int = 5,
+                           progress: bool = False, defensive: float = 0.1, within_sigmas: float = 6.0,
+                           tracking: bool = True) -> ImportanceResult:
+    """The collision probability of a plan's dense reference (T, 6) by importance sampling of the boundary
+    displacements, the Monte Carlo of :func:`monte_carlo` otherwise (the same plant, noise and tracker).
+
+    Proposal: a defensive mixture (Hesterberg 1995). With probability ``defensive`` a run draws every
+    delta_i ~ N(0, sigma_i), as plain Monte Carlo does; otherwise it picks one obstacle j among those whose
+    closest approach c_j to the nominal reference (rover-disc clearance, m) is within ``within_sigmas`` sigma,
+    each equally likely, and draws delta_j ~ N(c_j, sigma_j) (the mean shifted to where obstacle j meets the
+    plan), the others as plain. Each run's weight is the exact likelihood ratio
+
+        w = 1 / (defensive + (1 - defensive) / k sum_j exp((delta_j c_j - c_j^2 / 2) / sigma_j^2)),
+
+    bounded by 1 / defensive, and the estimate mean(w 1[collided]) is unbiased. The tracking noise is drawn as
+    in plain Monte Carlo (``tracking`` False: the rover follows the reference exactly, which leaves the
+    boundary-only probability 1 - prod_i Phi(c_i / sigma_i), the independent reference of the tests)."""
+    dense = _check(dense, runs)
+    if not 0.0 < defensive <= 1.0:
+        raise ValueError(f"importance_monte_carlo: defensive must be in (0, 1], got {defensive}")
+    rng = np.random.default_rng(seed)
+    sig = scenario.sigmas
+    n = len(sig)
+    c = scenario.sdf(dense[:, 1:3], per_obstacle=True).min(axis=0) if n else np.zeros(0)
+    shifted = np.flatnonzero(c < within_sigmas * sig) if n else np.zeros(0, dtype=int)
+    mu = np.maximum(c[shifted], 0.0)
+    k = len(shifted)
+    z = rng.normal(0.0, 1.0, (runs, n))
+    delta = z * sig
+    if k:
+        pick = rng.integers(0, k, runs)
+        plain = rng.uniform(size=runs) < defensive
+        rows = np.flatnonzero(~plain)
+        delta[rows, shifted[pick[rows]]] += mu[pick[rows]]
+        s = sig[shifted]
+        log_ratio = (delta[:, shifted] * mu - 0.5 * mu ** 2) / s ** 2   # log phi(d - mu) / phi(d), per component
+        weights = 1.0 / (defensive + (1.0 - defensive) / k * np.exp(log_ratio).sum(axis=1))
+    else:
+        weights = np.ones(runs)
+    collided, sq_err, _ = _runs(scenario, dense, delta, rng, model, terrain, control, sub_steps, progress, tracking)
+    y = weights * collided
+    estimate = float(y.mean())
+    se = float(y.std(ddof=1) / math.sqrt(runs)) if runs > 1 else float("inf")
+    rse = se / estimate if estimate > 0 else float("inf")
+    T = len(dense)
+    return ImportanceResult(runs=runs, hits=int(collided.sum()), estimate=estimate, relative_std_error=rse,
+                            upper95=estimate + 1.6448536269514722 * se, shifted=tuple(int(i) for i in shifted),
+                            defensive=defensive, rms_tracking_error_m=math.sqrt(sq_err / (runs * (T - 1))),
+                            seed=seed)
 
 
 def _progress_bar(total: int):

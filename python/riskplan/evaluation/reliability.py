@@ -10,6 +10,15 @@ fraction of plans whose prediction is within max(0.02, 25%) of it (issue #15's
 goal: >= 90%); the plans predicted at <= 0.01 that collide in more than 3% of
 runs (goal: none); and a binned reliability table (mean predicted against
 mean observed per bin of the prediction).
+
+**The overconfidence test** (:func:`overconfident`): "within tolerance" cannot
+tell a small systematic overconfidence from noise. Per plan, the exact
+one-sided binomial test of H0 "the true rate <= the prediction" against the
+Monte Carlo's k collisions in n runs, p = P(X >= k | n, prediction), and
+Holm's step-down correction over all plans at the 1% family-wise level
+(:func:`holm`): a plan is rejected, overconfident, only when the Monte Carlo
+says its prediction is too low beyond what chance over that many plans
+explains.
 """
 
 from __future__ import annotations
@@ -98,6 +107,32 @@ def _bins(predicted: np.ndarray, observed: np.ndarray) -> list:
     return rows
 
 
+FAMILY_WISE = 0.01
+
+
+def holm(p_values, alpha: float = FAMILY_WISE) -> np.ndarray:
+    """Holm's step-down correction: which hypotheses are rejected at family-wise level ``alpha`` (bool (m,), in the
+    order given)."""
+    p = np.asarray(p_values, dtype=float)
+    reject = np.zeros(len(p), dtype=bool)
+    for rank, i in enumerate(np.argsort(p)):
+        if p[i] > alpha / (len(p) - rank):
+            break
+        reject[i] = True
+    return reject
+
+
+def overconfident(predicted, collisions, runs, alpha: float = FAMILY_WISE) -> tuple:
+    """(p-values (m,), rejected (m,) bool): the one-sided exact binomial test of "the MC rate exceeds the
+    prediction" per plan (P(X >= k | n, predicted)), Holm-corrected at ``alpha`` (module docstring)."""
+    from scipy.stats import binom
+
+    k, n = np.asarray(collisions, dtype=int), np.asarray(runs, dtype=int)
+    q = np.clip(np.asarray(predicted, dtype=float), 0.0, 1.0)
+    p = np.where(k > 0, binom.sf(k - 1, n, q), 1.0)
+    return p, holm(p, alpha)
+
+
 def reliability_summary(points: list) -> dict:
     """Per predictor: spearman, within_goal (fraction), unsafe_low (plans predicted <= 0.01 that collide > 3%),
     bins; plus the number of plans."""
@@ -112,8 +147,11 @@ def reliability_summary(points: list) -> dict:
         rho = spearmanr(predicted, observed)[0]
         unsafe = [f"{p.source}: {p.plan} ({p.stage})" for p, q, o in zip(points, predicted, observed)
                   if q <= SAFE_PREDICTION and o > SAFE_RATE]
+        collisions = np.rint(observed * np.array([p.mc_runs for p in points])).astype(int)
+        _, rejected = overconfident(predicted, collisions, [p.mc_runs for p in points])
         out["predictors"][label] = {
             "spearman": float(rho) if np.isfinite(rho) else None,
+            "overconfident": [f"{p.source}: {p.plan} ({p.stage})" for p, bad in zip(points, rejected) if bad],
             "within_goal": float(within_goal(predicted, observed).mean()),
             "unsafe_low": unsafe,
             "mean_error": float(np.mean(predicted - observed)),
@@ -126,11 +164,12 @@ def reliability_markdown(summary: dict, sources: list) -> str:
     lines = [f"# Predicted risk against Monte Carlo collisions ({summary['plans']} plans)", "",
              "Sources: " + ", ".join(f"`{s}`" for s in sources), "",
              "| predictor | Spearman rank correlation | within max(0.02, 25%) of the MC rate | "
-             "predicted <= 0.01 but collides > 3% | mean (predicted - MC) |", "|---|---|---|---|---|"]
+             "predicted <= 0.01 but collides > 3% | overconfident (binomial, Holm, 1% family-wise) | "
+             "mean (predicted - MC) |", "|---|---|---|---|---|---|"]
     for label, s in summary["predictors"].items():
         rho = "n/a" if s["spearman"] is None else f"{s['spearman']:.3f}"
         lines.append(f"| {label} | {rho} | {100 * s['within_goal']:.0f}% | {len(s['unsafe_low'])} | "
-                     f"{s['mean_error']:+.3f} |")
+                     f"{len(s['overconfident'])} | {s['mean_error']:+.3f} |")
     for label, s in summary["predictors"].items():
         lines += ["", f"## {label}: mean per bin of the prediction", "",
                   "| bin | plans | mean predicted | mean MC rate |", "|---|---|---|---|"]
@@ -138,4 +177,6 @@ def reliability_markdown(summary: dict, sources: list) -> str:
                   f"{b['mean_observed']:.4f} |" for b in s["bins"]]
         if s["unsafe_low"]:
             lines += ["", "Predicted <= 0.01 but colliding in more than 3% of runs: " + "; ".join(s["unsafe_low"])]
+        if s["overconfident"]:
+            lines += ["", "Overconfident (rejected by the binomial test): " + "; ".join(s["overconfident"])]
     return "\n".join(lines) + "\n"

@@ -16,6 +16,13 @@ How the work is laid out (each choice measured, see benchmarks/README.md):
   (vjp) of the tracked rollout under w_m, with the reference states as inputs,
   chained with the reference tangents. One vjp per disturbance serves every
   edge, because edge k's risk depends on edge k's inputs only.
+- With ``StepModel.active_gradients`` = a > 0 (off by default), the R_{k,m} of
+  every disturbance come from one forward pass, and only each edge's a
+  riskiest disturbances get a vjp (a passes, each slot tracked under its own
+  edge's disturbance of that rank): the CVaR at alpha M <= 1 is the maximum,
+  so the epigraph rows that bind are those; the others' gradients are 0. It
+  halves the Jacobian time, but a row without a gradient that comes to bind
+  misleads the step (docs/scp.md: J up to 14% higher), so it is not the default.
 - The obstacles are an argument of the compiled functions, padded to bucketed
   group sizes (:meth:`riskplan.risk.fields_jax.JaxObstacles.padded`), so a new
   map compiles nothing when a map of similar size was compiled before (in this
@@ -176,6 +183,49 @@ class _PackedEdgeMath:
         g = jnp.moveaxis(g, 0, 1)
         return f, AB[:, :, :5], AB[:, :, 5:], R.T, g[:, :, :5], g[:, :, 5:], h, dh
 
+    def linearize_active(self, obs, x, u, edge, first, last, disturbances, top: int):
+        """As :meth:`linearize`, with the risk gradients of each edge's ``top`` riskiest disturbances only (the
+        others' rows of gs, gu are 0; every R_{k,m} is still exact): the CVaR of M samples at alpha M <= 1 is
+        their maximum, so the epigraph's active rows are the riskiest ones. ``top`` reverse passes instead of M,
+        one per rank, each slot tracked under its own edge's disturbance of that rank."""
+        count = u.shape[0]
+        M = disturbances.shape[0]
+        start, control = self.gather(x, u, edge)
+        seeds = jnp.eye(7)
+
+        def ref_tangent(seed):
+            dstart = jnp.broadcast_to(seed[:5], start.shape)
+            dcontrol = jnp.broadcast_to(seed[5:], control.shape)
+            return jax.jvp(lambda s, c: self.lanes_reference(s, c, first), (start, control), (dstart, dcontrol))
+
+        (ref, after), (dref, dafter) = jax.vmap(ref_tangent, out_axes=(None, 0))(seeds)
+        f = after.reshape(-1, 5)[last]
+        AB = jnp.moveaxis(dafter.reshape(7, -1, 5)[:, last], 0, -1)  # (count, 5, 7)
+        dref = jnp.moveaxis(dref, 0, -1)  # (lanes, length, 5, 7)
+        segments = edge.reshape(-1)
+        R = self.ensemble_risks(obs, start, control, first, ref, edge, count, disturbances)  # (M, count)
+        ranks = jnp.argsort(-R, axis=0)[:top]                                             # (top, count)
+
+        def rank_gradient(members):
+            w_edge = jnp.concatenate([disturbances[members], jnp.zeros((1, 2))], axis=0)   # empty slots: w = 0
+            w_slot = w_edge[edge]
+
+            def risk_of(s, c, r):
+                pos = jax.vmap(self.tracked_per_slot)(s, c, first, r, w_slot)
+                return self.risks(obs, pos, edge, count)
+
+            _, pullback = jax.vjp(risk_of, start, control, ref)
+            gstart, gcontrol, gref = pullback(jnp.ones(count))
+            per_slot = jnp.concatenate([gstart, gcontrol], axis=-1) + jnp.einsum("lti,ltij->ltj", gref, dref)
+            return jax.ops.segment_sum(per_slot.reshape(-1, 7), segments, num_segments=count + 1)[:count]
+
+        g_top = jax.vmap(rank_gradient)(ranks)                                              # (top, count, 7)
+        edges = jnp.broadcast_to(jnp.arange(count), ranks.shape)
+        g = jnp.zeros((M, count, 7)).at[ranks, edges].set(g_top)
+        h, dh = self.sdf_value_grad(obs, x[:, :2])
+        g = jnp.moveaxis(g, 0, 1)
+        return f, AB[:, :, :5], AB[:, :, 5:], R.T, g[:, :, :5], g[:, :, 5:], h, dh
+
     def hessian_blocks(self, obs, x, u, edge, first, last, disturbances, lam_f, lam_R):
         """Per edge k, the 7x7 Hessian over (x_k, u_k) of lam_f[k] . f_edge + sum_m lam_R[k, m] R_{k,m}
         (count, 7, 7): forward-over-reverse products along the 7 unit directions, seeded on every
@@ -238,6 +288,7 @@ class _Compiled:
         options = scp_jit_options()
         self.evaluate = jax.jit(math.evaluate, **options)
         self.linearize = jax.jit(math.linearize, **options)
+        self.linearize_active = jax.jit(math.linearize_active, static_argnames=("top",), **options)
         self.hessian_blocks = jax.jit(math.hessian_blocks, **options)
         self.active_hessian_blocks = jax.jit(math.active_hessian_blocks, **options)
         self.sdf_hessian = jax.jit(math.sdf_hessian, **options)
@@ -254,6 +305,7 @@ class EdgeFunctions:
         self.beta = float(beta)
         self.obstacles = jax.tree_util.tree_map(jnp.asarray, obstacles)
         self._linearize = compiled.linearize
+        self._linearize_active = compiled.linearize_active
         self._evaluate = compiled.evaluate
         self._hessian_blocks = compiled.hessian_blocks
         self._active_hessian_blocks = compiled.active_hessian_blocks
@@ -275,10 +327,16 @@ class EdgeFunctions:
         return packing, (jnp.asarray(x), jnp.asarray(u), jnp.asarray(packing.edge), jnp.asarray(packing.first),
                          jnp.asarray(packing.last))
 
-    def linearize(self, xbar, ubar, n, disturbances) -> Linearization:
+    def linearize(self, xbar, ubar, n, disturbances, active: int = 0) -> Linearization:
+        """f, A, B, R, the risk gradients and the SDF at (xbar, ubar); ``active`` > 0: the risk gradients of
+        each edge's ``active`` riskiest disturbances only (:meth:`_PackedEdgeMath.linearize_active`)."""
         packing, args = self._inputs(xbar, ubar, n)
         K = packing.K
-        out = [np.asarray(o) for o in self._linearize(self.obstacles, *args, jnp.asarray(disturbances))]
+        W = jnp.asarray(disturbances)
+        if 0 < active < W.shape[0]:
+            out = [np.asarray(o) for o in self._linearize_active(self.obstacles, *args, W, top=int(active))]
+        else:
+            out = [np.asarray(o) for o in self._linearize(self.obstacles, *args, W)]
         f, A, B, R, gs, gu, h, dh = out
         return Linearization(f[:K], A[:K], B[:K], R[:K], gs[:K], gu[:K], h[:K + 1], dh[:K + 1])
 

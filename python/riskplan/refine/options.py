@@ -7,8 +7,8 @@ same nonlinear problem), split by job, each a table (riskplan.option_table):
   definition, which AO-RRT's options nest too);
 - ``trust`` (:class:`TrustRegion`): SCvx's trust-region rule;
 - ``stop`` (:class:`Convergence`): when the loop ends;
-- ``step`` (:class:`StepModel`): the paper's subproblem exactly as written (eqs. 7-8: "none", the default)
-  or a curvature term in the step ("bfgs");
+- ``step`` (:class:`StepModel`): the paper's subproblem with a block quasi-Newton curvature term ("bfgs", the
+  default since issue #31) or exactly as written (eqs. 7-8: "none");
 - ``solver`` (:class:`ClarabelSettings`): the convex solver's settings;
 - ``accept_deviation``: how far the re-simulated plan may drift from the optimised knots for
   ``riskplan.plan`` to keep it; ``progress``: a progress bar.
@@ -86,15 +86,22 @@ class Convergence(OptionTable):
 
 @dataclass(frozen=True)
 class StepModel(OptionTable):
-    """The step's model of the problem. "none" (the default): the paper's subproblem (eqs. 7-8) as written. "bfgs"
-    adds 1/2 dz' H_k dz per edge over (x_k, u_k), H_k a damped block-BFGS model of the Lagrangian's
-    dynamics, CVaR and SDF curvature (refine/curvature.py), exact every ``curvature_refresh`` iterations."""
+    """The step's model of the problem. "bfgs" (the default): the paper's subproblem plus 1/2 dz' H_k dz per edge
+    over (x_k, u_k), H_k a damped block-BFGS model of the Lagrangian's dynamics, CVaR and SDF curvature
+    (refine/curvature.py), exact every ``curvature_refresh`` iterations: fewer iterations to a J as low or lower
+    (docs/scp.md). "none": the paper's subproblem (eqs. 7-8) exactly as written."""
 
-    curvature: str = option("none", "", "-", "'none' (default: the paper's subproblem) or 'bfgs' (fewer "
-                                             "iterations, docs/scp.md)")
+    curvature: str = option("bfgs", "", "-", "'bfgs' (default: the paper's subproblem with a curvature term, fewer "
+                                             "iterations, docs/scp.md) or 'none' (the paper's subproblem as written)")
     curvature_refresh: int = option(10, "[0, 100000]", "-",
                                     "'bfgs': exact Hessian blocks again every this many iterations (0: only at the "
                                     "start and after a reset)")
+
+    active_gradients: int = option(0, "[0, 1000]", "-",
+                                   "risk gradients of each edge's this many riskiest disturbances only (R itself "
+                                   "stays exact for every disturbance); 0, the default: all M. Measured at 2 on 12 "
+                                   "starts: 40-55% less Jacobian time per iteration, but final J up to 14% higher "
+                                   "and more iterations (docs/scp.md), so not the default")
 
     def cross_checks(self):
         return [] if self.curvature in CURVATURES else [

@@ -111,6 +111,11 @@ class RefineProblem:
         self.disturbances = np.asarray(conformal.grid, dtype=float)
         self.n = np.asarray(substeps, dtype=np.int64)
         self.K, self.M = len(self.n), len(self.disturbances)
+        # the riskiest disturbances whose gradients the linearisation takes: at least the CVaR tail's
+        # ceil(alpha M) and one more; 0 (or all of M) for every gradient
+        a = options.step.active_gradients
+        tail = int(np.ceil(options.objective.alpha * self.M - 1e-12)) + 1
+        self.active = 0 if a == 0 or max(a, tail) >= self.M else max(a, tail)
         p = model.rover
         self.dt = p.dt
         self.durations = self.n * p.dt
@@ -186,18 +191,19 @@ class _ScpLoop:
     call per iteration: the linearisation at each candidate also gives its cost, and it is the next
     linearisation when the candidate is accepted."""
 
-    def __init__(self, prob: RefineProblem, xbar, ubar, subproblem=None, callback=None):
+    def __init__(self, prob: RefineProblem, xbar, ubar, subproblem=None, callback=None, trust_scale=None):
         o = prob.options
         if o.step.curvature == "bfgs" and subproblem is not None:
             raise ValueError("refine_scp: RefineOptions.step.curvature 'bfgs' needs the built-in subproblem")
         self.prob, self.subproblem, self.callback = prob, subproblem, callback
         self.xbar, self.ubar = xbar, ubar
         self.goal = prob.goal_for(xbar[-1])
-        self.trust_scale = o.trust.scale_initial
+        self.trust_scale = o.trust.scale_initial if trust_scale is None else float(
+            np.clip(trust_scale, o.trust.scale_min, o.trust.scale_max))
         self.log, self.stalled = [], 0
         self.totals = {"jacobian_s": 0.0, "assembly_s": 0.0, "solve_s": 0.0, "setup_s": 0.0}
         t0 = time.perf_counter()
-        self.lin = prob.fns.linearize(xbar, ubar, prob.n, prob.disturbances)
+        self.lin = prob.fns.linearize(xbar, ubar, prob.n, prob.disturbances, prob.active)
         self.totals["jacobian_s"] += time.perf_counter() - t0
         self.J, self.parts = prob.cost(xbar, ubar, self.goal, self.lin)
         self.J0 = self.J
@@ -278,7 +284,7 @@ class _ScpLoop:
                                          sol.solve_time_s, sol.setup_time_s, 0.0, assembly_s, sol.status))
             return f"solver_{sol.status}"
         t3 = time.perf_counter()
-        lin_new = prob.fns.linearize(sol.x, sol.u, prob.n, prob.disturbances)
+        lin_new = prob.fns.linearize(sol.x, sol.u, prob.n, prob.disturbances, prob.active)
         jacobian_s = time.perf_counter() - t3
         self.totals["jacobian_s"] += jacobian_s
         J_new, parts_new = prob.cost(sol.x, sol.u, self.goal, lin_new)
@@ -323,7 +329,8 @@ def _progress_bar(options: RefineOptions):
 def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | None = None,
                conformal: ConformalSet | None = None, options: RefineOptions | None = None,
                callback=None, subproblem=None, *, problem: "_core.PlanningProblem | None" = None,
-               scoring: "_core.AoRrtOptions | None" = None) -> RefineResult:
+               scoring: "_core.AoRrtOptions | None" = None, warm: "RefineResult | None" = None,
+               advance: float = 0.0) -> RefineResult:
     """Refine an AO-RRT trajectory: states (K+1, 5), controls (K, 2), substeps (K,).
 
     ``callback(ScpIteration)`` is called after every iteration. ``subproblem``
@@ -331,14 +338,68 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
     ``(problem, lin, xbar, ubar, goal, trust_scale) -> SubproblemSolution``.
     ``problem``: the scenario's C++ planning problem when the caller built it (riskplan.plan builds it once);
     ``scoring``: the plan's AO-RRT options, the scale of the metrics (default: this refinement's alpha and gains).
+
+    **Warm start** (``warm``: the previous refinement, ``advance``: the seconds of it the rover has committed
+    since): the previous controls after ``advance`` (the edge it falls in cut to its remaining substeps) are
+    re-attached to this scenario's start (the rover's state at the end of the committed prefix) by the true
+    rollouts, re-linearised on this scenario's map, and refined from the previous final trust region. The given
+    AO-RRT trajectory is refined instead (a cold start) when the warm start is infeasible on the new map, ends
+    out of the goal region, or starts worse (a higher J than the cold start's); ``metrics["warm_start"]`` says
+    which, and why.
     """
     t_start = time.perf_counter()
+    if warm is not None:
+        started = _warm_start(scenario, warm, float(advance), states, controls, substeps, model, conformal, options,
+                              problem, scoring)
+        if isinstance(started, tuple):
+            prob, xbar, ubar, trust = started
+            loop = _ScpLoop(prob, xbar, ubar, subproblem, callback, trust_scale=trust)
+            status = loop.run()
+            extra = {"curvature_resets": loop.bfgs.resets} if loop.bfgs is not None else {}
+            return finish(prob, loop.xbar, loop.ubar, status, loop.J, loop.J0, tuple(loop.log), loop.totals,
+                          t_start, loop.lin, dict(extra, warm_start="warm"))
+        why = started
     prob, xbar, ubar = setup(scenario, states, controls, substeps, model, conformal, options, problem, scoring)
     loop = _ScpLoop(prob, xbar, ubar, subproblem, callback)
     status = loop.run()
     extra = {"curvature_resets": loop.bfgs.resets} if loop.bfgs is not None else {}
+    if warm is not None:
+        extra["warm_start"] = f"cold: {why}"
     return finish(prob, loop.xbar, loop.ubar, status, loop.J, loop.J0, tuple(loop.log), loop.totals, t_start,
                   loop.lin, extra)
+
+
+def _warm_start(scenario, warm, advance, states, controls, substeps, model, conformal, options, problem, scoring):
+    """(problem, xbar, ubar, trust scale) of the warm start of :func:`refine_scp`, or the reason it is refused."""
+    n_old = np.asarray(warm.substeps, dtype=int)
+    u_old = np.asarray(warm.controls, dtype=float)
+    dt = float(warm.durations[0] / n_old[0]) if len(n_old) else 0.0
+    if not len(n_old) or not advance >= 0:
+        return "the previous refinement has no edges" if not len(n_old) else f"advance must be >= 0 s, got {advance}"
+    done = int(round(advance / dt))
+    ends = np.cumsum(n_old)
+    k = int(np.searchsorted(ends, done, side="right"))
+    if k >= len(n_old):
+        return "the rover has committed the whole previous plan"
+    n_new = n_old[k:].copy()
+    n_new[0] -= done - (ends[k - 1] if k else 0)
+    u_new = u_old[k:]
+    prob, _, _ = setup(scenario, np.zeros((len(n_new) + 1, 5)), u_new, n_new, model, conformal, options, problem,
+                       scoring)
+    knots, dense = prob.resimulate(u_new)
+    if not scenario.is_valid(dense[:, 1:3]).all():
+        return "the previous plan's rest meets the new map"
+    if not scenario.in_goal(knots[-1]):
+        return "the previous plan's rest, re-attached to the new start, ends out of the goal region"
+    cold, x_cold, u_cold = setup(scenario, states, controls, substeps, model, conformal, options, problem, scoring)
+    goal = prob.goal_for(knots[-1])
+    j_warm = prob.cost(knots, u_new, goal, prob.fns.linearize(knots, u_new, prob.n, prob.disturbances, prob.active))[0]
+    j_cold = cold.cost(x_cold, u_cold, cold.goal_for(x_cold[-1]),
+                       cold.fns.linearize(x_cold, u_cold, cold.n, cold.disturbances, cold.active))[0]
+    if not j_warm <= j_cold:
+        return f"the warm start's J {j_warm:.4g} is worse than the cold start's {j_cold:.4g}"
+    trust = warm.log[-1].trust if warm.log else None
+    return prob, knots, u_new.copy(), trust
 
 
 def finish(prob: RefineProblem, xbar, ubar, status, cost, initial_cost, log, totals, t_start, lin=None,
@@ -347,9 +408,9 @@ def finish(prob: RefineProblem, xbar, ubar, status, cost, initial_cost, log, tot
     linearisation (or evaluation) at (xbar, ubar) when the caller has it; ``extra``: more metrics."""
     knots, dense = prob.resimulate(ubar)
     # per-edge defect of the optimised iterate, and how far the re-simulated chain drifts from it
-    f_opt = (lin if lin is not None else prob.fns.linearize(xbar, ubar, prob.n, prob.disturbances)).f
+    f_opt = (lin if lin is not None else prob.fns.linearize(xbar, ubar, prob.n, prob.disturbances, prob.active)).f
     max_defect = float(np.max(np.abs(xbar[1:] - f_opt)))
-    ev = prob.fns.linearize(knots, ubar, prob.n, prob.disturbances)  # the compiled call the loop uses: no second compilation
+    ev = prob.fns.linearize(knots, ubar, prob.n, prob.disturbances, prob.active)  # the compiled call the loop uses: no second compilation
     trajectory = Trajectory.of(knots, ubar, prob.durations, prob.n, dense)
     elapsed = time.perf_counter() - t_start
     own = {

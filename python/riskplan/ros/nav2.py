@@ -48,6 +48,7 @@ STATUS_ERROR_CODES = {
     "aorrt_only": E.NONE,
     "fallback_aorrt": E.NONE,  # the AO-RRT trajectory, valid and in the goal region: a path
     "no_solution": E.NO_VALID_PATH,
+    "over_risk_budget": E.NO_VALID_PATH,  # a path, but not one to drive: its predicted collision probability
     "cancelled": E.UNKNOWN,
 }
 
@@ -65,6 +66,10 @@ def error_code(result) -> tuple[ComputePathToPoseError, str]:
         return E.NO_VALID_PATH, f"no path within {first.stats['iterations']} iterations"
     if result.status == "cancelled":
         return code, "planning was cancelled"
+    if result.status == "over_risk_budget":
+        return code, (f"the best path's predicted collision probability "
+                      f"{result.final.metrics['collision_probability']:.3g} exceeds the risk budget "
+                      f"{result.risk_budget:g}")
     if result.status == "fallback_aorrt":
         return code, f"refinement failed, AO-RRT path returned: {result.refiner_error}"
     return code, ""
@@ -105,9 +110,11 @@ class Nav2PathResult:
 
 
 def compute_path_to_pose(scenario: Scenario, start, goal, refiner: str = "scp", aorrt: dict | None = None,
-                         refine: dict | None = None, model=None, conformal=None) -> Nav2PathResult:
+                         refine: dict | None = None, model=None, conformal=None,
+                         risk_budget: float | None = None) -> Nav2PathResult:
     """Plan from ``start`` to ``goal`` (x, y, theta; m, rad) on the map of ``scenario`` (its obstacles,
-    workspace, rover and goal tolerance; its own start and goal are replaced), as a nav2 planner server would."""
+    workspace, rover and goal tolerance; its own start and goal are replaced), as a nav2 planner server would. A
+    path over ``risk_budget`` (riskplan.planning.risk_budget, default 0.01) is refused with NO_VALID_PATH."""
     from riskplan.end_to_end import plan
     from riskplan.scenario import scenario_from_dict
 
@@ -120,9 +127,12 @@ def compute_path_to_pose(scenario: Scenario, start, goal, refiner: str = "scp", 
     doc["start"] = [float(start[0]), float(start[1]), float(start[2]), 0.0, 0.0]
     doc["goal"] = [float(goal[0]), float(goal[1]), float(goal[2]), 0.0, 0.0]
     request = scenario_from_dict(doc, source=f"{scenario.source} (ComputePathToPose request)")
-    result = plan(request, refiner, model, conformal, aorrt=aorrt, refine=refine)
+    from riskplan.planning.risk_budget import DEFAULT_RISK_BUDGET
+
+    result = plan(request, refiner, model, conformal, aorrt=aorrt, refine=refine,
+                  risk_budget=DEFAULT_RISK_BUDGET if risk_budget is None else risk_budget)
     code, msg = error_code(result)
-    if not result.has_solution:
+    if not result.has_solution or result.status == "over_risk_budget":  # nothing a controller may follow
         return Nav2PathResult(code, msg, empty, np.zeros(0), time.perf_counter() - t0, result)
     dense = np.asarray(result.final.dense)
     return Nav2PathResult(code, msg, dense[:, 1:4].copy(), dense[:, 0].copy(), time.perf_counter() - t0, result)

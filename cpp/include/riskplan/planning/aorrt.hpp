@@ -60,6 +60,13 @@
 //  - seed(controls, substeps): replay a control path from the root (the rest
 //    of the previous solution, or a refined plan), re-checked on the current
 //    map, as new nodes.
+// The chance constraint (chance.hpp; risk_budget < 1): an extension whose
+// path from the root has a nominal boundary risk P_nom above the budget is
+// refused before its ensemble is tracked, so the search spends its
+// iterations on routes that can meet the budget. P_nom is kept exact through
+// replanning: from the new root after advance (the driven prefix no longer
+// counts), and on the new obstacles after updateObstacles (a node that now
+// breaks the budget goes, with its subtree).
 // Each returns a ReplanReport (kept, dropped, re-checked, re-costed, seeded).
 // After advance or updateObstacles, the states of the previous best path ahead
 // of the new root are a waypoint cache (Bruce & Veloso's execution-extended
@@ -75,6 +82,7 @@
 #include <vector>
 
 #include "riskplan/planning/aorrt_options.hpp"
+#include "riskplan/planning/chance.hpp"
 #include "riskplan/planning/edge_evaluator.hpp"
 #include "riskplan/planning/problem.hpp"
 #include "riskplan/planning/state_cost_nearest.hpp"
@@ -105,6 +113,7 @@ struct TreeStats {
   std::int64_t rechecked_edges = 0;      ///< kept edges re-simulated against new obstacles
   std::int64_t recosted_edges = 0;       ///< kept edges whose CVaR was recomputed
   std::int64_t seeded_nodes = 0;         ///< nodes inserted by replaying a path
+  std::int64_t chance_pruned = 0;        ///< extensions and kept nodes refused by the chance constraint
 };
 
 /// What one advance, updateObstacles or seed did.
@@ -146,6 +155,7 @@ struct AoRrtResult {
   Eigen::VectorXd durations;                    ///< (K,) s
   Eigen::VectorXd edge_cvar;                    ///< (K,) CVaR of the violation (m s)
   Eigen::VectorXd edge_cost;                    ///< (K,)
+  double nominal_risk = 0.0;                    ///< P_nom of the path (chance.hpp): its boundary risk, untracked
   Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> dense;     ///< (sum n + 1, 6): t, x, y, theta, v_x, omega
   std::vector<CostTracePoint> trace;            ///< best cost versus time (non-increasing between replans)
   std::vector<GrowthPoint> growth;              ///< tree size versus iterations and time
@@ -208,6 +218,9 @@ class AoRrtPlanner {
     Eigen::Vector2d center; ///< the reference's bounding disc: centre (m) ...
     double reach;           ///< ... and radius (m)
     bool pruned;
+    std::vector<NearClearance> edge_near{};  ///< the edge's obstacles within kNearSigmas (chance constraint)
+    std::vector<NearClearance> path_near{};  ///< the path's from the root: edge_near merged down the tree
+    double chance = 0.0;                     ///< P_nom of the path from the root
   };
   struct Candidate {
     Control u;
@@ -222,7 +235,7 @@ class AoRrtPlanner {
   };
   /// One iteration computed against the tree at the batch start.
   struct Outcome {
-    enum Kind { kNoNode, kInvalid, kBound, kReady } kind = kNoNode;
+    enum Kind { kNoNode, kInvalid, kBound, kChance, kReady } kind = kNoNode;
     int near = -1;
     Node node{};
     double nominal = 0.0;
@@ -238,8 +251,15 @@ class AoRrtPlanner {
   void evaluate(const Draw& d, double c_best, Outcome& out, Worker& w) const;
   /// Insert one outcome in order; false when the whole tree is pruned (no node to extend).
   bool apply(const Outcome& out, const std::function<double()>& now_s);
-  /// The node an edge (u, n) from `parent` makes, tracked under M; false when the reference is invalid.
+  /// The node an edge (u, n) from `parent` makes, tracked under M; false when the reference is invalid or the
+  /// path breaks the chance constraint.
   bool makeNode(int parent, const State& from, const Control& u, int n, Worker& w, Node& out) const;
+  /// The chance constraint on `node`, an edge from `parent` whose reference is `ref`: its near lists and P_nom
+  /// set; false when P_nom exceeds the budget.
+  bool chanceHolds(const Node& parent, const Trajectory& ref, Node& node) const;
+  bool budgetOn() const { return options_.risk_budget < 1.0; }
+  /// Every node's path_near and chance again from the edges down (after the root or the obstacles changed).
+  void refreshChance();
   void acceptSolution(int index, double cost, double t_s);
   void insertNode(const Node& node);
   void pruneAbove(double c_best);

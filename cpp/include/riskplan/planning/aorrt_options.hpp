@@ -46,6 +46,10 @@ inline constexpr double kMaxTimeLimit = 1e6;
     "hard check: every nominal substep keeps at least this rover-disc clearance to the nominal obstacles "     \
     "(less only if the start is closer: then the start's clearance); 0 = contact only")                       \
   X(int, max_nodes, 200000, "[2, 5e7]", "-", "tree size limit (memory guard); planning stops when reached")  \
+  X(double, risk_budget, 1.0, "(0, 1]", "-",                                                                \
+    "chance constraint: a branch whose nominal boundary risk P_nom = 1 - prod_i Phi(c_i / sigma_i) (chance.hpp) "\
+    "exceeds it is pruned, as no route through it can meet the budget; 1 = off, the default: P_nom leaves out "\
+    "the tracking error, and at 0.01 it found fewer plans within the budget than no pruning (docs/aorrt.md)") \
   X(double, waypoint_bias, 0.3, "[0, 1]", "-",                                                               \
     "after advance or updateObstacles: the probability of sampling a state of the previous best path (the "   \
     "waypoint cache of Bruce & Veloso's ERRT) instead of a uniform one; a fresh tree has no cache")            \
