@@ -5,17 +5,17 @@ with and without adaptive conformal inference, how fast the shift detector fires
    rover's own log (the excitation commands of the training logs, ``--seeds`` seeds, ``--minutes`` of driving):
    the fraction of errors after the first 30 s inside the calibrated M ("fixed"), and inside the online set
    (riskplan.drive.adaptive.OnlineConformal, each error scored against the set made from the errors before it).
-2. **Detector**, while driving (riskplan.drive on the bundled and generated worlds): seconds from the ground's
+2. **Detector and collisions**, while driving (riskplan.drive on the bundled and generated worlds): seconds from the ground's
    change (``terrain_change_s`` 20 s after the start, training -> sand or side-slope) to the first alarm; and over
    drives on the training terrain alone totalling at least ``--quiet-minutes``, the alarms (goal: none in 10
-   minutes). The same detector on the excitation logs is shown beside it: harsher commands than a drive's.
+   minutes); the same drives' collisions and statuses with adaptation and without it (the calibrated M throughout).
+   The same detector on the excitation logs is shown beside it: harsher commands than a drive's.
 3. **collision_probability against the Monte Carlo on each plant**: the bundled plans (AO-RRT, seed 1) validated by
    ``--mc-runs`` runs on each plant; the prediction is made with the calibrated M (what a rover that does not
    adapt believes).
 
     .venv/bin/python benchmarks/bench_terrain.py | tee benchmarks/results_terrain.txt
 
-The drive benchmark (benchmarks/bench_drive.py --terrain sand) measures drives' collisions on each plant.
 """
 
 from __future__ import annotations
@@ -120,14 +120,19 @@ def main() -> int:
     worlds = _drive_worlds()
     print("| change | seconds from the change to the first alarm, per drive | goal |")
     print("| --- | --- | --- |")
+    outcomes = {}  # (terrain, adaptation) -> drive statuses and collisions
     for name in [n for n in TERRAINS if n != "training"]:
         times = []
         for w, (label, sc) in enumerate(worlds[:args.seeds]):
-            r = drive(sc, DriveOptions(terrain_after=name, terrain_change_s=20.0, max_time_s=60.0), seed=w + 1,
-                      model=model, conformal=conformal)
-            shift = r.summary["terrain_shift_t"]
-            moved = r.summary["cycles"] > 20
-            times.append(None if shift is None else shift - 20.0 if moved else "stopped before")
+            for adapt in (True, False):
+                options = DriveOptions(terrain_after=name, terrain_change_s=20.0, max_time_s=90.0,
+                                       adaptive=AdaptiveOptions(enabled=adapt))
+                r = drive(sc, options, seed=w + 1, model=model, conformal=conformal)
+                outcomes.setdefault((name, adapt), []).append((r.status, r.summary["collisions"]))
+                if adapt:
+                    shift = r.summary["terrain_shift_t"]
+                    moved = r.summary["cycles"] > 20
+                    times.append(None if shift is None else shift - 20.0 if moved else "stopped before")
         shown = ", ".join("none" if t is None else t if isinstance(t, str) else f"{t:.1f}" for t in times)
         ok = all(isinstance(t, float) and 0 <= t <= 10 for t in times)
         print(f"| training -> {name} at 20 s | {shown} | within 10 s: {'met' if ok else 'NOT met'} |")
@@ -141,6 +146,16 @@ def main() -> int:
         k += 1
     print(f"| training only, {driven / 60:.1f} min over {k} drives | alarms: {', '.join(alarms) or 'none'} | none: "
           f"{'met' if not alarms else 'NOT met'} |")
+    print("\n## Drives on the shifted plants (the ground changes 20 s after the start; at most 90 s)\n")
+    print("| terrain | adaptation | drives | collisions | reached | statuses |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for (name, adapt), runs in outcomes.items():
+        statuses = {}
+        for status, _ in runs:
+            statuses[status] = statuses.get(status, 0) + 1
+        print(f"| {name} | {'ACI' if adapt else 'off (calibrated M)'} | {len(runs)} | "
+              f"{sum(c for _, c in runs)} | {statuses.get('reached', 0)} | "
+              f"{', '.join(f'{k} {v}' for k, v in sorted(statuses.items()))} |")
     print("\nOn the excitation logs of the training set (harsher than a drive's commands):\n")
     print("| change | seconds to the first alarm, per seed |")
     print("| --- | --- |")

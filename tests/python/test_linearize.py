@@ -100,12 +100,12 @@ def test_nearby_sizes_share_one_compilation(paper_start):
     model, W = load_model(), np.asarray(load_conformal().grid, dtype=float)
     fns = edge_functions(model, s, DEFAULT_CONTROL, 50.0)
     full = fns.linearize(x, u, n, W)
-    before = fns._linearize._cache_size()
+    before = fns._linearize.compilations()
     K = len(u)
     drop = next(d for d in range(1, K) if pack(n[:K - d]).lanes == pack(n).lanes
                 and pack(n[:K - d]).edges == pack(n).edges and pack(n[:K - d]).length == pack(n).length)
     short = fns.linearize(x[:K - drop + 1], u[:K - drop], n[:K - drop], W)
-    assert fns._linearize._cache_size() == before
+    assert fns._linearize.compilations() == before
     assert short.A.shape == (K - drop, 5, 5) and short.h.shape == (K - drop + 1,)
     np.testing.assert_allclose(short.f, full.f[:K - drop], atol=1e-12)  # edges are independent of each other
     np.testing.assert_allclose(short.gs, full.gs[:K - drop], atol=1e-12)
@@ -125,7 +125,7 @@ def test_a_new_map_of_similar_size_shares_the_compilation(paper_start):
     model, W = load_model(), np.asarray(load_conformal().grid, dtype=float)
     fns = edge_functions(model, s, DEFAULT_CONTROL, 50.0)
     first = fns.linearize(x, u, n, W)
-    before = fns._linearize._cache_size()
+    before = fns._linearize.compilations()
     d = s.to_dict()
     for i, o in enumerate(d["obstacles"]):
         o["sigma"] = 0.5 * o["sigma"] + 0.01 * i
@@ -136,7 +136,7 @@ def test_a_new_map_of_similar_size_shares_the_compilation(paper_start):
     moved = riskplan.scenario_from_dict(d)
     other = edge_functions(model, moved, DEFAULT_CONTROL, 50.0)
     second = other.linearize(x, u, n, W)
-    assert other._linearize is fns._linearize and fns._linearize._cache_size() == before
+    assert other._linearize is fns._linearize and fns._linearize.compilations() == before
     assert np.max(np.abs(second.h - first.h)) > 0.05 and np.max(np.abs(second.R - first.R)) > 1e-3
     f_twin = moved.sdf(x[:, :2])  # the C++ core's signed distance on the moved map
     np.testing.assert_allclose(second.h, f_twin, atol=1e-12)

@@ -46,6 +46,7 @@ from jax import lax
 from riskplan.dynamics import model_jax as mj
 from riskplan import _core
 from riskplan.planning.tracking import kanayama_command
+from riskplan.refine.aot import ExportedFunction
 from riskplan.refine.packing import Packing, pack
 from riskplan.risk import fields_jax as fj
 
@@ -279,19 +280,23 @@ class _PackedEdgeMath:
 
 
 class _Compiled:
-    """The jitted functions of one model, gains and beta; obstacles are their first argument. JAX compiles
-    once per bucketed problem size and padded obstacle groups (riskplan.refine.packing,
-    JaxObstacles.padded) and keeps the executables (and the persistent cache, riskplan.jax_cache)."""
+    """The jitted functions of one model, gains and beta; obstacles are their first argument. JAX traces and
+    compiles once per bucketed problem size and padded obstacle groups (riskplan.refine.packing,
+    JaxObstacles.padded) and keeps the traced programs on disk (riskplan.refine.aot) and the executables in the
+    persistent cache (riskplan.jax_cache), so a new process does neither again."""
 
     def __init__(self, rover: mj.JaxRover, gains: _core.ControlOptions, beta: float):
         math = _PackedEdgeMath(rover, gains, beta)
         options = scp_jit_options()
-        self.evaluate = jax.jit(math.evaluate, **options)
-        self.linearize = jax.jit(math.linearize, **options)
-        self.linearize_active = jax.jit(math.linearize_active, static_argnames=("top",), **options)
-        self.hessian_blocks = jax.jit(math.hessian_blocks, **options)
-        self.active_hessian_blocks = jax.jit(math.active_hessian_blocks, **options)
-        self.sdf_hessian = jax.jit(math.sdf_hessian, **options)
+        key = _fingerprint(rover, (gains.k_x, gains.k_y, gains.k_theta), float(beta))  # what the traced code reads
+        # each kept on disk ahead of time per argument signature (riskplan.refine.aot): no tracing in a new process
+        self.evaluate = ExportedFunction("evaluate", math.evaluate, key, options)
+        self.linearize = ExportedFunction("linearize", math.linearize, key, options)
+        self.linearize_active = ExportedFunction("linearize_active", math.linearize_active, key, options)
+        self.hessian_blocks = ExportedFunction("hessian_blocks", math.hessian_blocks, key, options)
+        self.active_hessian_blocks = ExportedFunction("active_hessian_blocks", math.active_hessian_blocks, key,
+                                                      options)
+        self.sdf_hessian = ExportedFunction("sdf_hessian", math.sdf_hessian, key, options)
 
 
 class EdgeFunctions:
@@ -303,7 +308,7 @@ class EdgeFunctions:
 
     def __init__(self, compiled: _Compiled, obstacles: fj.JaxObstacles, beta: float):
         self.beta = float(beta)
-        self.obstacles = jax.tree_util.tree_map(jnp.asarray, obstacles)
+        self.obstacles = jax.device_put(obstacles)  # on the device once; no op-by-op dispatch (compiles)
         self._linearize = compiled.linearize
         self._linearize_active = compiled.linearize_active
         self._evaluate = compiled.evaluate
@@ -324,15 +329,16 @@ class EdgeFunctions:
         if extra:
             x = np.concatenate([x, np.repeat(x[-1:], extra, axis=0)])
             u = np.concatenate([u, np.zeros((extra, 2))])
-        return packing, (jnp.asarray(x), jnp.asarray(u), jnp.asarray(packing.edge), jnp.asarray(packing.first),
-                         jnp.asarray(packing.last))
+        # numpy in, as the compiled functions take them: jnp.asarray would dispatch (and, in a new process,
+        # compile) a conversion per argument
+        return packing, (x, u, np.asarray(packing.edge), np.asarray(packing.first), np.asarray(packing.last))
 
     def linearize(self, xbar, ubar, n, disturbances, active: int = 0) -> Linearization:
         """f, A, B, R, the risk gradients and the SDF at (xbar, ubar); ``active`` > 0: the risk gradients of
         each edge's ``active`` riskiest disturbances only (:meth:`_PackedEdgeMath.linearize_active`)."""
         packing, args = self._inputs(xbar, ubar, n)
         K = packing.K
-        W = jnp.asarray(disturbances)
+        W = np.asarray(disturbances, dtype=float)
         if 0 < active < W.shape[0]:
             out = [np.asarray(o) for o in self._linearize_active(self.obstacles, *args, W, top=int(active))]
         else:
@@ -350,17 +356,16 @@ class EdgeFunctions:
         lam_f = np.concatenate([np.asarray(lam_f, float), np.zeros((extra, 5))])
         lam_R = np.concatenate([np.asarray(lam_R, float), np.zeros((extra, np.shape(disturbances)[0]))])
         fn = self._active_hessian_blocks if active_only else self._hessian_blocks
-        return np.asarray(fn(self.obstacles, *args, jnp.asarray(disturbances), jnp.asarray(lam_f),
-                             jnp.asarray(lam_R)))[:K]
+        return np.asarray(fn(self.obstacles, *args, np.asarray(disturbances, dtype=float), lam_f, lam_R))[:K]
 
     def sdf_hessian(self, x) -> np.ndarray:
         """(K+1, 2, 2) Hessian of the true SDF h at the knots' positions (m^-1)."""
-        return np.asarray(self._sdf_hessian(self.obstacles, jnp.asarray(np.asarray(x, float)[:, :2])))
+        return np.asarray(self._sdf_hessian(self.obstacles, np.asarray(x, float)[:, :2]))
 
     def evaluate(self, x, u, n, disturbances) -> Evaluation:
         packing, args = self._inputs(x, u, n)
         K = packing.K
-        f, R, h = (np.asarray(o) for o in self._evaluate(self.obstacles, *args, jnp.asarray(disturbances)))
+        f, R, h = (np.asarray(o) for o in self._evaluate(self.obstacles, *args, np.asarray(disturbances, dtype=float)))
         return Evaluation(f[:K], R[:K], h[:K + 1])
 
 
