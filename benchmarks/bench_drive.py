@@ -142,8 +142,11 @@ def _fmt(v, spec=".2f"):
 
 
 def report(summary: dict, meta: dict) -> str:
-    lines = [f"bench_drive: {meta['drives']} drives ({meta['worlds']} worlds x {meta['seeds']} seeds x "
-             f"{len(summary)} planners), commit {meta['commit']}, {meta['machine']}, {meta['wall_s']:.0f} s",
+    done = f"{meta['drives']} drives of {meta['worlds']} worlds x {meta['seeds']} seeds x {len(summary)} planners"
+    if meta.get("interrupted"):
+        done += f" (interrupted: the drives finished in {meta.get('worlds_done', '?')} worlds)"
+    lines = [f"bench_drive: {done}, {meta['errors']} errors, commit {meta['commit']}, {meta['machine']}, "
+             f"{meta['wall_s']:.0f} s",
              "", "| planner | reached % | collided % | stopped % | timeout % | time / oracle | length / oracle "
              "| replans/drive | flips/10 m | latency p50 (s) | p99 (s) | p50 / cycle | waited % (plan valid %) "
              "| mean predicted P | realised rate |",
@@ -206,7 +209,8 @@ def main() -> int:
                             text=True).stdout.strip()
     meta = {"drives": len(records), "worlds": len(ws), "seeds": args.seeds, "commit": commit,
             "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}",
-            "wall_s": time.perf_counter() - t0, "errors": len(run.errors), "interrupted": run.interrupted}
+            "wall_s": time.perf_counter() - t0, "errors": len(run.errors), "interrupted": run.interrupted,
+            "worlds_done": len({r["world"] for r in records})}
     summary = summarise(records)
     print(report(summary, meta))
     if args.out:

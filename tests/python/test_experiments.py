@@ -150,7 +150,12 @@ def test_small_experiment_writes_results_table_plans_and_figures(tmp_path):
     doc = json.loads((tmp_path / "results.json").read_text())
     assert doc["format"] == "riskplan.experiment/1" and doc["seeds"] == [1, 2] and not doc["interrupted"]
     assert [(r["planner"], r["stage"]) for r in doc["rows"]] == [
-        ("risk-neutral", "aorrt"), ("risk-neutral", "scp"), ("risk-aware", "aorrt"), ("risk-aware", "scp")]
+        ("risk-neutral", "aorrt"), ("risk-neutral", "scp"), ("risk-neutral", "scp_paper_step"),
+        ("risk-aware", "aorrt"), ("risk-aware", "scp"), ("risk-aware", "scp_paper_step")]
+    for c in doc["cases"]:  # both steps from the same AO-RRT plan: the default's curvature, the paper's none
+        assert "curvature_resets" in c["stages"]["scp"]["metrics"]
+        assert "curvature_resets" not in c["stages"]["scp_paper_step"]["metrics"]
+        assert c["stages"]["scp_paper_step"]["metrics"]["control_cost"] != c["stages"]["scp"]["metrics"]["control_cost"]
     for row in doc["rows"]:
         for key in ("joint_collision_risk", "control_cost"):
             s = row[key]

@@ -233,3 +233,20 @@ def test_cli_plan_validate_writes_the_monte_carlo_collision_rate(tmp_path):
     assert mc.collision_rate == v["collision_rate"]
     bad = _cli("plan", "corridor", "--validate", "-1", "--out", tmp_path)
     assert bad.returncode == 2 and "--validate" in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_a_plan_of_no_motion_carries_its_risk():
+    """The rover at the end of its plan (the drive loop's last cycle): the kept tree's plan from a root in the goal
+    region has no edge, and its metrics still carry collision_probability (the rover standing at its one state),
+    so the risk budget can judge it (a KeyError once ended a drive)."""
+    from scipy.stats import norm
+    from riskplan.planning.replan import Replanner
+
+    s = riskplan.load_scenario("paper")
+    tree = Replanner(s, aorrt_options(max_iterations=3000, seed=1, time_limit=300.0))
+    p = tree.plan()
+    tree.advance(p.states[-1], float(np.sum(p.durations)))
+    q = tree.plan(1)
+    assert q.has_solution and len(q.dense) == 1 and len(q.controls) == 0
+    c = s.sdf(q.dense[:, 1:3], per_obstacle=True).min(axis=0)  # the standing rover's clearances
+    assert q.metrics["collision_probability"] == pytest.approx(1.0 - np.prod(norm.cdf(c / s.sigmas)), abs=1e-9)

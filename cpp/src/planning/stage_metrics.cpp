@@ -28,8 +28,19 @@ StageMetrics stageMetrics(const PlanningProblem& problem, const Eigen::Ref<const
     m.cvar_sum = scorePath(problem, scoring, u, substeps).cvar_sum;
   }
   m.cvar_alpha = scoring.alpha;
-  if (spread != nullptr && dense.rows() >= 2) {
-    const CollisionProbability p = collisionProbability(problem, scoring.control, dense, *spread);
+  if (spread != nullptr && dense.rows() >= 1) {
+    // a plan that does not move (its start already in the goal region) stands at its one state for a step
+    DenseTrajectory standing(2, 6);
+    if (dense.rows() == 1) {
+      standing.row(0) = dense.row(0);
+      standing.row(1) = dense.row(0);
+      standing(1, 0) += problem.model.params().dt;
+      standing.block<1, 2>(0, 4).setZero();
+      standing.block<1, 2>(1, 4).setZero();
+    }
+    const CollisionProbability p = dense.rows() >= 2
+                                       ? collisionProbability(problem, scoring.control, dense, *spread)
+                                       : collisionProbability(problem, scoring.control, standing, *spread);
     m.has_collision_probability = true;
     m.collision_probability = p.probability;
     m.collision_probability_worst = p.worst;

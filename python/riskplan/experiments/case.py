@@ -38,6 +38,7 @@ class PlanCase:
     model: str | None = None
     conformal: str | None = None
     tag: dict = field(default_factory=dict)  # caller's bookkeeping (e.g. the sweep's risk weight), copied to the record
+    paper_step: bool = False  # also refine the AO-RRT plan with the paper's step (PAPER_STEP_STAGE)
 
 
 @dataclass(frozen=True)
@@ -45,7 +46,9 @@ class BatchSettings:
     """What every case of a batch (experiment or sweep) shares: aorrt (AoRrtOptions
     overrides; an iteration budget keeps a batch machine-independent), refiner,
     refine (RefineOptions overrides, nested), mc_runs (Monte Carlo runs per stage, 0 = none),
-    model / conformal files (None = bundled)."""
+    model / conformal files (None = bundled); paper_step: with the SCP refiner, also refine each AO-RRT plan
+    with the paper's step (curvature "none", eqs. 7-8 as written) and report it as the stage
+    ``PAPER_STEP_STAGE`` beside the default step's ``scp``."""
 
     aorrt: dict = field(default_factory=dict)
     refiner: str = "scp"
@@ -53,12 +56,25 @@ class BatchSettings:
     mc_runs: int = 1000
     model: str | None = None
     conformal: str | None = None
+    paper_step: bool = False
 
     def case(self, label: str, seed: int, scenario: dict, aorrt: dict, tag: dict | None = None) -> PlanCase:
         """One case of this batch; ``aorrt`` overrides the shared AO-RRT options; Monte Carlo seed = ``seed``."""
         return PlanCase(label=label, seed=int(seed), scenario=scenario, aorrt={**self.aorrt, **aorrt},
                         refiner=self.refiner, refine=dict(self.refine), mc_runs=self.mc_runs, mc_seed=int(seed),
-                        model=self.model, conformal=self.conformal, tag=dict(tag or {}))
+                        model=self.model, conformal=self.conformal, tag=dict(tag or {}),
+                        paper_step=self.paper_step and self.refiner == "scp")
+
+
+#: the stage name of the paper's step beside the default one (BatchSettings.paper_step)
+PAPER_STEP_STAGE = "scp_paper_step"
+
+
+def paper_step_options(refine: dict):
+    """The refinement options of ``refine`` (nested overrides) with the paper's step: curvature "none"."""
+    from riskplan.end_to_end import refine_options
+
+    return refine_options({**refine, "progress": False, "step": {**refine.get("step", {}), "curvature": "none"}})
 
 
 @functools.lru_cache(maxsize=4)
@@ -84,12 +100,13 @@ def _scenario(text: str, source: str):
 
 
 def run_case(case: PlanCase) -> dict:
-    """Plan and validate one case; a JSON-able record (see ``PlanCase``)::
+    """Plan and validate one case (and, with ``paper_step``, the paper's step beside the default one); a JSON-able
+    record (see ``PlanCase``)::
 
         {"label", "seed", "tag", "status", "final_stage", "refiner_error", "time_s",
          "stages": {name: {"status", "metrics", "montecarlo", "trajectory"}}}
     """
-    from riskplan.end_to_end import plan
+    from riskplan.end_to_end import plan, refine_plan
     from riskplan.evaluation import validate_plan
 
     t0 = time.perf_counter()
@@ -97,14 +114,20 @@ def run_case(case: PlanCase) -> dict:
     model, conformal = _model(case.model), _conformal(case.conformal)
     aorrt = dict(case.aorrt, seed=case.seed)
     result = plan(scenario, case.refiner, model, conformal, aorrt=aorrt, refine=dict(case.refine, progress=False))
-    stages = {}
-    for name, stage in result.stages.items():
+    def record(stage) -> dict:
         rec = {"status": stage.status, "metrics": dict(stage.metrics)}
         if stage.metrics:
             rec["trajectory"] = stage.trajectory.to_lists()
             if case.mc_runs > 0:
                 rec["montecarlo"] = validate_plan(scenario, stage.dense, case.mc_runs, case.mc_seed, model)
-        stages[name] = rec
+        return rec
+
+    stages = {name: record(stage) for name, stage in result.stages.items()}
+    first = result.stages["aorrt"]
+    if case.paper_step and first.has_solution:
+        refined, note = refine_plan(scenario, first, "scp", model, conformal, paper_step_options(case.refine))
+        stages[PAPER_STEP_STAGE] = record(refined) if refined is not None else {"status": "failed", "error": note,
+                                                                                 "metrics": {}}
     return {"label": case.label, "seed": case.seed, "tag": dict(case.tag), "status": result.status,
             "final_stage": result.final_stage, "refiner_error": result.refiner_error,
             "time_s": time.perf_counter() - t0, "stages": stages}

@@ -41,13 +41,13 @@ import numpy as np
 
 from riskplan.errors import RiskplanError
 from riskplan.experiments import summary
-from riskplan.experiments.case import BatchSettings, run_case, stage_view
+from riskplan.experiments.case import PAPER_STEP_STAGE, BatchSettings, run_case, stage_view
 from riskplan.experiments.executors import output_folder, run_tasks
 from riskplan.experiments.settings import AORRT_BUDGET, RISK_AWARE, RISK_NEUTRAL
 from riskplan.files import dumps_json, read_json, write_json_atomic, write_text_atomic
 
 FORMAT = "riskplan.experiment/1"
-STAGES = ("aorrt", "scp")
+STAGES = ("aorrt", "scp", PAPER_STEP_STAGE)  # the last: the paper's step beside the default (ExperimentConfig)
 
 # The paper's reported numbers (Experiments and Results).
 PAPER = {
@@ -77,12 +77,15 @@ class ExperimentConfig(BatchSettings):
     kappa(0.01) sigma = 2.67 sigma then covers the gap between the paper
     scenario's two sigma = 0.1 m obstacles (2.5 sigma of clearance), which
     alpha = 0.1 (1.75 sigma) would leave open. refine: RefineOptions overrides,
-    the same for both planners (the paper's SCP is risk-aware in both rows)."""
+    the same for both planners (the paper's SCP is risk-aware in both rows). paper_step (on): each AO-RRT plan is
+    also refined with the paper's step (curvature "none"), reported as the stage scp_paper_step beside the
+    default step's scp; the targets are checked on the default step."""
 
     scenario: str = "paper"
     seeds: tuple = tuple(range(1, 11))
     planners: tuple = (PlannerSetup("risk-neutral", RISK_NEUTRAL), PlannerSetup("risk-aware", RISK_AWARE))
     aorrt: dict = field(default_factory=lambda: dict(AORRT_BUDGET))
+    paper_step: bool = True
 
     def __post_init__(self):
         if not self.seeds:
@@ -190,7 +193,7 @@ def _write_plan(path: Path, scenario_name: str, record: dict):
 def write_outputs(scenario, config: ExperimentConfig, records: list, errors: dict, interrupted: bool, out: Path,
                   ensemble: bool = True) -> ExperimentResult:
     labels = [p.label for p in config.planners]
-    rows = summary.rows(records, labels, list(STAGES))
+    rows = [r for r in summary.rows(records, labels, list(STAGES)) if r["cases"] or r["stage"] != PAPER_STEP_STAGE]
     targets = check_targets(rows)
     done = [r for r in records if r is not None]
     doc = {"format": FORMAT, "scenario": scenario.name, "seeds": list(config.seeds), "rows": rows,
