@@ -72,3 +72,15 @@ def test_the_cache_switch_turns_the_files_off(tmp_path, monkeypatch):
     f = ExportedFunction("f", _fn, key="k")
     np.testing.assert_allclose(f(a, b)["n"], np.sum(a * a), rtol=1e-12)
     assert (f.exported, f.loaded) == (0, 0) and not (tmp_path / "cache").exists()
+
+
+def test_another_riskplan_source_is_another_program(cache, monkeypatch):
+    """A program exported by another version of riskplan's code is never read back as this one's."""
+    import riskplan.refine.aot as aot
+
+    a, b = _args()
+    ExportedFunction("f", _fn, key="k")(a, b)
+    monkeypatch.setattr(aot, "source_digest", lambda: "another riskplan")
+    again = ExportedFunction("f", _fn, key="k")
+    again(a, b)
+    assert (again.exported, again.loaded) == (1, 0) and len(list(cache.iterdir())) == 2

@@ -5,7 +5,7 @@ pays is JAX's tracing of the Python functions into the program it looks up (seco
 the curvature's Hessian blocks). :class:`ExportedFunction` wraps a function to be jitted: the first call of each
 argument signature (the shapes and dtypes of its flattened arguments, its static arguments) exports the traced
 program with ``jax.export`` and writes it beside the compilation cache, under ``exported/``; a later process
-with the same signature, model, gains and JAX version reads it back and calls it, and XLA's executable comes
+with the same signature, model, gains, JAX version and riskplan source (:func:`source_digest`) reads it back and calls it, and XLA's executable comes
 from the compilation cache. Keyed so that a new map of a bucketed size (riskplan.refine.packing,
 JaxObstacles.padded) reuses them.
 
@@ -16,6 +16,7 @@ that cannot be read back (another JAX version wrote it under the same name, a pa
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 from pathlib import Path
@@ -24,6 +25,18 @@ from riskplan.jax_cache import prepare_cache_dir
 from riskplan.jax_config import jax
 
 FOLDER = "exported"
+
+
+@functools.lru_cache(maxsize=1)
+def source_digest() -> str:
+    """A digest of the JAX code the programs are traced from (riskplan's refine, dynamics, risk and planning
+    modules): a program exported by another version of riskplan is never read back as this one's."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for path in sorted(p for area in ("refine", "dynamics", "risk", "planning") for p in (root / area).rglob("*.py")):
+        h.update(path.relative_to(root).as_posix().encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
 
 
 def _signature(leaves, treedef, static: dict) -> str:
@@ -62,7 +75,7 @@ class ExportedFunction:
         folder = prepare_cache_dir()
         if folder is None:
             return jax.jit(flat, **self.jit_options)
-        digest = hashlib.sha256(f"{self.key}|{sig}|{jax.__version__}".encode()).hexdigest()[:32]
+        digest = hashlib.sha256(f"{self.key}|{sig}|{jax.__version__}|{source_digest()}".encode()).hexdigest()[:32]
         path = Path(folder) / FOLDER / f"{self.name}-{digest}.jaxexport"
         exported = self._read(path)
         if exported is None:

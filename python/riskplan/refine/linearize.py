@@ -153,10 +153,10 @@ class _PackedEdgeMath:
         R = self.ensemble_risks(obs, start, control, first, ref, edge, count, disturbances)
         return f, R.T, jax.vmap(self.sdf, in_axes=(None, 0))(obs, x[:, :2])
 
-    def linearize(self, obs, x, u, edge, first, last, disturbances):
-        count = u.shape[0]
-        start, control = self.gather(x, u, edge)
-        # forward mode over the reference: 7 directions, seeded on every edge at once
+    def reference_tangents(self, start, control, first, last):
+        """Forward mode over the packed reference rollouts, the 7 directions (x_k, u_k) seeded on every edge at
+        once: the reference (lanes, length, 5), f (count, 5), [A B] (count, 5, 7) and the reference's tangents
+        (lanes, length, 5, 7)."""
         seeds = jnp.eye(7)
 
         def ref_tangent(seed):
@@ -165,10 +165,14 @@ class _PackedEdgeMath:
             return jax.jvp(lambda s, c: self.lanes_reference(s, c, first), (start, control), (dstart, dcontrol))
 
         (ref, after), (dref, dafter) = jax.vmap(ref_tangent, out_axes=(None, 0))(seeds)
-        flat_after = after.reshape(-1, 5)
-        f = flat_after[last]
-        AB = jnp.moveaxis(dafter.reshape(7, -1, 5)[:, last], 0, -1)  # (count, 5, 7)
-        dref = jnp.moveaxis(dref, 0, -1)  # (lanes, length, 5, 7)
+        f = after.reshape(-1, 5)[last]
+        AB = jnp.moveaxis(dafter.reshape(7, -1, 5)[:, last], 0, -1)
+        return ref, f, AB, jnp.moveaxis(dref, 0, -1)
+
+    def linearize(self, obs, x, u, edge, first, last, disturbances):
+        count = u.shape[0]
+        start, control = self.gather(x, u, edge)
+        ref, f, AB, dref = self.reference_tangents(start, control, first, last)
         segments = edge.reshape(-1)
 
         def risk_and_gradient(w):
@@ -192,17 +196,7 @@ class _PackedEdgeMath:
         count = u.shape[0]
         M = disturbances.shape[0]
         start, control = self.gather(x, u, edge)
-        seeds = jnp.eye(7)
-
-        def ref_tangent(seed):
-            dstart = jnp.broadcast_to(seed[:5], start.shape)
-            dcontrol = jnp.broadcast_to(seed[5:], control.shape)
-            return jax.jvp(lambda s, c: self.lanes_reference(s, c, first), (start, control), (dstart, dcontrol))
-
-        (ref, after), (dref, dafter) = jax.vmap(ref_tangent, out_axes=(None, 0))(seeds)
-        f = after.reshape(-1, 5)[last]
-        AB = jnp.moveaxis(dafter.reshape(7, -1, 5)[:, last], 0, -1)  # (count, 5, 7)
-        dref = jnp.moveaxis(dref, 0, -1)  # (lanes, length, 5, 7)
+        ref, f, AB, dref = self.reference_tangents(start, control, first, last)
         segments = edge.reshape(-1)
         R = self.ensemble_risks(obs, start, control, first, ref, edge, count, disturbances)  # (M, count)
         ranks = jnp.argsort(-R, axis=0)[:top]                                             # (top, count)
