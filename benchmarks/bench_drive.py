@@ -3,7 +3,7 @@
 Worlds: ``--generated`` generated maps (``scenarios generate``: seeds 201.., densities spread evenly over 0.10-0.20)
 plus the bundled ``paper`` and ``corridor``, each drawn with ``--seeds`` seeds (riskplan.drive: one world per
 scenario and seed, the rover's captures, drift and slip noise seeded by the same seed). Every planner drives the
-same world with the same captures, drift and slip noise (riskplan.drive.peers):
+same world with the same captures, drift and slip noise (riskplan.driving.peers):
 
 1. ``riskplan``: riskplan's defaults, replanning;
 2. ``once``: riskplan planning once, on the first perception, never replanning;
@@ -36,8 +36,8 @@ from pathlib import Path
 import numpy as np
 
 import riskplan
-from riskplan.drive import DriveOptions
-from riskplan.drive.peers import PEERS
+from riskplan.driving import DriveOptions
+from riskplan.driving.peers import PEERS
 from riskplan.experiments.executors import EXECUTORS, run_tasks
 from riskplan.files import write_json_atomic
 from riskplan.scenario.generate import GeneratorOptions, generate_scenario
@@ -57,8 +57,8 @@ def worlds(generated: int) -> list:
 
 def one_drive(task: dict) -> dict:
     """A drive of one planner in one world (a worker's task): its record, without the bulky arrays."""
-    from riskplan.drive import drive
-    from riskplan.drive.peers import drive_planner
+    from riskplan.driving import drive
+    from riskplan.driving.peers import drive_planner
     from riskplan.dynamics import load_conformal, load_model
     from riskplan.scenario.loader import scenario_from_dict
 

@@ -4,7 +4,7 @@ with and without adaptive conformal inference, how fast the shift detector fires
 1. **Coverage of M after 30 s of driving** on each terrain (riskplan.dynamics.simulator.TERRAINS), from the
    rover's own log (the excitation commands of the training logs, ``--seeds`` seeds, ``--minutes`` of driving):
    the fraction of errors after the first 30 s inside the calibrated M ("fixed"), and inside the online set
-   (riskplan.drive.adaptive.OnlineConformal, each error scored against the set made from the errors before it).
+   (riskplan.dynamics.online_conformal.OnlineConformal, each error scored against the set made from the errors before it).
 2. **Detector and collisions**, while driving (riskplan.drive on the bundled and generated worlds): seconds from the ground's
    change (``terrain_change_s`` 20 s after the start, training -> sand or side-slope) to the first alarm; and over
    drives on the training terrain alone totalling at least ``--quiet-minutes``, the alarms (goal: none in 10
@@ -30,7 +30,8 @@ from pathlib import Path
 import numpy as np
 
 import riskplan
-from riskplan.drive.adaptive import AdaptiveOptions, OnlineConformal
+from riskplan.driving.options import AdaptiveOptions
+from riskplan.dynamics.online_conformal import OnlineConformal
 from riskplan.dynamics import load_conformal, load_model
 from riskplan.dynamics.simulator import TERRAINS, excitation, simulate
 
@@ -116,7 +117,7 @@ def main() -> int:
         f, a = np.mean(fixed, axis=0), np.mean(adaptive, axis=0)
         print(f"| {name} | {100 * f[0]:.1f}%, {100 * f[1]:.1f}% | {100 * a[0]:.1f}%, {100 * a[1]:.1f}% | {n} |")
     print("\n## The shift detector, while driving\n")
-    from riskplan.drive import DriveOptions, drive
+    from riskplan.driving import DriveOptions, drive
     worlds = _drive_worlds()
     print("| change | seconds from the change to the first alarm, per drive | goal |")
     print("| --- | --- | --- |")

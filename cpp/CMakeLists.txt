@@ -17,13 +17,17 @@ add_library(riskplan_core STATIC
   src/planning/aorrt_options.cpp
   src/planning/thread_pool.cpp
   src/planning/chance.cpp
+  src/planning/tree_records.cpp
+  src/planning/risk_budget.cpp
   src/planning/aorrt.cpp
+  src/planning/aorrt_replan.cpp
+  src/planning/aorrt_views.cpp
   src/planning/path_score.cpp
   src/planning/trajectory_metrics.cpp
   src/planning/collision_probability.cpp
   src/planning/stage_metrics.cpp
   src/io/json_io.cpp
-  src/io/plan_service.cpp
+  src/service/plan_service.cpp
 )
 add_library(riskplan::core ALIAS riskplan_core)
 target_include_directories(riskplan_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -1,6 +1,6 @@
 """Drive a planning service (``riskplan_plan --serve``, the command after ``--``) through every request kind
 and a malformed one, and check each answer: the aarch64 check of scripts/cross_aarch64.sh (under QEMU), and a
-quick look at any build. Exit status 0 when every answer is as the protocol says (io/plan_service.hpp)."""
+quick look at any build. Exit status 0 when every answer is as the protocol says (service/plan_service.hpp)."""
 
 from __future__ import annotations
 

@@ -9,6 +9,7 @@
 #include "options_binding.hpp"
 #include "riskplan/planning/aorrt.hpp"
 #include "riskplan/planning/path_score.hpp"
+#include "riskplan/planning/risk_budget.hpp"
 #include "riskplan/planning/stage_metrics.hpp"
 #include "riskplan/risk/cvar.hpp"
 
@@ -90,23 +91,23 @@ void bindEdgeEvaluator(py::module_& m) {
           py::arg("reference"), py::arg("u"), py::arg("keep_states") = false);
 }
 
-py::dict statsDict(const TreeStats& s) {
+#define RISKPLAN_RECORD_TO_DICT_(type, name, value, doc) d[#name] = r.name;
+
+/// A TreeStats as a dict, from its one field list (tree_records.hpp).
+py::dict statsDict(const TreeStats& r) {
   py::dict d;
-  d["iterations"] = s.iterations;
-  d["nodes"] = s.nodes;
-  d["invalid_extensions"] = s.invalid_extensions;
-  d["bound_rejections"] = s.bound_rejections;
-  d["pruned_nodes"] = s.pruned_nodes;
-  d["ensemble_rollouts"] = s.ensemble_rollouts;
-  d["solutions"] = s.solutions;
-  d["kept_nodes"] = s.kept_nodes;
-  d["dropped_nodes"] = s.dropped_nodes;
-  d["rechecked_edges"] = s.rechecked_edges;
-  d["recosted_edges"] = s.recosted_edges;
-  d["seeded_nodes"] = s.seeded_nodes;
-  d["chance_pruned"] = s.chance_pruned;
+  RISKPLAN_TREE_STATS_FIELDS(RISKPLAN_RECORD_TO_DICT_)
   return d;
 }
+
+/// A ReplanReport as a dict, likewise.
+py::dict reportDict(const ReplanReport& r) {
+  py::dict d;
+  RISKPLAN_REPLAN_REPORT_FIELDS(RISKPLAN_RECORD_TO_DICT_)
+  return d;
+}
+
+#undef RISKPLAN_RECORD_TO_DICT_
 
 py::dict timingsDict(const Timings& t) {
   py::dict d;
@@ -152,20 +153,6 @@ void bindPlanResult(py::module_& m) {
                              "1000 nodes")
       .def_property_readonly("timings", [](const AoRrtResult& r) { return timingsDict(r.timings); })
       .def_readonly("threads", &AoRrtResult::threads);
-}
-
-py::dict reportDict(const ReplanReport& r) {
-  py::dict d;
-  d["kept"] = r.kept;
-  d["dropped"] = r.dropped;
-  d["rechecked"] = r.rechecked;
-  d["recosted"] = r.recosted;
-  d["seeded"] = r.seeded;
-  d["reconnected"] = r.reconnected;
-  d["has_solution"] = r.has_solution;
-  d["cost"] = r.cost;
-  d["time_s"] = r.time_s;
-  return d;
 }
 
 void bindPlanner(py::module_& m) {
@@ -277,6 +264,25 @@ void bindStageMetrics(py::module_& m) {
 void bind_planning(py::module_& m) {
   m.attr("DEFAULT_CLEARANCE_MARGIN") = kDefaultClearanceMargin;
   m.attr("DEFAULT_RISK_BUDGET") = kDefaultRiskBudget;
+  m.attr("ITERATION_BUDGET_TIME_LIMIT") = kIterationBudgetTimeLimit;
+  m.def("checked_risk_budget", &checkedRiskBudget, py::arg("budget"), py::arg("where") = "risk_budget",
+        "The budget when it is a probability in (0, 1]; else ValueError naming `where` (planning/risk_budget.hpp).");
+  m.def(
+      "budget_verdict",
+      [](const std::string& status, bool has_solution, double p, double budget, bool timed_out) {
+        const BudgetVerdict v = budgetVerdict(status, has_solution, p, budget, timed_out);
+        py::dict d;
+        d["within"] = v.within;
+        d["over"] = v.over;
+        d["status"] = v.status;
+        d["nav2_error_code"] = static_cast<int>(v.nav2);
+        d["nav2_error"] = toString(v.nav2);
+        return d;
+      },
+      py::arg("status"), py::arg("has_solution"), py::arg("collision_probability"), py::arg("budget"),
+      py::arg("timed_out") = false,
+      "The risk budget's verdict on a plan (planning/risk_budget.hpp): a dict of within, over, status "
+      "(over_risk_budget when over), nav2_error_code and nav2_error.");
   bindOptions(m);
   bindProblem(m);
   bindEdgeEvaluator(m);

@@ -6,7 +6,7 @@
 //                 [--options options.json] [--time-limit S] [--max-iterations N] [--seed N]
 //                 [--risk-weight W] [--threads N] [--risk-budget P] --out trajectory.json
 //   riskplan_plan --serve --scenario ... --model ... --conformal ... [--options ...]
-//                 (a planning service on stdin/stdout: io/plan_service.hpp)
+//                 (a planning service on stdin/stdout: service/plan_service.hpp)
 //
 // Exit status: 0 solved (or the service ended), 3 no solution within the budget or a plan over the risk budget
 // (written, its status over_risk_budget), 2 bad input; --help prints the usage.
@@ -18,8 +18,8 @@
 #include <string>
 
 #include "riskplan/io/json_io.hpp"
-#include "riskplan/io/plan_service.hpp"
-#include "riskplan/planning/chance.hpp"
+#include "riskplan/service/plan_service.hpp"
+#include "riskplan/planning/risk_budget.hpp"
 
 using namespace riskplan;
 
@@ -46,7 +46,8 @@ constexpr const char* kUsage =
     "  --risk-budget P       the largest predicted collision probability a plan may have (default 0.01): one\n"
     "                        above it is written with status over_risk_budget, exit 3\n"
     "  --serve               a planning service: JSON-lines requests on stdin (plan, advance, update, stats,\n"
-    "                        quit), one JSON answer line each on stdout; the tree is kept between requests\n"
+    "                        quit), one JSON answer line each on stdout; the tree is kept between requests;\n"
+    "                        every plan answer is judged by --risk-budget (a request's \"risk_budget\" overrides it)\n"
     "exit status: 0 solved (or the service ended), 3 no solution or over the risk budget, 2 bad input\n";
 
 int usage(const std::string& msg) {
@@ -77,12 +78,12 @@ std::uint64_t parseCount(const std::string& flag, const std::string& text, std::
 }
 /// The service loop: one answer line per request line, flushed; end of input or "quit" ends it with status 0.
 int serveRequests(const io::ScenarioData& s, const dynamics::RoverModel& model, const io::ConformalData& m,
-                  const planning::AoRrtOptions& options) {
-  io::PlanService service(s, model, m, options);
+                  const planning::AoRrtOptions& options, double risk_budget) {
+  service::PlanService planner(s, model, m, options, risk_budget);
   std::string line;
-  while (!service.done() && std::getline(std::cin, line)) {
+  while (!planner.done() && std::getline(std::cin, line)) {
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;  // blank lines are no requests
-    std::cout << service.handle(line) << std::endl;
+    std::cout << planner.handle(line) << std::endl;
   }
   return 0;
 }
@@ -127,19 +128,19 @@ int main(int argc, char** argv) {
         options_path.empty() ? planning::AoRrtOptions() : planning::aorrtOptionsFromJson(io::readJsonFile(options_path));
     if (!time_limit.empty()) options.time_limit = parseNumber("--time-limit", time_limit);
     if (!seed.empty()) options.seed = parseCount("--seed", seed, UINT64_MAX);
-    if (!max_iterations.empty()) {
-      options.max_iterations = static_cast<std::int64_t>(parseCount("--max-iterations", max_iterations, INT64_MAX));
-      if (time_limit.empty()) options.time_limit = 300.0;  // the iterations decide, as riskplan plan's
-    }
+    if (!max_iterations.empty())
+      planning::setIterationBudget(
+          options, static_cast<std::int64_t>(parseCount("--max-iterations", max_iterations, INT64_MAX)),
+          !time_limit.empty());
     if (!threads.empty()) options.threads = static_cast<int>(parseCount("--threads", threads, 256));
     if (!risk_weight.empty()) options.risk_weight = parseNumber("--risk-weight", risk_weight);
     options.validate();
-    const double budget = risk_budget.empty() ? planning::kDefaultRiskBudget : parseNumber("--risk-budget", risk_budget);
-    if (!(budget > 0.0 && budget <= 1.0))
-      throw std::invalid_argument("--risk-budget: expected a probability in (0, 1], got " + risk_budget);
+    const double budget = risk_budget.empty() ? planning::kDefaultRiskBudget
+                                              : planning::checkedRiskBudget(parseNumber("--risk-budget", risk_budget),
+                                                                            "--risk-budget");
     const io::ScenarioData s = io::readScenarioJson(scenario);
     const io::ConformalData m = io::parseConformal(io::readJsonFile(conformal), conformal);
-    if (serve) return serveRequests(s, dynamics::RoverModel(dynamics::loadModelFile(model)), m, options);
+    if (serve) return serveRequests(s, dynamics::RoverModel(dynamics::loadModelFile(model)), m, options, budget);
     planning::PlanningProblem problem(dynamics::RoverModel(dynamics::loadModelFile(model)),
                                       risk::ObstacleField(s.obstacles, s.robot_radius), s.workspace, s.start, s.goal,
                                       s.goal_tolerance_position, s.goal_tolerance_heading, m.grid);
@@ -147,16 +148,14 @@ int main(int argc, char** argv) {
     const planning::AoRrtResult r = planner.plan();
     const planning::TrackingSpread spread = io::trackingSpread(m);
     nlohmann::json doc = io::trajectoryJson(s.name, problem, r, options, &spread);
-    doc["risk_budget"] = budget;
-    const bool over = r.has_solution && doc["metrics"]["collision_probability"].get<double>() > budget;
-    if (over) doc["status"] = "over_risk_budget";
+    const planning::BudgetVerdict verdict = io::judgeBudget(doc, r, options, budget);
     io::writeFileAtomic(out, doc.dump(1) + "\n");
     std::cout << s.name << ": " << doc["status"].get<std::string>();
     if (r.has_solution)
       std::cout << ", cost " << r.cost << ", " << r.controls.rows() << " edges, collision probability "
                 << doc["metrics"]["collision_probability"].get<double>();
     std::cout << ", " << r.stats.iterations << " iterations in " << r.timings.total_s << " s -> " << out << "\n";
-    return r.has_solution && !over ? 0 : 3;
+    return verdict.within ? 0 : 3;
   } catch (const std::invalid_argument& e) {  // every reader and validator reports bad input this way
     std::cerr << "error: " << e.what() << "\n";
     return 2;

@@ -9,6 +9,7 @@ SCP (`riskplan.refine`), perceives, orchestrates and draws.
     plan = riskplan.plan_aorrt(riskplan.load_scenario("paper"), time_limit=2.0, seed=1)
     result = riskplan.plan(riskplan.load_scenario("paper"), refiner="scp",
                            aorrt={"risk_weight": 50.0, "alpha": 0.01, "seed": 1})
+    mission = riskplan.drive(riskplan.load_scenario("paper"), seed=1)   # riskplan.driving
 
 The names below are loaded on first use (``_EXPORTS`` says from where), so
 that importing one submodule, or ``riskplan`` itself, does not import the
@@ -34,6 +35,9 @@ _EXPORTS = {
     "plan_aorrt": "riskplan.planning",
     "PlanResult": "riskplan.end_to_end",
     "plan": "riskplan.end_to_end",
+    "DriveOptions": "riskplan.driving.options",
+    "DriveResult": "riskplan.driving.result",
+    "drive": "riskplan.driving.loop",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -10,7 +10,7 @@ The scenario's C++ planning problem is built once and passed to every stage,
 and each stage's result is built once, its metrics on the scale of the AO-RRT
 stage (riskplan.planning.metrics).
 
-A refined trajectory is kept only when it is a solution (:func:`accept_refined`):
+A refined trajectory is kept only when it is a solution (riskplan.refine.stage.accept_refined):
 the refiner's status is one it documents as a solution, its re-simulated
 trajectory stays in the free space and ends in the goal region, and it
 follows its optimised knots within ``RefineOptions.accept_deviation``.
@@ -34,10 +34,11 @@ from typing import TYPE_CHECKING
 
 from riskplan.dynamics import ConformalSet, RoverModelFile, load_conformal, load_model
 from riskplan.errors import RiskplanError
-from riskplan.planning import AoRrtPlan, aorrt_options, build_problem, plan_aorrt
-from riskplan.planning.risk_budget import DEFAULT_RISK_BUDGET, checked_budget, within_budget
+from riskplan.planning import AoRrtPlan, build_problem, plan_aorrt
+from riskplan.planning.risk_budget import DEFAULT_RISK_BUDGET, budget_verdict, checked_budget, within_budget
 from riskplan.planning.trajectory_io import trajectory_document
 from riskplan.refine.options import RefineOptions
+from riskplan.refine.stage import refine_options, refine_plan
 from riskplan.scenario.model import Scenario
 
 if TYPE_CHECKING:  # the refiners import JAX; keep `riskplan --help` fast
@@ -102,53 +103,6 @@ class PlanResult:
         return trajectory_document(self.scenario, self.final, docs, self.status)
 
 
-def refine_options(overrides: RefineOptions | dict | None = None) -> RefineOptions:
-    """RefineOptions from an instance or nested overrides ({"objective": {"w_risk": 5}}); RiskplanError if bad."""
-    if isinstance(overrides, RefineOptions):
-        return overrides
-    try:
-        return RefineOptions.from_overrides(overrides)
-    except (ValueError, TypeError) as e:
-        raise RiskplanError(str(e)) from None
-
-
-def refine_plan(scenario: Scenario, plan: AoRrtPlan, refiner: str, model: RoverModelFile,
-                conformal: ConformalSet, options: RefineOptions, problem=None, warm=None, advance: float = 0.0):
-    """(refined result or None, failure note). Non-convergence is a status; an exception is a failure. The
-    refined stage's metrics are on the scale of ``plan`` (its AO-RRT options). ``warm``, ``advance``: the SCP's
-    warm start from a previous refinement (riskplan.refine.refine_scp)."""
-    from riskplan.refine import refine_ipopt, refine_scp
-
-    fn = {"scp": refine_scp, "ipopt": refine_ipopt}[refiner]
-    scoring = aorrt_options(**plan.options)
-    more = {"warm": warm, "advance": advance} if refiner == "scp" and warm is not None else {}
-    try:
-        result = fn(scenario, plan.states, plan.controls, plan.substeps, model, conformal, options,
-                    problem=problem, scoring=scoring, **more)
-    except (ArithmeticError, ValueError, RuntimeError, ImportError) as e:
-        return None, f"{type(e).__name__}: {e}"
-    problem_text = accept_refined(scenario, refiner, result, options)
-    return (None, problem_text) if problem_text else (result, "")
-
-
-def accept_refined(scenario: Scenario, refiner: str, result, options: RefineOptions) -> str:
-    """Why a refined result is not a solution ("" when it is)."""
-    from riskplan.refine import SOLUTION_STATUSES
-
-    if result.status not in SOLUTION_STATUSES[refiner]:
-        return (f"{refiner} ended with status {result.status!r}, not a solution "
-                f"({', '.join(SOLUTION_STATUSES[refiner])})")
-    if not scenario.is_valid(result.dense[:, 1:3]).all():
-        return "the refined trajectory leaves the workspace or touches an obstacle"
-    if not scenario.in_goal(result.states[-1]):
-        return "the refined trajectory does not end in the goal region"
-    deviation = float(result.metrics.get("resim_deviation", 0.0))
-    if not deviation <= options.accept_deviation:
-        return (f"the re-simulated trajectory drifts {deviation:.3g} from the optimised knots "
-                f"(accept_deviation {options.accept_deviation:g})")
-    return ""
-
-
 def plan(scenario: Scenario, refiner: str = "scp", model: RoverModelFile | None = None,
          conformal: ConformalSet | None = None, aorrt: dict | None = None,
          refine: RefineOptions | dict | None = None, risk_budget: float = DEFAULT_RISK_BUDGET,
@@ -166,15 +120,16 @@ def plan(scenario: Scenario, refiner: str = "scp", model: RoverModelFile | None 
     problem = build_problem(scenario, model, conformal)
     overrides = dict(aorrt or {})
     if chance_constraint:
-        overrides.setdefault("risk_budget", budget)
+        overrides.setdefault("chance_bound", budget)
     first = plan_aorrt(scenario, model, conformal, problem=problem, **overrides)
     stages = {"aorrt": first}
     options = {"aorrt": first.options, "refiner": refiner, "refine": ropts.to_dict(), "risk_budget": budget,
                "chance_constraint": bool(chance_constraint)}
 
     def result(status, final_stage, error=""):
-        if final_stage and not within_budget(stages[final_stage].metrics["collision_probability"], budget):
-            status = "over_risk_budget"
+        if final_stage:  # the one verdict (C++ planning::budgetVerdict): over_risk_budget when over
+            status = budget_verdict(status, True, stages[final_stage].metrics["collision_probability"],
+                                    budget)["status"]
         return PlanResult(scenario.name, status, final_stage, MappingProxyType(stages), refiner, error, options,
                           budget)
 

@@ -101,13 +101,16 @@ def dumps_json(doc, indent: int | None = 1) -> str:
     return json.dumps(_plain(doc), indent=indent, allow_nan=False)
 
 
-def _temporary_beside(path: Path) -> Path:
-    """A new empty file beside ``path`` with the permissions a plain ``open`` would give it (mkstemp's are 0600:
-    the files riskplan writes are meant to be read by others, as any file the user's umask allows)."""
+def _temporary_beside(path: Path, mode: int | None = None) -> Path:
+    """A new empty file beside ``path`` with ``mode``, by default the permissions a plain ``open`` would give it
+    (mkstemp's are 0600: the files riskplan writes are meant to be read by others, as any file the user's umask
+    allows)."""
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.fchmod(fd, 0o666 & ~umask)
+    if mode is None:
+        umask = os.umask(0)
+        os.umask(umask)
+        mode = 0o666 & ~umask
+    os.fchmod(fd, mode)
     os.close(fd)
     return Path(tmp)
 
@@ -119,17 +122,19 @@ def _write_synced(path: Path, data: bytes) -> None:
         os.fsync(fh.fileno())
 
 
-def write_files_atomic(contents: dict) -> list:
+def write_files_atomic(contents: dict, mode: int | None = None) -> list:
     """Write {path: text or bytes} together: every file goes to a temporary beside it first, and only when all are
-    written are they renamed into place. On an error no target is touched (RiskplanError names the file)."""
+    written are they renamed into place. On an error no target is touched (RiskplanError names the file).
+    ``mode``: the files' permissions (default: what the user's umask gives a new file; 0o600 for a private
+    cache)."""
     staged = []
     try:
         for path, text in contents.items():
             path = Path(path)
             try:
-                tmp = _temporary_beside(path)
+                tmp = _temporary_beside(path, mode)
                 staged.append((tmp, path))
-                _write_synced(tmp, text if isinstance(text, bytes) else text.encode("utf-8"))
+                _write_synced(tmp, bytes(text) if isinstance(text, (bytes, bytearray)) else text.encode("utf-8"))
             except OSError as e:
                 raise RiskplanError(f"{path}: cannot write: {e.strerror or e}") from None
         for tmp, path in staged:

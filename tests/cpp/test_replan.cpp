@@ -12,7 +12,8 @@
 #include <set>
 #include <stdexcept>
 
-#include "riskplan/io/plan_service.hpp"
+#include "riskplan/planning/risk_budget.hpp"
+#include "riskplan/service/plan_service.hpp"
 #include "riskplan/planning/aorrt.hpp"
 #include "riskplan/planning/thread_pool.hpp"
 
@@ -129,17 +130,17 @@ TEST(Chance, NominalRiskIsOneMinusTheProductOfEachObstaclesPhi) {
 TEST(Chance, ABudgetPrunesEveryBranchAboveItAndStaysExactThroughReplanning) {
   const auto problem = makeProblem(rocks());
   auto o = options(6000);
-  o.risk_budget = 0.02;
+  o.chance_bound = 0.02;
   planning::AoRrtPlanner planner(problem, o);
   const auto first = planner.plan();
   EXPECT_GT(first.stats.chance_pruned, 0);
   auto check = [&](const planning::PlanningProblem& p) {
-    for (double r : nodeNominalRisks(planner, p)) EXPECT_LE(r, o.risk_budget + 1e-12);
+    for (double r : nodeNominalRisks(planner, p)) EXPECT_LE(r, o.chance_bound + 1e-12);
   };
   check(problem);
   ASSERT_TRUE(first.has_solution);  // the wide way round meets the budget
   {
-    EXPECT_LE(first.nominal_risk, o.risk_budget);
+    EXPECT_LE(first.nominal_risk, o.chance_bound);
     // a new rock beside the path: every node that now breaks the budget is gone, the rest are exact
     const Eigen::Vector2d mid = first.dense.row(first.dense.rows() / 2).segment<2>(1).transpose();
     std::vector<risk::Obstacle> changed = {rocks()[0], rocks()[1], {Circle(mid + Eigen::Vector2d(0.0, 0.45), 0.1), 0.1}};
@@ -166,7 +167,7 @@ TEST(Chance, ABudgetPrunesEveryBranchAboveItAndStaysExactThroughReplanning) {
   planning::AoRrtPlanner free(problem, off);
   free.plan();
   const auto risks = nodeNominalRisks(free, problem);
-  EXPECT_GT(*std::max_element(risks.begin(), risks.end()), o.risk_budget);
+  EXPECT_GT(*std::max_element(risks.begin(), risks.end()), o.chance_bound);
   EXPECT_EQ(free.result().stats.chance_pruned, 0);
 }
 
@@ -329,23 +330,30 @@ TEST(Replan, SeedReplaysAPathUpToItsFirstInvalidEdge) {
   EXPECT_THROW(planner.seed(bad, path.substeps.head(1)), std::invalid_argument);
 }
 
+/// The service's test problem: two rocks between start and goal, a 3 x 3 set M.
+struct ServiceProblem {
+  io::ScenarioData scenario;
+  io::ConformalData conformal;
+  ServiceProblem() {
+    scenario.name = "test";
+    scenario.workspace = {6.0, 4.0};
+    scenario.robot_radius = 0.2;
+    scenario.start << 0.5, 2.0, 0.0, 0.0, 0.0;
+    scenario.goal << 5.5, 2.0, 0.0, 0.0, 0.0;
+    scenario.goal_tolerance_position = 0.3;
+    scenario.obstacles = rocks();
+    conformal.confidence = 0.95;
+    conformal.linear = {-0.13, 0.13};
+    conformal.angular = {-0.5, 0.5};
+    conformal.n_linear = conformal.n_angular = 3;
+    conformal.grid = grid3x3(0.13, 0.5);
+  }
+};
+
 TEST(PlanService, AnswersEveryRequestOnOneLineAndKeepsItsTree) {
-  const auto file = dynamics::loadModelFile(modelPath());
-  io::ScenarioData s;
-  s.name = "test";
-  s.workspace = {6.0, 4.0};
-  s.robot_radius = 0.2;
-  s.start << 0.5, 2.0, 0.0, 0.0, 0.0;
-  s.goal << 5.5, 2.0, 0.0, 0.0, 0.0;
-  s.goal_tolerance_position = 0.3;
-  s.obstacles = rocks();
-  io::ConformalData c;
-  c.confidence = 0.95;
-  c.linear = {-0.13, 0.13};
-  c.angular = {-0.5, 0.5};
-  c.n_linear = c.n_angular = 3;
-  c.grid = grid3x3(0.13, 0.5);
-  io::PlanService service(s, dynamics::RoverModel(file), c, options(0));
+  const ServiceProblem p;
+  service::PlanService service(p.scenario, dynamics::RoverModel(dynamics::loadModelFile(modelPath())), p.conformal,
+                               options(0));
   const auto ask = [&](const std::string& line) { return nlohmann::json::parse(service.handle(line)); };
   const auto planned = ask(R"({"op": "plan", "iterations": 1500})");
   ASSERT_TRUE(planned["ok"].get<bool>()) << planned.dump();
@@ -366,4 +374,63 @@ TEST(PlanService, AnswersEveryRequestOnOneLineAndKeepsItsTree) {
   EXPECT_FALSE(service.done());
   EXPECT_TRUE(ask(R"({"op": "quit"})")["ok"].get<bool>());
   EXPECT_TRUE(service.done());
+}
+
+TEST(PlanService, JudgesEveryPlanByTheRiskBudgetAndStaysUp) {
+  const ServiceProblem p;
+  // a budget no plan between the rocks can meet: the answer says so, as riskplan_plan's one-shot does
+  service::PlanService service(p.scenario, dynamics::RoverModel(dynamics::loadModelFile(modelPath())), p.conformal,
+                               options(0), 1e-9);
+  const auto ask = [&](const std::string& line) { return nlohmann::json::parse(service.handle(line)); };
+  const auto strict = ask(R"({"op": "plan", "iterations": 1500})");
+  ASSERT_TRUE(strict["ok"].get<bool>()) << strict.dump();
+  ASSERT_GT(strict["metrics"]["collision_probability"].get<double>(), 1e-9);
+  EXPECT_EQ(strict["status"], "over_risk_budget");
+  EXPECT_EQ(strict["nav2_error_code"].get<int>(), 208);
+  EXPECT_EQ(strict["nav2_error"], "NO_VALID_PATH");
+  EXPECT_DOUBLE_EQ(strict["risk_budget"].get<double>(), 1e-9);
+  // the service goes on: the same tree, judged under a request's own budget, is solved
+  const auto relaxed = ask(R"({"op": "plan", "iterations": 200, "risk_budget": 1.0})");
+  ASSERT_TRUE(relaxed["ok"].get<bool>()) << relaxed.dump();
+  EXPECT_EQ(relaxed["status"], "solved");
+  EXPECT_EQ(relaxed["nav2_error_code"].get<int>(), 0);
+  EXPECT_EQ(relaxed["nav2_error"], "NONE");
+  for (const char* bad : {R"({"op": "plan", "risk_budget": 0})", R"({"op": "plan", "risk_budget": 1.5})",
+                          R"({"op": "plan", "risk_budget": "low"})"}) {
+    const auto answer = ask(bad);
+    ASSERT_TRUE(answer.contains("error")) << bad;
+    EXPECT_NE(answer["error"].get<std::string>().find("risk_budget"), std::string::npos) << answer.dump();
+  }
+  EXPECT_FALSE(service.done());
+  EXPECT_THROW(service::PlanService(p.scenario, dynamics::RoverModel(dynamics::loadModelFile(modelPath())),
+                                    p.conformal, options(0), 2.0),
+               std::invalid_argument);
+}
+
+TEST(RiskBudget, OneVerdictForEveryEntryPoint) {
+  using planning::budgetVerdict;
+  const auto within = budgetVerdict("solved", true, 0.01, 0.01);  // at the budget is within it
+  EXPECT_TRUE(within.within);
+  EXPECT_FALSE(within.over);
+  EXPECT_EQ(within.status, "solved");
+  EXPECT_EQ(within.nav2, planning::Nav2Code::kNone);
+  const auto over = budgetVerdict("refined_scp", true, 0.0100001, 0.01);
+  EXPECT_TRUE(over.over);
+  EXPECT_EQ(over.status, "over_risk_budget");
+  EXPECT_EQ(over.nav2, planning::Nav2Code::kNoValidPath);
+  const auto nan = budgetVerdict("solved", true, std::nan(""), 0.5);  // an unknown prediction is never within
+  EXPECT_TRUE(nan.over);
+  const auto none = budgetVerdict("no_solution", false, 0.0, 0.01);
+  EXPECT_FALSE(none.within || none.over);
+  EXPECT_EQ(none.status, "no_solution");
+  EXPECT_EQ(none.nav2, planning::Nav2Code::kNoValidPath);
+  EXPECT_EQ(budgetVerdict("no_solution", false, 0.0, 0.01, true).nav2, planning::Nav2Code::kTimeout);
+  for (double bad : {0.0, -0.1, 1.0000001, std::nan(""), static_cast<double>(INFINITY)})
+    EXPECT_THROW(planning::checkedRiskBudget(bad, "--risk-budget"), std::invalid_argument) << bad;
+  try {
+    planning::checkedRiskBudget(2.0, "--risk-budget");
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("--risk-budget: expected a probability in (0, 1]"), std::string::npos);
+  }
+  EXPECT_DOUBLE_EQ(planning::checkedRiskBudget(1.0), 1.0);
 }

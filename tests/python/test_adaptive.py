@@ -1,4 +1,4 @@
-"""M kept honest online (riskplan.drive.adaptive): on the training terrain the online set covers as the calibrated
+"""M kept honest online (riskplan.dynamics.online_conformal): on the training terrain the online set covers as the calibrated
 one does and the detector stays quiet; on sand the calibrated M stops covering, the adapted one covers again, and
 the detector fires; on a side slope the sideways creep fires it. Logs from the ground-truth simulator."""
 
@@ -8,20 +8,24 @@ import numpy as np
 import pytest
 
 import riskplan
-from riskplan.drive import DriveOptions, drive
-from riskplan.drive.adaptive import AdaptiveOptions, OnlineConformal
+from riskplan.driving import DriveOptions, drive
+from riskplan.driving.options import AdaptiveOptions
+from riskplan.dynamics.online_conformal import OnlineConformal
 from riskplan.dynamics import load_conformal, load_model
 from riskplan.dynamics.simulator import TERRAINS, excitation, simulate
 
 MODEL, CONFORMAL = load_model(), load_conformal()
 
 
-def _feed(terrains, seed, options=AdaptiveOptions()):
+def _feed(terrains, seed, options=AdaptiveOptions(), commands=None):
+    """The online set after driving ``terrains`` [(name, seconds)] in turn, on the calibration's excitation or on
+    ``commands`` (n, 2) at 100 Hz, a cycle's log at a time."""
     rng = np.random.default_rng(seed)
     on = OnlineConformal(MODEL, CONFORMAL, options, 100.0, TERRAINS["training"].meas_pos)
     x0, t0 = None, 0.0
     for name, seconds in terrains:
-        log = simulate(excitation(seconds, 100.0, MODEL.rover, rng), TERRAINS[name], rng, x0=x0)
+        u = excitation(seconds, 100.0, MODEL.rover, rng) if commands is None else commands
+        log = simulate(u, TERRAINS[name], rng, x0=x0)
         x0 = log["true_state"][-1]
         log["t"] = log["t"] + t0
         t0 = float(log["t"][-1]) + 0.01
@@ -34,7 +38,8 @@ def test_on_the_training_terrain_the_online_set_covers_and_the_detector_stays_qu
     on = _feed([("training", 90.0)], 1)
     cov = on.coverage()
     assert cov["errors"] > 8000
-    assert min(cov["fixed"]) > 0.88 and min(cov["adaptive"]) > 0.88
+    # 95% sets (measured 0.945-0.968 over seeds 1-3, either set and axis)
+    assert min(cov["fixed"]) > 0.93 and min(cov["adaptive"]) > 0.93
     assert not on.shifted
     m = on.current()
     assert m.linear[0] <= CONFORMAL.linear[0] + 1e-12 and m.linear[1] >= CONFORMAL.linear[1] - 1e-12  # never inside
@@ -43,8 +48,8 @@ def test_on_the_training_terrain_the_online_set_covers_and_the_detector_stays_qu
 def test_on_sand_the_calibrated_set_fails_and_the_adapted_one_covers_again():
     on = _feed([("sand", 90.0)], 2)
     cov = on.coverage()
-    assert cov["fixed"][0] < 0.85             # sand slips more: the linear errors leave M
-    assert cov["adaptive"][0] > 0.88
+    assert cov["fixed"][0] < 0.87             # sand slips more: the linear errors leave M (0.81-0.85, seeds 2, 5, 6)
+    assert cov["adaptive"][0] > 0.93          # ... and ACI brings the coverage back to 95% (0.942-0.951)
     assert on.shifted
     assert on.current().linear[1] - on.current().linear[0] > CONFORMAL.linear[1] - CONFORMAL.linear[0]
 
@@ -55,8 +60,15 @@ def test_a_side_slope_fires_the_detector_within_seconds_of_the_change():
 
 
 def test_shrink_lets_the_set_follow_gentler_errors():
-    on = _feed([("training", 60.0)], 4, AdaptiveOptions(shrink=True))
-    assert on.q[0] <= on.q0[0] * 1.5   # free to move both ways (on excitation it may still grow)
+    """Driving straight at a steady 0.2 m/s makes errors far gentler than the calibration's excitation: with
+    shrink the set follows them down (measured q / q0 0.52 and 0.31), without it the set never goes inside the
+    calibrated one."""
+    steady = np.tile([0.2, 0.0], (6000, 1))
+    on = _feed([("training", 60.0)], 4, AdaptiveOptions(shrink=True), commands=steady)
+    off = _feed([("training", 60.0)], 4, AdaptiveOptions(shrink=False), commands=steady)
+    assert (on.q < 0.75 * on.q0).all(), on.q / on.q0
+    assert (off.q >= off.q0 - 1e-12).all(), off.q / off.q0
+    assert min(on.coverage()["adaptive"]) > 0.93   # a tighter set that still covers its 95%
 
 
 def test_bad_adaptive_options_are_refused():

@@ -271,7 +271,7 @@ def open_field(paper_dict):
 
 
 def test_accept_refined_keeps_a_solution(open_field):
-    from riskplan.end_to_end import accept_refined, refine_options
+    from riskplan.refine.stage import accept_refined, refine_options
     through = [open_field.start[0], 0.5, 0, 0, 0]  # along the bottom, clear of the one obstacle
     ok = _Refined(open_field, through=through)
     assert open_field.is_valid(ok.dense[:, 1:3]).all()
@@ -281,7 +281,7 @@ def test_accept_refined_keeps_a_solution(open_field):
 @pytest.mark.parametrize("fault, needle", [("status", "not a solution"), ("goal", "goal region"),
                                            ("deviation", "drifts"), ("collision", "touches an obstacle")])
 def test_accept_refined_refuses_each_failure(open_field, fault, needle):
-    from riskplan.end_to_end import accept_refined, refine_options
+    from riskplan.refine.stage import accept_refined, refine_options
     through = [open_field.start[0], 0.5, 0, 0, 0]
     kw = {"through": through}
     if fault == "status":

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 import riskplan
-from riskplan.drive import DriveOptions, DrivePlanning, drive
-from riskplan.drive.mission import _Mission
-from riskplan.drive.peers import CostmapPlanner, drive_planner
-from riskplan.drive.record import drive_document, without_measured, write_drive_json
-from riskplan.drive.rover import braking_path
+from riskplan.driving import DriveOptions, DrivePlanning, drive
+from riskplan.driving.loop import Mission
+from riskplan.driving.peers import CostmapPlanner, drive_planner
+from riskplan.driving.record import drive_document, without_measured, write_drive_json
+from riskplan.driving.rover import braking_path
 from riskplan.dynamics import load_conformal, load_model
 from riskplan.scenario.loader import scenario_from_dict
 
@@ -58,17 +58,43 @@ def test_a_drive_on_a_small_world_reaches_its_goal(small_drive):
 
 
 def test_the_committed_prefix_always_ends_at_a_safe_stop(small_drive):
+    """Checked another way than the loop does: the braking path from each committed end is integrated by the
+    JAX twin of the model (riskplan.dynamics.model_jax), and held clear of every obstacle of that cycle's map by
+    the rover disc (exact distances to the map's circles and polygons, computed here)."""
+    import jax.numpy as jnp
+
+    from riskplan.dynamics.model_jax import JaxRover, rollout
+
+    rover = JaxRover.from_model(MODEL)
+    steps = int(round(1.5 / MODEL.rover.dt))
     checked = 0
     for c, doc in zip(small_drive.cycles, small_drive.maps):
         end = c.get("commit_end")
         if end is None:
             continue
-        scenario = _scenario(dict(doc, start=end["state"]))
-        stop = braking_path(MODEL, end["state"])
-        assert scenario.is_valid(stop[:, :2]).all(), f"cycle {c['cycle']}: the braking path from the commit end " \
-                                                      "meets the map"
+        stop = np.asarray(rollout(rover, jnp.asarray(end["state"]), jnp.zeros((steps, 2)), jnp.zeros(2)))[:, :2]
+        for ob in doc["obstacles"]:
+            assert _clearance(stop, ob) >= doc["robot"]["radius"] - 1e-9, f"cycle {c['cycle']}: the braking path " \
+                                                                           f"from the commit end meets {ob}"
         checked += 1
     assert checked >= 3
+
+
+def _clearance(points: np.ndarray, ob: dict) -> float:
+    """The smallest distance (m) of points (N, 2) to a circle or convex polygon of a scenario document, 0 inside."""
+    if "circle" in ob:
+        c = np.asarray(ob["circle"]["center"])
+        return float(max(0.0, (np.hypot(*(points - c).T) - ob["circle"]["radius"]).min()))
+    v = np.asarray(ob["polygon"], dtype=float)
+    best = np.inf
+    for p in points:
+        a, b = v, np.roll(v, -1, axis=0)
+        t = np.clip(np.einsum("ij,ij->i", p - a, b - a) / np.einsum("ij,ij->i", b - a, b - a), 0.0, 1.0)
+        d = np.hypot(*(p - (a + t[:, None] * (b - a))).T).min()
+        cross = (b - a)[:, 0] * (p - a)[:, 1] - (b - a)[:, 1] * (p - a)[:, 0]
+        inside = (cross >= 0).all() or (cross <= 0).all()
+        best = min(best, 0.0 if inside else d)
+    return float(best)
 
 
 def test_a_walled_off_world_ends_standing_still_and_collision_free():
@@ -89,44 +115,57 @@ def test_the_same_seed_gives_the_same_drive_json(small_drive, tmp_path):
     assert without_measured(drive_document(other))["true_path"] != a["true_path"]  # the seed matters
 
 
-def test_drive_json_has_the_documented_keys(small_drive, tmp_path):
+def test_drive_json_has_the_documented_keys_and_values_that_agree(small_drive, tmp_path):
     path = write_drive_json(tmp_path / "drive.json", small_drive, "small-drive")
     doc = json.loads(path.read_text())
     for key in ("status", "world", "true_path", "cycles", "summary"):
         assert key in doc
-    assert np.asarray(doc["true_path"]).shape[1] == 5
-    for key in ("collisions", "replans", "time_to_goal_s", "distance_m", "replan_latency_s", "waited_cycles",
-                "path_flips"):
-        assert key in doc["summary"]
-    assert set(doc["summary"]["replan_latency_s"]) >= {"p50", "p99"}
-    c = doc["cycles"][0]
-    for key in ("t", "true_pose", "believed_pose", "plan_status", "predicted_collision_probability", "replanned",
-                "reason", "latency"):
-        assert key in c
-    assert set(c["latency"]) >= {"capture_s", "perceive_s", "check_s", "plan_s"}
+    true = np.asarray(doc["true_path"])
+    assert true.shape[1] == 5 and doc["controller_dt_s"] == pytest.approx(MODEL.rover.dt)
+    s, cycles = doc["summary"], doc["cycles"]
+    # the summary agrees with the records it sums up, recomputed here
+    assert s["collisions"] == 0 and doc["status"] == "reached"
+    assert s["replans"] == sum(c["replanned"] for c in cycles) >= 1
+    assert s["cycles"] == len(cycles) and s["captures"] == len(doc["captures"])
+    assert s["time_to_goal_s"] == pytest.approx(cycles[-1]["t"] + QUICK.cycle_s)
+    assert s["distance_m"] == pytest.approx(np.hypot(*np.diff(true[:, :2], axis=0).T).sum(), rel=1e-9)
+    assert s["goal_error_m"] == pytest.approx(np.hypot(*(true[-1, :2] - np.array(SMALL["goal"][:2]))), abs=1e-9)
+    assert s["waited_cycles"] == sum(c["waited"] for c in cycles) and s["path_flips"] == sum(c["flip"] for c in cycles)
+    for key in ("replan_latency_s", "plan_latency_s", "cycle_latency_s", "charged_latency_s"):
+        lat = s[key]
+        assert set(lat) == {"p50", "p99", "n"} and (lat["n"] == 0 or 0 <= lat["p50"] <= lat["p99"])
+    assert s["charged_latency_s"]["n"] == s["replans"]
+    assert len(s["predicted_collision_probability"]) == sum(c["plan_status"] in ("replanned", "view") for c in cycles)
+    assert all(0.0 <= p <= QUICK.planning.risk_budget for p in s["predicted_collision_probability"])
+    for i, c in enumerate(cycles):
+        assert c["cycle"] == i and c["t"] == pytest.approx(i * QUICK.cycle_s)
+        assert c["plan_status"] in ("none", "kept", "replanned", "view", "stopping")
+        assert bool(c["reason"]) == c["replanned"]   # a replan says why, and only a replan
+        assert set(c["latency"]) >= {"capture_s", "perceive_s", "check_s", "plan_s", "replan_s"}
+        assert all(v >= 0 for v in c["latency"].values())
     _scenario(doc["world"])  # the world is a scenario document in the file format
 
 
 def test_an_obstacle_dropped_across_the_plan_triggers_a_replan_that_avoids_it():
-    m = _Mission(_scenario(dict(SMALL, obstacles=[])), QUICK, 2, None, MODEL, CONFORMAL, None)
+    m = Mission(_scenario(dict(SMALL, obstacles=[])), QUICK, 2, model=MODEL, conformal=CONFORMAL)
     k = 0
-    while m.route is None or m.route.t_start > m.t:
+    while m.state.route is None or m.state.route.t_start > m.state.t:
         m.cycle(k)
         k += 1
-    ahead = m.route.rows(m.t + QUICK.commit_s + 0.5)
+    ahead = m.state.route.rows(m.state.t + QUICK.commit_s + 0.5)
     assert len(ahead) > 10, "the plan should still have a way to go"
     rock = ahead[len(ahead) // 2, 1:3]
-    doc = m.world.to_dict()
+    doc = m.state.world.to_dict()
     doc["obstacles"] = [{"circle": {"center": rock.tolist(), "radius": 0.25}, "sigma": 0.02}]
-    m.world = _scenario(doc)
-    before = m.route
+    m.set_world(_scenario(doc))
+    before = m.state.route
     m.cycle(k)
-    rec = m.cycles[-1]
-    assert rec["replanned"], rec
-    assert m.route is not before
-    new_ahead = m.route.rows(m.t)
-    assert (m.world.sdf(new_ahead[:, 1:3]) > 0.05).all(), "the new route passes the dropped rock with a margin"
-    assert rec["reason"], "the replan says why"
+    rec = m.trace.cycles[-1]
+    assert rec.replanned, rec
+    assert m.state.route is not before
+    new_ahead = m.state.route.rows(m.state.t)
+    assert (m.state.world.sdf(new_ahead[:, 1:3]) > 0.05).all(), "the new route passes the dropped rock with a margin"
+    assert rec.reason is not None and rec.reason_text, "the replan says why"
 
 
 def test_the_costmap_peer_plans_on_an_inflated_grid_and_drives():
@@ -209,3 +248,75 @@ def test_the_cli_writes_the_drive_and_its_bag_at_version_8(tmp_path):
     assert counts[TOPICS["points"][0]] == len(doc["captures"])
     assert counts[TOPICS["plan"][0]] == len(doc["plans"])
     assert counts[TOPICS["map"][0]] == len(doc["cycles"])
+
+
+def test_a_budget_no_route_can_meet_ends_stopped_budget_standing_and_safe():
+    """The oracle's map, a budget of 1e-12 and no recoveries: every route to the goal found is refused for its
+    risk, so after stop_after cycles without a plan the rover stops with stopped_budget where it stands."""
+    tight = DriveOptions(max_time_s=30.0, knowledge="world",
+                         planning=DrivePlanning(first_iterations=3000, replan_iterations=800, risk_budget=1e-12))
+    m = Mission(_scenario(SMALL), tight, 3, model=MODEL, conformal=CONFORMAL, recoveries=())
+    k = 0
+    while m.cycle(k):
+        k += 1
+    r = m.result()
+    assert r.status == "stopped_budget", r.status
+    assert len(r.cycles) == tight.stop_after and r.summary["collisions"] == 0 and abs(r.true_path[-1, 4]) < 0.02
+    refused = [c["plan_info"].get("refused", "") for c in r.cycles]
+    assert all("over the risk budget" in why for why in refused), refused
+    assert all(1e-12 < c["plan_info"]["collision_probability"] < 1 for c in r.cycles)
+    assert not r.plans   # no refused route was ever adopted
+
+
+def test_a_prior_map_is_planned_on_from_the_first_cycle():
+    options = DriveOptions(max_time_s=60.0, knowledge="prior", prior_sigma_m=0.1,
+                           planning=DrivePlanning(first_iterations=3000, replan_iterations=800))
+    r = drive(_scenario(SMALL), options, seed=3, model=MODEL, conformal=CONFORMAL)
+    assert r.status == "reached" and r.summary["collisions"] == 0
+    first = r.maps[0]["obstacles"]
+    assert not any(o.get("kind") == "unknown" for m in r.maps for o in m["obstacles"])   # a prior: nothing unseen
+    prior = [o for o in first if "circle" in o and np.hypot(*(np.array(o["circle"]["center"]) - [2.2, 1.45])) < 0.1]
+    assert prior and prior[0]["sigma"] >= np.hypot(0.02, 0.1) - 1e-9   # the prior's sigma, grown in quadrature
+
+
+@pytest.mark.parametrize("name", ["once"])
+def test_the_once_peer_drives_the_small_world(name):
+    planner, options = drive_planner(name, QUICK, MODEL, CONFORMAL)
+    r = drive(_scenario(SMALL), options, seed=3, planner=planner, model=MODEL, conformal=CONFORMAL)
+    assert r.planner == name and r.summary["collisions"] == 0 and r.status == "reached", r.status
+    if name == "once":   # one plan, driven to its end unchecked, on the first perception
+        assert r.summary["replans"] == 1 and len(r.plans) == 1
+        assert all(c["predicted_collision_probability"] is None for c in r.cycles[1:])
+    else:
+        assert r.summary["replans"] >= 1
+
+
+def test_improvement_tries_keep_the_old_route_unless_cheaper_by_the_flip_margin():
+    never = DriveOptions(max_time_s=60.0, planning=DrivePlanning(first_iterations=3000, replan_iterations=800,
+                                                                 improve_every=2, flip_margin=1.0))
+    r = drive(_scenario(SMALL), never, seed=3, model=MODEL, conformal=CONFORMAL)
+    tries = [c for c in r.cycles if c["reason"] == "improvement"]
+    assert tries, "improve_every 2 tries on every second cycle the route holds"
+    assert all(c["cycle"] % 2 == 0 for c in tries)
+    # a margin of 1 asks for a route cheaper than nothing: every try keeps the old one, cheaper or not (the new
+    # route refused on its own check keeps it too)
+    assert all(c["plan_status"] == "kept" for c in tries)
+    kept_old = [c for c in tries if "kept_old" in c["plan_info"]]
+    assert kept_old and all("refused" in c["plan_info"] for c in tries if c not in kept_old)
+    assert any(c["plan_info"]["cost"] < c["plan_info"].get("previous_cost", 0.0) for c in kept_old)
+    assert r.status == "reached" and r.summary["path_flips"] == 0
+
+
+def test_the_ground_changes_under_the_rover_when_told():
+    options = DriveOptions(max_time_s=12.0, terrain_after="sand", terrain_change_s=3.0,
+                           planning=DrivePlanning(first_iterations=3000, replan_iterations=800))
+    r = drive(_scenario(SMALL), options, seed=3, model=MODEL, conformal=CONFORMAL)
+    changed = [c for c in r.cycles if c.get("terrain_change")]
+    assert len(changed) == 1 and changed[0]["terrain_change"] == "sand" and changed[0]["t"] == pytest.approx(3.0)
+    assert r.summary["terrain"] == "training"
+
+
+def test_riskplan_drive_is_the_function_the_docs_call():
+    import riskplan as rp
+
+    assert rp.drive is drive and callable(rp.drive) and rp.DriveOptions is DriveOptions

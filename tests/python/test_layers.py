@@ -27,7 +27,7 @@ LAYERS = [
     ("planning and perception", {"planning", "perception"}),
     ("refinement and evaluation", {"refine", "evaluation"}),
     ("end to end", {"end_to_end"}),
-    ("batches, interop and missions", {"experiments", "ros", "drive"}),
+    ("batches, interop and missions", {"experiments", "ros", "driving"}),
     ("figures", {"viz"}),
     ("command line", {"cli"}),
 ]
@@ -129,7 +129,7 @@ def test_the_checker_sees_a_violation_in_every_form(tmp_path, source, seen):
     assert any(f"imports {seen} " in f for f in found), found
 
 
-@pytest.mark.parametrize("layer", ["experiments", "evaluation", "planning", "refine", "drive"])
+@pytest.mark.parametrize("layer", ["experiments", "evaluation", "planning", "refine", "driving"])
 def test_data_layers_never_import_matplotlib(layer):
     for path in (PACKAGE / layer).rglob("*.py"):
         for line, name in _imports(path, PACKAGE):
@@ -152,7 +152,7 @@ def test_importing_a_submodule_or_the_front_does_not_load_the_planners():
 
 # ---- the C++ core: base, geometry -> risk, collision, dynamics -> planning -> io, ompl_bridge ------------------
 
-CPP_LAYERS = {"base": 0, "geometry": 0, "risk": 1, "collision": 1, "dynamics": 1, "planning": 2, "io": 3,
+CPP_LAYERS = {"base": 0, "geometry": 0, "risk": 1, "collision": 1, "dynamics": 1, "planning": 2, "io": 3, "service": 4,
               "ompl_bridge": 3}
 _INCLUDE = re.compile(r'^\s*#\s*include\s*[<"]riskplan/(\w+)/', re.M)
 
@@ -191,10 +191,19 @@ def test_the_cpp_checker_sees_a_violation(tmp_path):
 
 # ---- the map: docs/architecture.md names every module -----------------------------------------------------------
 
+def _named(path: Path, tokens: set) -> bool:
+    """Whether a code span of the map (``tokens``) names the module at ``path`` as a whole: its name (``loop``,
+    ``loop.py``), its folder and name (``driving/loop``), any longer path ending so, or its dotted module."""
+    parts = path.with_suffix("").parts
+    forms = {parts[-1], path.name, "/".join(parts[-2:]), "/".join(path.parts[-2:]), ".".join(parts[-2:])}
+    return any(t in forms or t.endswith("/" + path.name) or t.endswith("." + ".".join(parts[-2:])) for t in tokens)
+
+
 def _unnamed_modules(doc_text: str, root: Path = ROOT):
+    tokens = {t.strip().rstrip("()") for t in re.findall(r"`([^`\n]+)`", doc_text)}
     names = [p for p in (root / "python" / "riskplan").rglob("*.py") if p.name != "__init__.py"]
     names += [p for p in (root / "cpp").rglob("*") if p.suffix in (".hpp", ".cpp")]
-    return sorted(str(p.relative_to(root)) for p in names if p.stem not in doc_text)
+    return sorted(str(p.relative_to(root)) for p in names if not _named(p.relative_to(root), tokens))
 
 
 def test_the_architecture_map_names_every_module():
@@ -208,4 +217,9 @@ def test_the_map_check_sees_a_missing_module(tmp_path):
     (tmp_path / "python" / "riskplan" / "planning" / "named.py").write_text("")
     (tmp_path / "python" / "riskplan" / "planning" / "hidden_room.py").write_text("")
     (tmp_path / "cpp" / "src" / "secret.cpp").write_text("")
-    assert _unnamed_modules("`named.py`", tmp_path) == ["cpp/src/secret.cpp", "python/riskplan/planning/hidden_room.py"]
+    (tmp_path / "python" / "riskplan" / "planning" / "loop.py").write_text("")
+    # a name in prose, or inside a longer name, does not count: only a code span naming the module as a whole
+    text = "`named.py`; the loop, the secret, `hidden_rooms`, `my_loop`"
+    assert _unnamed_modules(text, tmp_path) == ["cpp/src/secret.cpp", "python/riskplan/planning/hidden_room.py",
+                                                "python/riskplan/planning/loop.py"]
+    assert _unnamed_modules(text + " `planning/loop.py` `secret` `riskplan.planning.hidden_room`", tmp_path) == []

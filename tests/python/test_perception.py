@@ -160,6 +160,27 @@ def test_simulate_cli_ascii_and_binary_ply_read_back(tmp_path):
     assert b"format ascii" in (tmp_path / "a.ply").read_bytes()[:200]
 
 
+def test_a_simulated_ply_carries_its_sensor_origins_and_perceive_reads_them(tmp_path):
+    """perceive simulate writes each capture's origin into the PLY header; perceive takes them from there, so a
+    cloud it wrote is perceived from where it was captured without --origin (the corridor's start is not (0, 0))."""
+    from riskplan.perception.cloud_io import read_cloud_origins, write_ply
+
+    f, out = tmp_path / "c.ply", tmp_path / "s.yaml"
+    cli = [sys.executable, "-m", "riskplan.cli.main", "perceive"]
+    proc = subprocess.run([*cli, "simulate", "corridor", "--out", str(f), "--resolution", "1.0", "--origin", "0.6",
+                           "2.0", "0.6", "--origin", "2.0", "2.1", "0.6"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    np.testing.assert_allclose(read_cloud_origins(f), [[0.6, 2.0, 0.6], [2.0, 2.1, 0.6]])
+    goal = riskplan.load_scenario("corridor").goal
+    proc = subprocess.run([*cli, str(f), "--goal", str(goal[0]), str(goal[1]), "--out", str(out)], capture_output=True,
+                          text=True)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "sensor origin(s) from" in proc.stderr
+    assert riskplan.load_scenario(out).start[:2].tolist() == [0.6, 2.0]
+    plain = write_ply(tmp_path / "plain.ply", np.zeros((3, 3)))   # no origins: none read, and perceive says so
+    assert read_cloud_origins(plain) is None
+
+
 # -- bad clouds ------------------------------------------------------------------------------
 def test_empty_cloud(tmp_path):
     f = tmp_path / "e.npy"

@@ -41,7 +41,7 @@ def test_untracked_importance_sampling_is_unbiased_against_the_exact_probability
     se = r.relative_std_error * r.estimate
     assert abs(r.estimate - exact) <= 4 * se, (r.estimate, exact, se)
     assert r.relative_std_error < 0.1          # where plain MC at 3000 runs would see 0 to a few collisions
-    assert r.upper95 >= r.estimate
+    assert exact <= r.upper95 <= r.estimate * (1 + 3 * r.relative_std_error)   # a bound of the truth, and a tight one
     assert r.shifted == (0, 1)
 
 
@@ -59,6 +59,22 @@ def test_no_obstacle_near_the_plan_gives_zero_with_no_shift():
     sc, dense = _line_past([(3.0, 1.9, 0.05, 0.01)])   # 0.65 m away: 65 sigma
     r = importance_monte_carlo(sc, dense, runs=200, seed=0)
     assert r.estimate == 0.0 and r.shifted == () and math.isinf(r.relative_std_error)
+    # no hits is no proof of zero: the bound is the exact one of 200 plain runs (the rule of three), not 0
+    assert r.upper95 == pytest.approx(1 - 0.05 ** (1 / 200), rel=1e-9) and r.upper95 > 0.014
+
+
+def test_with_no_hits_the_bounds_are_bounds():
+    """Zero collisions in n runs bound the probability at 1 - 0.05^(1/n) for plain runs, and at that over the
+    defensive share for importance-sampled ones (each run is a plain one with that probability)."""
+    from riskplan.evaluation.montecarlo import importance_upper95, upper_bound95
+
+    assert upper_bound95(0, 1000) == pytest.approx(1 - 0.05 ** 0.001, rel=1e-9)
+    assert upper_bound95(5, 1000) > 5 / 1000 and upper_bound95(1000, 1000) == 1.0
+    assert importance_upper95(0.0, 0.0, 0, 1000, 0.1) == pytest.approx(10 * upper_bound95(0, 1000), rel=1e-9)
+    assert importance_upper95(1e-3, 1e-4, 40, 1000, 0.1) == pytest.approx(1e-3 + 1.6448536269514722e-4)
+    sc, dense = _line_past([(3.0, 1.9, 0.05, 0.01)])
+    plain = monte_carlo(sc, dense, runs=300, seed=0)
+    assert plain.collisions == 0 and plain.upper95 == pytest.approx(1 - 0.05 ** (1 / 300), rel=1e-9)
 
 
 def test_bad_arguments_are_refused():
@@ -71,9 +87,12 @@ def test_bad_arguments_are_refused():
 
 def test_the_cli_writes_the_importance_record(tmp_path, capsys):
     out = tmp_path / "o"
+    # this AO-RRT plan predicts 0.32, over the default 1% budget: exit 3, and the validation is written all the same
     assert cli(["plan", "paper", "--refiner", "none", "--max-iterations", "2000", "--seed", "1", "--no-progress",
-                "--validate", "500", "--rare", "--out", str(out)]) in (0, 3)
-    v = json.loads((out / "trajectory.json").read_text())["validation"]
+                "--validate", "500", "--rare", "--out", str(out)]) == 3
+    doc = json.loads((out / "trajectory.json").read_text())
+    assert doc["status"] == "over_risk_budget" and doc["metrics"]["collision_probability"] > 0.1
+    v = doc["validation"]
     assert v["method"] == "importance" and v["runs"] == 500
     for key in ("estimate", "relative_std_error", "upper95"):
         assert key in v

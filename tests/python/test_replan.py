@@ -182,3 +182,27 @@ def test_the_one_shot_tools_iteration_budget_lifts_its_time_limit(tmp_path):
     aorrt = doc["stages"]["aorrt"]
     assert aorrt["stats"]["iterations"] == 2000 and aorrt["options"]["time_limit"] == 300.0
     assert aorrt["options"]["threads"] == 1
+
+
+@pytest.mark.parametrize("where", ["inside the first edge", "at a knot", "inside a later edge"])
+def test_the_one_cut_rule_is_the_cpp_replays(corridor, where):
+    """Trajectory.after (the drive's and the SCP warm start's cut) gives the control path that AoRrtPlanner.advance
+    replays from a state off the path: the same held commands and substeps, edge for edge."""
+    r = Replanner(corridor, aorrt_options(**OPTIONS))
+    first = r.plan()
+    assert first.has_solution and first.trajectory.edges >= 3
+    n, dt = np.asarray(first.substeps), first.trajectory.dt
+    t = {"inside the first edge": (n[0] // 2) * dt, "at a knot": n[0] * dt,
+         "inside a later edge": (n[0] + n[1] + n[2] // 2) * dt}[where]
+    rest = first.trajectory.after(t)
+    x = np.asarray(first.dense[int(round(t / dt)), 1:], dtype=float) + [0.0, 0.01, 0.0, 0.0, 0.0]  # 1 cm off
+    report = r.advance(x, t)
+    assert not report["reconnected"] and report["seeded"] == rest.edges
+    replayed = r.current()
+    assert replayed.has_solution
+    np.testing.assert_array_equal(replayed.controls, rest.controls)
+    np.testing.assert_array_equal(replayed.substeps, rest.substeps)
+    # the cut itself: the rest starts at the nominal state at t and ends where the plan ends
+    np.testing.assert_allclose(rest.states[0], first.dense[int(round(t / dt)), 1:], atol=1e-12)
+    np.testing.assert_allclose(rest.dense[-1, 1:], first.dense[-1, 1:], atol=1e-12)
+    assert int(np.sum(rest.substeps)) == int(np.sum(n)) - int(round(t / dt))

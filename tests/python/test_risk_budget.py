@@ -37,10 +37,12 @@ def test_a_plan_over_the_budget_is_returned_with_its_status(paper):
 
 def test_the_chance_constraint_keeps_the_plans_nominal_risk_within_the_budget(paper):
     r = plan(paper, "none", aorrt=dict(AORRT, max_iterations=4000), risk_budget=1e-3, chance_constraint=True)
-    assert r.options["aorrt"]["risk_budget"] == 1e-3
-    if r.has_solution:
-        assert _core.nominal_risk(paper.field, np.asarray(r.final.dense)[:, 1:3]) <= 1e-3
-        assert r.stages["aorrt"].stats["chance_pruned"] > 0
+    assert r.options["aorrt"]["chance_bound"] == 1e-3
+    assert r.has_solution   # seed 1 at 4000 iterations finds one (P_nom 9.9e-4)
+    assert _core.nominal_risk(paper.field, np.asarray(r.final.dense)[:, 1:3]) <= 1e-3
+    assert r.stages["aorrt"].stats["chance_pruned"] > 0
+    free = plan(paper, "none", aorrt=dict(AORRT, max_iterations=4000), risk_budget=1.0)
+    assert _core.nominal_risk(paper.field, np.asarray(free.final.dense)[:, 1:3]) > 1e-3   # the bound did the work
 
 
 @pytest.mark.parametrize("bad", [0.0, -0.1, 1.5, float("nan"), "x"])

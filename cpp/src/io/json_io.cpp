@@ -298,4 +298,17 @@ nlohmann::json trajectoryJson(const std::string& name, const planning::PlanningP
   return doc;
 }
 
+planning::BudgetVerdict judgeBudget(nlohmann::json& doc, const planning::AoRrtResult& plan,
+                                    const planning::AoRrtOptions& options, double budget) {
+  const double p = plan.has_solution ? doc.at("metrics").at("collision_probability").get<double>() : 0.0;
+  const bool timed_out = plan.timings.total_s >= 0.99 * options.time_limit;
+  const planning::BudgetVerdict v =
+      planning::budgetVerdict(doc.at("status").get<std::string>(), plan.has_solution, p, budget, timed_out);
+  doc["risk_budget"] = budget;
+  doc["status"] = v.status;
+  doc["nav2_error_code"] = static_cast<int>(v.nav2);
+  doc["nav2_error"] = planning::toString(v.nav2);
+  return v;
+}
+
 }  // namespace riskplan::io

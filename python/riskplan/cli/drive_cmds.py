@@ -28,9 +28,9 @@ EXIT = {"reached": 0, "stopped_no_route": 3, "stopped_budget": 3, "stopped_terra
 
 
 def register(sub) -> None:
-    from riskplan.drive.adaptive import ON_SHIFT, AdaptiveOptions
-    from riskplan.drive.options import KNOWLEDGE, CameraOptions, DriveOptions, DrivePlanning
-    from riskplan.drive.peers import PEERS
+    from riskplan.driving.options import ON_SHIFT, AdaptiveOptions
+    from riskplan.driving.options import KNOWLEDGE, CameraOptions, DriveOptions, DrivePlanning
+    from riskplan.driving.peers import PEERS
     from riskplan.dynamics.simulator import TERRAINS
     from riskplan.option_table import rows
 
@@ -40,7 +40,7 @@ def register(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="the world's draw, the captures' noise, the slip and the "
                                                        "drift (default 0)")
     p.add_argument("--planner", default="riskplan", choices=PEERS,
-                   help="riskplan (default), or a peer of the drive benchmark (riskplan.drive.peers)")
+                   help="riskplan (default), or a peer of the drive benchmark (riskplan.driving.peers)")
     flags = option_flags(p, rows(DriveOptions), DRIVE_FLAGS,
                          choices={"terrain": tuple(TERRAINS), "knowledge": KNOWLEDGE,
                                   "terrain_after": ("",) + tuple(TERRAINS)})
@@ -59,7 +59,7 @@ def register(sub) -> None:
 
 def drive_options(args):
     """DriveOptions from the flags given; a value the tables refuse names its flag (RiskplanError)."""
-    from riskplan.drive.options import DriveOptions
+    from riskplan.driving.options import DriveOptions
     from riskplan.option_table import from_overrides
 
     given = overrides(args, args.option_flags)
@@ -74,9 +74,9 @@ def drive_options(args):
 def _drive(args) -> int:
     from pathlib import Path
 
-    from riskplan.drive import drive
-    from riskplan.drive.peers import drive_planner
-    from riskplan.drive.record import write_drive_json
+    from riskplan.driving import drive
+    from riskplan.driving.peers import drive_planner
+    from riskplan.driving.record import write_drive_json
     from riskplan.dynamics import load_conformal, load_model
     from riskplan.ros import bag_folder
     from riskplan.scenario import load_scenario

@@ -49,9 +49,10 @@ def option_flags(parser, rows, flags: dict, prefix: str = "", choices: dict | No
         facts = [x for x in (unit if unit != "-" else "", domain, f"default {_shown(default)}") if x]
         help_text = f"{doc} ({'; '.join(facts)})".replace("%", "%%")
         value = default if keep_defaults else None
-        if isinstance(default, bool):
+        if isinstance(default, bool):  # a switch says what giving it does: it turns the field the other way
+            switch = f"turn off ({name}, on by default)" if default else f"turn on ({name}, off by default)"
             parser.add_argument(flag, dest=dest, action="store_const", const=not default, default=value,
-                                help=help_text)
+                                help=f"{switch}: {doc}".replace("%", "%%"))
         elif isinstance(default, tuple):
             parser.add_argument(flag, dest=dest, type=_type(default[0]), nargs=len(default), default=value,
                                 help=help_text, metavar=(metavars or {}).get(name))

@@ -147,7 +147,15 @@ def _read_input(args):
     if args.topic is not None or args.time is not None:
         raise RiskplanError(f"--topic and --time apply to ROS bags; {args.cloud} is a cloud file")
     pts, dropped = read_cloud(args.cloud)
-    return np.array(args.origin if args.origin else [[0.0, 0.0, 0.6]]), pts, dropped
+    if args.origin:
+        return np.array(args.origin), pts, dropped
+    from riskplan.perception.cloud_io import read_cloud_origins
+    held = read_cloud_origins(args.cloud)
+    if held is not None:
+        print(f"note: sensor origin(s) from {args.cloud}'s header: {len(held)}", file=sys.stderr)
+        return held, pts, dropped
+    print(f"note: {args.cloud} carries no sensor origin: (0, 0, 0.6) m assumed (give --origin X Y Z)", file=sys.stderr)
+    return np.array([[0.0, 0.0, 0.6]]), pts, dropped
 
 
 def _simulate(args) -> int:
@@ -179,7 +187,7 @@ def _simulate(args) -> int:
     elif out.suffix.lower() == ".npy":
         np.save(out, pts)
     elif out.suffix.lower() == ".ply":
-        write_ply(out, pts, binary=not args.ascii)
+        write_ply(out, pts, binary=not args.ascii, origins=origins)
     else:
         np.savetxt(out, pts, fmt="%.5f")
     print(f"wrote {out}: {len(pts)} points from {len(origins)} origin(s)")

@@ -21,7 +21,7 @@ the errors over windows of ``window_s`` seconds (default 1 s, the settling
 scale of the tracking loop: 1/k_x = 0.5 s along track, about 1.6 s across
 it at 0.25 m/s), whole windows inside contiguous calibration runs only:
 ``sustained = {"window_s", "n_windows", "linear", "angular"}``, the same
-centre, the same confidence. riskplan.evaluation.collision_probability
+centre, the same confidence. riskplan.planning.collision_probability
 takes its tracking spread from it.
 """
 
@@ -109,7 +109,7 @@ class ConformalSet:
         }
 
     def tracking_spread(self) -> "_core.TrackingSpread":
-        """The spread riskplan.evaluation.collision_probability integrates over: the sustained set, or M's whole box
+        """The spread riskplan.planning.collision_probability integrates over: the sustained set, or M's whole box
         for a file without one (C++ io::trackingSpread, the one rule)."""
         from riskplan import _core
 

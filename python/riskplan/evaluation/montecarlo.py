@@ -13,7 +13,7 @@ planners') with slip-adjusted feed-forward, as on the paper's rover: the
 reference *velocity* (v_x, omega) of the dense plan is divided by the
 learned steady-state gain g(v_r) = 1 + tau Phi(v_r)_{ii} of the nominal +
 residual model (v = u + tau Phi(v) u at rest), so the commanded speed
-compensates the slip the model has learned (:func:`slip_adjusted_feedforward`).
+compensates the slip the model has learned (riskplan.planning.tracking.slip_adjusted_feedforward).
 The controller runs at the planner's step dt; the plant is integrated at
 sub_dt with RK4.
 
@@ -38,7 +38,7 @@ from riskplan.dynamics import load_model
 from riskplan.dynamics.simulator import PlantNoise, SlipTerrain, plant_step
 from riskplan.evaluation.worlds import checked_displacement
 from riskplan.planning.control import DEFAULT_CONTROL
-from riskplan.planning.tracking import kanayama_command
+from riskplan.planning.tracking import slip_adjusted_feedforward, tracked_command
 
 
 def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple:
@@ -54,6 +54,17 @@ def wilson_interval(k: int, n: int, z: float = 1.959963984540054) -> tuple:
     return lo, hi
 
 
+def upper_bound95(k: int, n: int) -> float:
+    """The exact (Clopper-Pearson) one-sided 95% upper bound of a binomial proportion with k hits in n runs: a
+    bound with no hits too (1 - 0.05^(1/n), about 3 / n: the rule of three), where the normal approximation
+    gives 0."""
+    from scipy.stats import beta
+
+    if n <= 0:
+        raise ValueError("upper_bound95: n must be > 0")
+    return 1.0 if k >= n else float(beta.ppf(0.95, k + 1, n - k))
+
+
 @dataclass(frozen=True)
 class MonteCarloResult:
     runs: int
@@ -65,21 +76,10 @@ class MonteCarloResult:
     per_run_collided: np.ndarray  # (N,) bool
     seed: int
 
-
-def slip_adjusted_feedforward(model, dense) -> np.ndarray:
-    """(T, 2) feed-forward commands for a dense reference (T, 6) [t, x, y, theta, v_x, omega].
-
-    The reference *velocity* (v_x, omega) of each substep, divided by the learned steady-state gain
-    g(v_r) = 1 + tau Phi(v_r)_ii of the nominal + residual model (clipped to [0.3, 3]): at rest
-    v = u + tau Phi(v) u, so u_ff = v_r / g(v_r) is the command that holds the velocity v_r the plan moves at,
-    slip included. This is what the paper's rover does (slip-adjusted feed-forward velocities); the planner's
-    own held command is not used, since the plan's reference velocity already carries its response to it.
-    One definition, in C++ (``riskplan::planning::slipAdjustedFeedforward``), which the collision probability
-    (riskplan.evaluation.collision_probability) uses too.
-    """
-    from riskplan import _core
-
-    return np.asarray(_core.slip_adjusted_feedforward(model.rover_model(), np.ascontiguousarray(dense, dtype=float)))
+    @property
+    def upper95(self) -> float:
+        """The exact one-sided 95% upper bound of the collision probability (:func:`upper_bound95`)."""
+        return upper_bound95(self.collisions, self.runs)
 
 
 def _check(dense, runs: int) -> np.ndarray:
@@ -143,7 +143,7 @@ def _runs(scenario, dense, delta, rng, model, terrain, control, sub_steps, progr
     bar = _progress_bar(T - 1) if progress else None
     for i in range(T - 1):
         if tracking:
-            u = np.clip(kanayama_command(gains, x, dense[i, 1:4], ff[i]), u_lo, u_hi)
+            u = tracked_command(gains, x, dense[i, 1:4], ff[i], u_lo, u_hi)
             for _ in range(sub_steps):
                 x = plant_step(terrain, x, u, noise.step(), h)
         else:
@@ -163,7 +163,7 @@ def _runs(scenario, dense, delta, rng, model, terrain, control, sub_steps, progr
 class ImportanceResult:
     """A rare-event estimate of the collision probability (:func:`importance_monte_carlo`): ``estimate`` (the
     weighted mean, unbiased), ``relative_std_error`` (its standard error over the estimate; inf when it is 0),
-    ``upper95`` (one-sided 95% bound: estimate + 1.645 standard errors), ``runs``, ``hits`` (runs that collided
+    ``upper95`` (a one-sided 95% bound: :func:`importance_upper95`), ``runs``, ``hits`` (runs that collided
     under the proposal), ``shifted`` (indices of the obstacles with a proposal component), ``seed``; and
     ``collision_rate`` / ``ci95`` of the unweighted runs are not given: under the proposal they mean nothing."""
 
@@ -176,6 +176,21 @@ class ImportanceResult:
     defensive: float
     rms_tracking_error_m: float
     seed: int
+
+
+#: hits under the proposal from which the normal approximation of the importance estimate's bound is used
+NORMAL_BOUND_HITS = 10
+
+
+def importance_upper95(estimate: float, se: float, hits: int, runs: int, defensive: float) -> float:
+    """A one-sided 95% upper bound of an importance-sampled probability. With at least NORMAL_BOUND_HITS hits,
+    estimate + 1.645 standard errors (the weighted mean is then near normal). With fewer, where the normal
+    approximation is no bound (0 with no hits), the exact one of the defensive mixture: every run draws from
+    the plain distribution with probability ``defensive``, so it collides with probability at least defensive x
+    p, and the Clopper-Pearson bound of the hits (:func:`upper_bound95`) over ``defensive`` bounds p."""
+    if hits >= NORMAL_BOUND_HITS:
+        return estimate + 1.6448536269514722 * se
+    return min(1.0, max(estimate, upper_bound95(hits, runs) / defensive))
 
 
 def importance_monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, model=None,
@@ -224,8 +239,11 @@ def importance_monte_carlo(scenario, dense, runs: int = 1000, seed: int = 0, mod
     se = float(y.std(ddof=1) / math.sqrt(runs)) if runs > 1 else float("inf")
     rse = se / estimate if estimate > 0 else float("inf")
     T = len(dense)
-    return ImportanceResult(runs=runs, hits=int(collided.sum()), estimate=estimate, relative_std_error=rse,
-                            upper95=estimate + 1.6448536269514722 * se, shifted=tuple(int(i) for i in shifted),
+    hits = int(collided.sum())
+    mixture = defensive if k else 1.0   # no obstacle shifted: every run is a plain one
+    return ImportanceResult(runs=runs, hits=hits, estimate=estimate, relative_std_error=rse,
+                            upper95=importance_upper95(estimate, se, hits, runs, mixture),
+                            shifted=tuple(int(i) for i in shifted),
                             defensive=defensive, rms_tracking_error_m=math.sqrt(sq_err / (runs * (T - 1))),
                             seed=seed)
 

@@ -7,14 +7,16 @@
 the experiments under each stage's ``montecarlo``, the perception benchmark
 per plan. Keys: ``runs``, ``collisions``, ``collision_rate``, ``ci95`` (the
 95% Wilson interval, [lo, hi]), ``rms_tracking_error_m`` and
-``max_tracking_error_m`` (m), ``seed``, and ``world`` (True when the runs
+``max_tracking_error_m`` (m), ``upper95`` (the exact one-sided 95% bound of the rate,
+a bound with no collisions too), ``seed``, and ``world`` (True when the runs
 were in one drawn world, ``displacement`` given, else False), and ``method``
 ("plain").
 
 With ``rare`` (``riskplan plan --validate N --rare``) the runs are importance
 sampled (riskplan.evaluation.montecarlo.importance_monte_carlo) and the
 record holds ``method: "importance"``, ``runs``, ``estimate``,
-``relative_std_error``, ``upper95`` (a one-sided 95% bound), ``hits`` (runs
+``relative_std_error``, ``upper95`` (a one-sided 95% bound, with no hits too:
+riskplan.evaluation.montecarlo.importance_upper95), ``hits`` (runs
 that collided under the proposal), ``shifted`` (the obstacles the proposal
 moves toward the plan), ``rms_tracking_error_m`` and ``seed``.
 """
@@ -40,6 +42,6 @@ def validate_plan(scenario, dense, runs: int, seed: int, model=None, displacemen
     mc = monte_carlo(scenario, dense, runs=runs, seed=seed, model=model, progress=progress,
                      displacement=displacement, **options)
     return {"runs": mc.runs, "collisions": mc.collisions, "collision_rate": mc.collision_rate,
-            "ci95": list(mc.ci95), "rms_tracking_error_m": mc.rms_tracking_error_m,
+            "ci95": list(mc.ci95), "upper95": mc.upper95, "rms_tracking_error_m": mc.rms_tracking_error_m,
             "max_tracking_error_m": mc.max_tracking_error_m, "seed": mc.seed, "world": displacement is not None,
             "method": "plain"}

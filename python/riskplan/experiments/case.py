@@ -72,7 +72,7 @@ PAPER_STEP_STAGE = "scp_paper_step"
 
 def paper_step_options(refine: dict):
     """The refinement options of ``refine`` (nested overrides) with the paper's step: curvature "none"."""
-    from riskplan.end_to_end import refine_options
+    from riskplan.refine.stage import refine_options
 
     return refine_options({**refine, "progress": False, "step": {**refine.get("step", {}), "curvature": "none"}})
 
@@ -106,7 +106,8 @@ def run_case(case: PlanCase) -> dict:
         {"label", "seed", "tag", "status", "final_stage", "refiner_error", "time_s",
          "stages": {name: {"status", "metrics", "montecarlo", "trajectory"}}}
     """
-    from riskplan.end_to_end import plan, refine_plan
+    from riskplan.end_to_end import plan
+    from riskplan.refine.stage import refine_plan
     from riskplan.evaluation import validate_plan
 
     t0 = time.perf_counter()

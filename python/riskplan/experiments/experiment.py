@@ -23,7 +23,7 @@ The figures (``trajectories.png``, both planners over the risk map as the
 paper's figure pair; ``ensemble.png``, the tracked disturbance ensemble;
 ``montecarlo.png``, planned risk against collisions) are drawn from the
 returned :class:`ExperimentResult` by
-:func:`riskplan.viz.experiment_figures.save_experiment_figures` (the CLI
+:func:`riskplan.viz.experiment_plot.save_experiment_figures` (the CLI
 does), so this layer writes data and never imports matplotlib.
 
 The AO-RRT budget is an iteration count, not wall time, so a run is the same

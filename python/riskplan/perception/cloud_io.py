@@ -113,11 +113,47 @@ def write_pcd(path, points: np.ndarray, encoding: str = "binary") -> Path:
     return Path(path)
 
 
-def write_ply(path, points: np.ndarray, binary: bool = True) -> Path:
+#: the PLY header comment that carries a capture's sensor origin (m): "comment riskplan origin X Y Z"
+_ORIGIN_COMMENT = "riskplan origin"
+
+
+def write_ply(path, points: np.ndarray, binary: bool = True, origins=None) -> Path:
+    """Write (N, 3) points (m) as PLY, float32 x y z; ``origins`` (k, 3) m, the captures' sensor origins, go into
+    the header as comments (:func:`read_cloud_origins` reads them back)."""
     from plyfile import PlyData, PlyElement
 
     pts = np.asarray(points, dtype=np.float32)
     data = np.empty(len(pts), dtype=[("x", "f4"), ("y", "f4"), ("z", "f4")])
     data["x"], data["y"], data["z"] = pts[:, 0], pts[:, 1], pts[:, 2]
-    PlyData([PlyElement.describe(data, "vertex")], text=not binary).write(str(path))
+    comments = [f"{_ORIGIN_COMMENT} {o[0]:.9g} {o[1]:.9g} {o[2]:.9g}"
+                for o in np.asarray(origins, dtype=float).reshape(-1, 3)] if origins is not None else []
+    PlyData([PlyElement.describe(data, "vertex")], text=not binary, comments=comments).write(str(path))
     return Path(path)
+
+
+def read_cloud_origins(path) -> np.ndarray | None:
+    """(k, 3) the sensor origins (m) a cloud file carries (a PLY written by :func:`write_ply` with origins), or None
+    when it carries none."""
+    path = Path(path)
+    if path.suffix.lower() != ".ply" or not path.exists():
+        return None
+    comments = []
+    with open(path, "rb") as fh:   # a PLY header is ASCII lines up to "end_header", in any encoding of the body
+        for _ in range(10000):
+            line = fh.readline()
+            if not line or line.strip() == b"end_header":
+                break
+            if line.startswith(b"comment "):
+                comments.append(line[len(b"comment "):].decode("ascii", "replace").strip())
+    rows = []
+    for c in comments:
+        if c.startswith(_ORIGIN_COMMENT + " "):
+            try:
+                rows.append([float(v) for v in c[len(_ORIGIN_COMMENT):].split()])
+            except ValueError:
+                raise CloudError(f"{path}: bad sensor origin in the header: {c!r}") from None
+    if not rows:
+        return None
+    if any(len(r) != 3 or not np.all(np.isfinite(r)) for r in rows):
+        raise CloudError(f"{path}: a sensor origin in the header is not 3 finite numbers (x y z, m)")
+    return np.array(rows)

@@ -38,7 +38,6 @@ class Replanner:
         self.conformal = conformal if conformal is not None else load_conformal()
         self.options = options if options is not None else aorrt_options()
         self.scenario = scenario
-        self._spread = self.conformal.tracking_spread()
         self._planner = _core.AoRrtPlanner(build_problem(scenario, self.model, self.conformal), self.options)
         self.reports: list = []  # every advance / update / seed report, in order
 

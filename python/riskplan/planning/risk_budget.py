@@ -22,7 +22,7 @@ obstacle model the plan was made on. Why this number:
 A "collision" is contact with the rover's bounding disc under boundaries drawn from their sigma: conservative
 for a rover whose wheels may roll over a small rock, which is why 1% rather than, say, 1e-4 per plan.
 
-**In the search** (AoRrtOptions.risk_budget, ``--chance-constraint``): AO-RRT may prune every branch whose
+**In the search** (AoRrtOptions.chance_bound, ``--chance-constraint``; a name of its own, as it is a pruning bound, not the acceptance bound): AO-RRT may prune every branch whose
 nominal boundary risk already exceeds the budget (riskplan C++ ``planning/chance.hpp``), a lower bound of the
 prediction, so no route through such a branch can meet the budget. Off by default: on 30 plans of 10 maps it
 found fewer plans within the budget than the unpruned search (docs/aorrt.md).
@@ -30,30 +30,39 @@ found fewer plans within the budget than the unpruned search (docs/aorrt.md).
 
 from __future__ import annotations
 
-import math
 
 from riskplan import _core
 from riskplan.errors import RiskplanError
 
-#: the default risk budget (module docstring); one definition, the C++ core's (planning/chance.hpp), which the
-#: on-board riskplan_plan --risk-budget uses too
+#: the default risk budget (module docstring); one definition, the C++ core's (planning/risk_budget.hpp), which
+#: the on-board riskplan_plan --risk-budget and its service use too
 DEFAULT_RISK_BUDGET = _core.DEFAULT_RISK_BUDGET
 
 
 def checked_budget(budget, where: str = "risk_budget") -> float:
-    """``budget`` as a float in (0, 1], or a RiskplanError naming ``where``."""
+    """``budget`` as a float in (0, 1], or a RiskplanError naming ``where`` (the C++ check,
+    planning::checkedRiskBudget, the one check of a budget's domain)."""
     try:
         b = float(budget)
     except (TypeError, ValueError):
         raise RiskplanError(f"{where}: expected a probability in (0, 1], got {budget!r}") from None
-    if not (math.isfinite(b) and 0.0 < b <= 1.0):
-        raise RiskplanError(f"{where}: expected a probability in (0, 1], got {budget!r}")
-    return b
+    try:
+        return float(_core.checked_risk_budget(b, where))
+    except ValueError as e:
+        raise RiskplanError(str(e)) from None
+
+
+def budget_verdict(status: str, has_solution: bool, probability: float, budget: float,
+                   timed_out: bool = False) -> dict:
+    """The risk budget's verdict on a plan, the one decision every entry point takes (C++
+    planning::budgetVerdict): {"within", "over", "status" (the planner's, or "over_risk_budget" when over),
+    "nav2_error_code", "nav2_error"}."""
+    return _core.budget_verdict(str(status), bool(has_solution), float(probability), float(budget), bool(timed_out))
 
 
 def within_budget(probability: float, budget: float) -> bool:
-    """Whether a predicted collision probability meets the budget (<=)."""
-    return float(probability) <= float(budget)
+    """Whether a plan's predicted collision probability meets the budget (<=; :func:`budget_verdict`)."""
+    return budget_verdict("solved", True, probability, budget)["within"]
 
 
-__all__ = ["DEFAULT_RISK_BUDGET", "checked_budget", "within_budget"]
+__all__ = ["DEFAULT_RISK_BUDGET", "budget_verdict", "checked_budget", "within_budget"]

@@ -1,7 +1,7 @@
 """A small client of the on-board planning service, ``riskplan_plan --serve``
-(the protocol: cpp/include/riskplan/io/plan_service.hpp), so that Python can
-drive the same compiled planner the rover flies and the drive loop can use
-either it or the binding (riskplan.planning.replan.Replanner).
+(the protocol: cpp/include/riskplan/service/plan_service.hpp), so that Python can
+drive the same compiled planner the rover flies, process and all (the drive
+loop, riskplan.driving, uses the binding: riskplan.planning.replan.Replanner).
 
     with PlannerService(scenario, aorrt_options(seed=1)) as service:
         doc = service.plan(iterations=12000)       # a riskplan.trajectory/1 document

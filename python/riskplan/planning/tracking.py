@@ -34,3 +34,27 @@ def kanayama_command(g, pose, ref, u_ff, xp=np):
     v_r, w_r = u_ff[..., 0], u_ff[..., 1]
     return xp.stack([v_r * xp.cos(eth) + g.k_x * ex, w_r + v_r * g.k_y * ey + xp.abs(v_r) * g.k_theta * xp.sin(eth)],
                     axis=-1)
+
+
+def tracked_command(g, pose, ref, u_ff, u_lo, u_hi, xp=np):
+    """The command a tracked rover applies (..., 2): Kanayama's (:func:`kanayama_command`), clipped to the
+    command bounds ``u_lo``, ``u_hi`` (2,) [v_cmd, omega_cmd] (m/s, rad/s). The one tracked step of the Python
+    side: the Monte Carlo (riskplan.evaluation.montecarlo) and the drive's rover (riskplan.driving.rover) apply
+    it at every controller step."""
+    return xp.clip(kanayama_command(g, pose, ref, u_ff, xp), u_lo, u_hi)
+
+
+def slip_adjusted_feedforward(model, dense) -> np.ndarray:
+    """(T, 2) feed-forward commands for a dense reference (T, 6) [t, x, y, theta, v_x, omega].
+
+    The reference *velocity* (v_x, omega) of each substep, divided by the learned steady-state gain
+    g(v_r) = 1 + tau Phi(v_r)_ii of the nominal + residual model (clipped to [0.3, 3]): at rest
+    v = u + tau Phi(v) u, so u_ff = v_r / g(v_r) is the command that holds the velocity v_r the plan moves at,
+    slip included. This is what the paper's rover does (slip-adjusted feed-forward velocities); the planner's
+    own held command is not used, since the plan's reference velocity already carries its response to it.
+    One definition, in C++ (``riskplan::planning::slipAdjustedFeedforward``), which the collision probability
+    (riskplan.planning.collision_probability) uses too.
+    """
+    from riskplan import _core
+
+    return np.asarray(_core.slip_adjusted_feedforward(model.rover_model(), np.ascontiguousarray(dense, dtype=float)))

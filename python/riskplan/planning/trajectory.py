@@ -36,6 +36,41 @@ class Trajectory:
         """K, the number of edges."""
         return len(self.controls)
 
+    @property
+    def dt(self) -> float:
+        """The model step of the dense rows (s): an edge's duration over its substeps (0 without edges)."""
+        return float(self.durations[0] / self.substeps[0]) if len(self.substeps) else 0.0
+
+    def after(self, t: float) -> "Trajectory":
+        """The rest of the control path after ``t`` seconds from its start (t rounded to the nearest substep,
+        clamped to the path): the edges that end after it, the one it falls in cut to its remaining substeps,
+        from the nominal state there. Times of ``dense`` start again at 0. The one cut rule: the drive's route
+        (riskplan.driving.route.Route.remaining) and the SCP's warm start use it, and
+        tests/python/test_replan.py holds it to the C++ replay of AoRrtPlanner::advance. Without edges left, a
+        path of no edge at the last state."""
+        n = np.asarray(self.substeps, dtype=int)
+        if not len(n):
+            return self
+        done = int(np.clip(round(float(t) / self.dt), 0, int(n.sum())))
+        ends = np.cumsum(n)
+        k = int(np.searchsorted(ends, done, side="right"))    # the first edge that ends after the cut
+        rest = n[k:].copy()
+        if len(rest):
+            rest[0] -= done - (int(ends[k - 1]) if k else 0)
+        dense = np.array(self.dense[done:], dtype=float)
+        dense[:, 0] -= dense[0, 0]
+        knots = dense[np.concatenate([[0], np.cumsum(rest)]), 1:]
+        return Trajectory.of(knots, np.asarray(self.controls[k:]).reshape(-1, 2), rest * self.dt, rest, dense)
+
+    @classmethod
+    def of_controls(cls, dense, controls, substeps, dt: float) -> "Trajectory":
+        """A path from its dense nominal rows (N, 6) and its held controls (K, 2) with their substeps (K,): the
+        knots are the dense rows where each edge starts, the durations substeps x dt."""
+        n = np.asarray(substeps, dtype=int)
+        dense = np.asarray(dense, dtype=float)
+        knots = dense[np.concatenate([[0], np.cumsum(n)]).astype(int), 1:]
+        return cls.of(knots, np.asarray(controls, dtype=float).reshape(-1, 2), n * float(dt), n, dense)
+
     def to_lists(self) -> dict:
         """The arrays as nested lists, by name (for JSON records)."""
         return {k: np.asarray(getattr(self, k)).tolist() for k in ("states", "controls", "durations", "substeps",

@@ -18,9 +18,10 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import os
 from pathlib import Path
 
+from riskplan.errors import RiskplanError
+from riskplan.files import write_files_atomic
 from riskplan.jax_cache import prepare_cache_dir
 from riskplan.jax_config import jax
 
@@ -104,12 +105,8 @@ class ExportedFunction:
     def _write(path: Path, data: bytes) -> None:
         try:
             path.parent.mkdir(mode=0o700, exist_ok=True)
-            tmp = path.with_suffix(f".{os.getpid()}.partial")
-            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(data)
-            os.replace(tmp, path)
-        except OSError:
+            write_files_atomic({path: data}, mode=0o600)   # owner-only, as the compilation cache
+        except (OSError, RiskplanError):
             pass  # a read-only cache: the program stays in memory for this process
 
 

@@ -371,19 +371,15 @@ def refine_scp(scenario, states, controls, substeps, model: RoverModelFile | Non
 
 def _warm_start(scenario, warm, advance, states, controls, substeps, model, conformal, options, problem, scoring):
     """(problem, xbar, ubar, trust scale) of the warm start of :func:`refine_scp`, or the reason it is refused."""
-    n_old = np.asarray(warm.substeps, dtype=int)
-    u_old = np.asarray(warm.controls, dtype=float)
-    dt = float(warm.durations[0] / n_old[0]) if len(n_old) else 0.0
-    if not len(n_old) or not advance >= 0:
-        return "the previous refinement has no edges" if not len(n_old) else f"advance must be >= 0 s, got {advance}"
-    done = int(round(advance / dt))
-    ends = np.cumsum(n_old)
-    k = int(np.searchsorted(ends, done, side="right"))
-    if k >= len(n_old):
+    if not len(warm.substeps):
+        return "the previous refinement has no edges"
+    if not advance >= 0:
+        return f"advance must be >= 0 s, got {advance}"
+    rest = warm.trajectory.after(advance)   # the one cut rule (Trajectory.after)
+    if not len(rest.substeps):
         return "the rover has committed the whole previous plan"
-    n_new = n_old[k:].copy()
-    n_new[0] -= done - (ends[k - 1] if k else 0)
-    u_new = u_old[k:]
+    n_new = np.asarray(rest.substeps, dtype=int)
+    u_new = np.asarray(rest.controls, dtype=float)
     prob, _, _ = setup(scenario, np.zeros((len(n_new) + 1, 5)), u_new, n_new, model, conformal, options, problem,
                        scoring)
     knots, dense = prob.resimulate(u_new)

@@ -209,7 +209,7 @@ class ConvexSubproblem:
 
     def set_curvature(self, H, xbar, ubar) -> None:
         """Add sum_k 1/2 (z_k - zbar_k)' H_k (z_k - zbar_k) to the objective of the next solves; H (K, 7, 7)
-        symmetric PSD over (x_k, u_k) (riskplan.refine.curvature). Needs ScpOptions.curvature != "none"."""
+        symmetric PSD over (x_k, u_k) (riskplan.refine.curvature). Needs RefineOptions.step.curvature != "none"."""
         if self.options.step.curvature == "none":
             raise ValueError("set_curvature needs RefineOptions.step.curvature 'bfgs', got 'none'")
         H = np.asarray(H, float)

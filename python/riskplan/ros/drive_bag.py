@@ -5,13 +5,13 @@ z = 0); mission time t is ROS time ``start_ns`` + t.
 =================================  ===============================  ===============================================
 topic                              type                             content
 =================================  ===============================  ===============================================
-/riskplan/drive/odom_true          nav_msgs/Odometry                the plant's state at every controller step
-/riskplan/drive/odom_believed      nav_msgs/Odometry                the state the rover believed it was in, likewise
-/riskplan/drive/plan               nav_msgs/Path                    each adopted route ahead, when it was adopted
-/riskplan/drive/obstacles          visualization_msgs/MarkerArray   the map of each cycle (as /riskplan/obstacles
+/riskplan/driving/odom_true          nav_msgs/Odometry                the plant's state at every controller step
+/riskplan/driving/odom_believed      nav_msgs/Odometry                the state the rover believed it was in, likewise
+/riskplan/driving/plan               nav_msgs/Path                    each adopted route ahead, when it was adopted
+/riskplan/driving/obstacles          visualization_msgs/MarkerArray   the map of each cycle (as /riskplan/obstacles
                                                                     of riskplan.ros.plan_bag; unknown space too)
-/riskplan/drive/map                nav_msgs/OccupancyGrid           the map of each cycle's RiskMap (0..100)
-/riskplan/drive/points             sensor_msgs/PointCloud2          each capture, in the frame ``camera``
+/riskplan/driving/map                nav_msgs/OccupancyGrid           the map of each cycle's RiskMap (0..100)
+/riskplan/driving/points             sensor_msgs/PointCloud2          each capture, in the frame ``camera``
 /tf                                tf2_msgs/TFMessage               map -> camera (the believed camera origin, the
                                                                     cloud's registration) and map -> base_link
                                                                     (believed), at each capture
@@ -31,12 +31,12 @@ from riskplan.ros.pointcloud2 import header, message_from_xyz
 from riskplan.scenario.loader import scenario_from_dict
 
 TOPICS = {
-    "odom_true": ("/riskplan/drive/odom_true", "nav_msgs/msg/Odometry"),
-    "odom_believed": ("/riskplan/drive/odom_believed", "nav_msgs/msg/Odometry"),
-    "plan": ("/riskplan/drive/plan", "nav_msgs/msg/Path"),
-    "obstacles": ("/riskplan/drive/obstacles", "visualization_msgs/msg/MarkerArray"),
-    "map": ("/riskplan/drive/map", "nav_msgs/msg/OccupancyGrid"),
-    "points": ("/riskplan/drive/points", "sensor_msgs/msg/PointCloud2"),
+    "odom_true": ("/riskplan/driving/odom_true", "nav_msgs/msg/Odometry"),
+    "odom_believed": ("/riskplan/driving/odom_believed", "nav_msgs/msg/Odometry"),
+    "plan": ("/riskplan/driving/plan", "nav_msgs/msg/Path"),
+    "obstacles": ("/riskplan/driving/obstacles", "visualization_msgs/msg/MarkerArray"),
+    "map": ("/riskplan/driving/map", "nav_msgs/msg/OccupancyGrid"),
+    "points": ("/riskplan/driving/points", "sensor_msgs/msg/PointCloud2"),
     "tf": ("/tf", "tf2_msgs/msg/TFMessage"),
 }
 
@@ -51,7 +51,7 @@ def _transform(ts, t_ns, child, xyz, yaw=0.0):
 
 
 def write_drive_bag(folder, result, start_ns: int = 1_700_000_000_000_000_000, map_resolution: float = 0.05) -> Path:
-    """Write a riskplan.drive.DriveResult as a rosbag2 folder (MCAP, version 8); the folder must not exist."""
+    """Write a riskplan.driving.DriveResult as a rosbag2 folder (MCAP, version 8); the folder must not exist."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     ts = typestore()

@@ -73,7 +73,7 @@ def _title(result) -> str:
 
 
 def save_drive_figure(result, out) -> Path:
-    """The figure of a riskplan.drive.DriveResult (module docstring) to ``out`` (PNG, PDF or SVG)."""
+    """The figure of a riskplan.driving.DriveResult (module docstring) to ``out`` (PNG, PDF or SVG)."""
     world = scenario_from_dict(result.world, source="drive world")
     width, height = world.workspace
     fig, ax = plt.subplots(figsize=(9.0, 9.0 * height / width + 0.8))

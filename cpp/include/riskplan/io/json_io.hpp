@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "riskplan/planning/aorrt.hpp"
+#include "riskplan/planning/risk_budget.hpp"
 #include "riskplan/planning/collision_probability.hpp"
 #include "riskplan/risk/risk_fields.hpp"
 
@@ -73,5 +74,13 @@ nlohmann::json trajectoryMetrics(const planning::PlanningProblem& problem, const
 nlohmann::json trajectoryJson(const std::string& scenario_name, const planning::PlanningProblem& problem,
                               const planning::AoRrtResult& plan, const planning::AoRrtOptions& options,
                               const planning::TrackingSpread* spread = nullptr);
+
+/// The risk budget's verdict (planning::budgetVerdict) on the plan `plan` whose trajectory document `doc`
+/// (trajectoryJson, with a tracking spread) carries its collision probability, written into `doc`:
+/// "risk_budget", "status" (over_risk_budget when over), "nav2_error_code" (the number) and "nav2_error" (its
+/// name). Without a plan, TIMEOUT when the search used its whole time limit, else NO_VALID_PATH (as nav2's
+/// error codes in python/riskplan/ros/nav2.py).
+planning::BudgetVerdict judgeBudget(nlohmann::json& doc, const planning::AoRrtResult& plan,
+                                    const planning::AoRrtOptions& options, double budget);
 
 }  // namespace riskplan::io

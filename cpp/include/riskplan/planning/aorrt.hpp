@@ -60,13 +60,13 @@
 //  - seed(controls, substeps): replay a control path from the root (the rest
 //    of the previous solution, or a refined plan), re-checked on the current
 //    map, as new nodes.
-// The chance constraint (chance.hpp; risk_budget < 1): an extension whose
-// path from the root has a nominal boundary risk P_nom above the budget is
+// The chance constraint (chance.hpp; chance_bound < 1): an extension whose
+// path from the root has a nominal boundary risk P_nom above the bound is
 // refused before its ensemble is tracked, so the search spends its
-// iterations on routes that can meet the budget. P_nom is kept exact through
+// iterations on routes that can meet the bound. P_nom is kept exact through
 // replanning: from the new root after advance (the driven prefix no longer
 // counts), and on the new obstacles after updateObstacles (a node that now
-// breaks the budget goes, with its subtree).
+// breaks the bound goes, with its subtree).
 // Each returns a ReplanReport (kept, dropped, re-checked, re-costed, seeded).
 // After advance or updateObstacles, the states of the previous best path ahead
 // of the new root are a waypoint cache (Bruce & Veloso's execution-extended
@@ -75,10 +75,12 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "riskplan/planning/aorrt_options.hpp"
@@ -87,6 +89,7 @@
 #include "riskplan/planning/problem.hpp"
 #include "riskplan/planning/state_cost_nearest.hpp"
 #include "riskplan/planning/thread_pool.hpp"
+#include "riskplan/planning/tree_records.hpp"
 
 namespace riskplan::planning {
 
@@ -97,36 +100,6 @@ struct CostTracePoint {
   double time_s;
   std::int64_t iteration;
   double cost;
-};
-
-struct TreeStats {
-  std::int64_t iterations = 0;
-  std::int64_t nodes = 0;
-  std::int64_t invalid_extensions = 0;   ///< every candidate hit an obstacle or the workspace bound
-  std::int64_t bound_rejections = 0;     ///< rejected by c + h >= c_best
-  std::int64_t pruned_nodes = 0;         ///< excluded from the search after the bound tightened
-  std::int64_t ensemble_rollouts = 0;    ///< edges tracked under all of M
-  std::int64_t solutions = 0;            ///< times the best cost improved
-  // replanning since the tree was started (advance, updateObstacles, seed)
-  std::int64_t kept_nodes = 0;           ///< nodes the last advance kept
-  std::int64_t dropped_nodes = 0;        ///< nodes advance and updateObstacles removed
-  std::int64_t rechecked_edges = 0;      ///< kept edges re-simulated against new obstacles
-  std::int64_t recosted_edges = 0;       ///< kept edges whose CVaR was recomputed
-  std::int64_t seeded_nodes = 0;         ///< nodes inserted by replaying a path
-  std::int64_t chance_pruned = 0;        ///< extensions and kept nodes refused by the chance constraint
-};
-
-/// What one advance, updateObstacles or seed did.
-struct ReplanReport {
-  std::int64_t kept = 0;       ///< nodes kept
-  std::int64_t dropped = 0;    ///< nodes removed (off the new root's subtree, or their edge now collides)
-  std::int64_t rechecked = 0;  ///< edges re-simulated against the new obstacles
-  std::int64_t recosted = 0;   ///< edges whose CVaR was recomputed
-  std::int64_t seeded = 0;     ///< nodes inserted by replaying a path
-  bool reconnected = false;    ///< advance: x lay on the path, the tree was re-rooted there
-  bool has_solution = false;   ///< a solution survives (its cost re-based)
-  double cost = 0.0;           ///< its cost
-  double time_s = 0.0;         ///< wall time of the operation
 };
 
 /// How the tree grew: one point each time the node count reaches a multiple of 1000.
@@ -206,21 +179,29 @@ class AoRrtPlanner {
   void setOptions(const AoRrtOptions& options);
 
  private:
+  /// A node's edge from its parent: the held command and its substeps, and what tracking it under M found.
+  /// One value, so that re-attaching an edge (advance) or re-costing it (updateObstacles) copies all of it: a
+  /// field added here cannot be dropped by a copy.
+  struct Edge {
+    Control u = Control::Zero();
+    int substeps = 0;
+    double cvar = 0.0;    ///< CVaR_alpha of the tracked ensemble (m s)
+    double cost = 0.0;    ///< edgeCost
+    double spread = 0.0;  ///< m: how far any tracked rollout strays from the reference (0 untracked)
+    Eigen::Vector2d center = Eigen::Vector2d::Zero();  ///< the reference's bounding disc: centre (m) ...
+    double reach = 0.0;                                ///< ... and radius (m)
+    std::vector<NearClearance> near{};  ///< the edge's obstacles within kNearSigmas (chance constraint)
+  };
   struct Node {
-    State x;
-    double cost;
-    int parent;
-    Control u;
-    int substeps;
-    double edge_cvar;
-    double edge_cost;
-    double spread;          ///< m: how far any tracked rollout strays from the reference (0 untracked)
-    Eigen::Vector2d center; ///< the reference's bounding disc: centre (m) ...
-    double reach;           ///< ... and radius (m)
-    bool pruned;
-    std::vector<NearClearance> edge_near{};  ///< the edge's obstacles within kNearSigmas (chance constraint)
-    std::vector<NearClearance> path_near{};  ///< the path's from the root: edge_near merged down the tree
+    State x = State::Zero();
+    double cost = 0.0;
+    int parent = -1;
+    Edge edge{};
+    bool pruned = false;
+    std::vector<NearClearance> path_near{};  ///< the path's from the root: edge.near merged down the tree
     double chance = 0.0;                     ///< P_nom of the path from the root
+    /// A root at x: no edge, its bounding disc the point x.
+    static Node root(const State& x);
   };
   struct Candidate {
     Control u;
@@ -242,32 +223,81 @@ class AoRrtPlanner {
     double h = 0.0;
     bool tracked = false;
   };
+  /// Where a time along the best path falls (advance): on a knot, or substep `step` inside the edge into
+  /// `edge`; and the rest of the path after it, as a control path and as the next waypoint cache.
+  struct ChainCut {
+    int knot = -1;
+    int edge = -1;
+    int step = 0;
+    std::vector<std::pair<Control, int>> rest;  ///< the edges after the cut, the one it falls in cut short
+    std::vector<State> ahead;                   ///< the knots after the cut
+  };
   struct Worker;
 
+  // search (aorrt.cpp)
   double heuristic(const State& x) const;
   void start();
   void rebuildEvaluators();
   Draw draw();
   void evaluate(const Draw& d, double c_best, Outcome& out, Worker& w) const;
+  /// The best of a draw's candidate extensions from `near` (nominal rollouts only, its reference left in
+  /// w.best); -1 when every candidate is invalid.
+  int chooseCandidate(const Draw& d, const Node& near, Worker& w) const;
   /// Insert one outcome in order; false when the whole tree is pruned (no node to extend).
   bool apply(const Outcome& out, const std::function<double()>& now_s);
+  /// One batch: its draws, evaluated in parallel against the tree as it stands, into pending_.
+  void evaluateBatch(std::vector<Draw>& draws);
   /// The node an edge (u, n) from `parent` makes, tracked under M; false when the reference is invalid or the
   /// path breaks the chance constraint.
   bool makeNode(int parent, const State& from, const Control& u, int n, Worker& w, Node& out) const;
+  /// The edge's ensemble under M (when risk-aware), its cost and its bounding disc, from the reference in w.best.
+  /// True when it tracked an ensemble.
+  bool finishEdge(Edge& edge, Worker& w) const;
   /// The chance constraint on `node`, an edge from `parent` whose reference is `ref`: its near lists and P_nom
-  /// set; false when P_nom exceeds the budget.
+  /// set; false when P_nom exceeds the bound.
   bool chanceHolds(const Node& parent, const Trajectory& ref, Node& node) const;
-  bool budgetOn() const { return options_.risk_budget < 1.0; }
+  bool chanceOn() const { return options_.chance_bound < 1.0; }
   /// Every node's path_near and chance again from the edges down (after the root or the obstacles changed).
   void refreshChance();
   void acceptSolution(int index, double cost, double t_s);
   void insertNode(const Node& node);
   void pruneAbove(double c_best);
+  StateCostNearest emptyIndex() const;
+
+  // replanning (aorrt_replan.cpp)
   /// Keep the nodes flagged in `keep` (parents before children), renumbered in order; re-rooting costs,
   /// best solution, pruning and the nearest-neighbour index are rebuilt.
   void compact(const std::vector<char>& keep, double cost_offset);
   void refreshBest();
-  std::vector<int> bestChain() const;
+  ChainCut cutBestChain(double time_s) const;
+  /// The state at a cut: its knot's, or the nominal reference's after `step` substeps of its edge.
+  State cutState(const ChainCut& cut) const;
+  void rerootAtKnot(int knot, const State& x);
+  /// x inside the edge into `edge`, `step` substeps along: x becomes the root, joined to the edge's end by the
+  /// rest of the edge; false when the rest does not reach the edge's end exactly.
+  bool rerootInsideEdge(int edge, int step, const State& x);
+  /// A new root at x alone (the random stream, statistics, timings and traces go on), then `rest` replayed from
+  /// it; the nodes seeded.
+  std::int64_t restartWithReplay(const State& x, const std::vector<std::pair<Control, int>>& rest);
+  /// What a changed field means for one kept edge (updateObstacles).
+  struct EdgeRecheck {
+    bool recheck = false;  ///< an added obstacle may reach the nominal reference's hard-check margin
+    bool recost = false;   ///< a changed obstacle may change the ensemble's CVaR
+    bool rechance = false; ///< an added obstacle may change the path's P_nom
+  };
+  EdgeRecheck recheckOf(const Node& nd, const Node& parent, const std::vector<risk::Obstacle>& added,
+                        const std::vector<risk::Obstacle>& removed, Worker& w) const;
+  /// One kept edge on the new field: re-tracked and re-costed as `what` says, its path's P_nom again; false
+  /// when it goes (it meets an obstacle, or its path breaks the bound).
+  bool refreshEdge(Node& nd, const Node& parent, const EdgeRecheck& what, const std::vector<int>& to_new,
+                   ReplanReport& report, Worker& w);
+  /// The report's solution fields and time, from the tree as it now stands.
+  void closeReport(ReplanReport& report, std::chrono::steady_clock::time_point t0) const;
+
+  // views (aorrt_views.cpp)
+  /// The node indices from the root to `node`, in order: the one chain walk.
+  std::vector<int> chainTo(int node) const;
+  std::vector<int> bestChain() const { return chainTo(best_node_); }
   AoRrtResult snapshot(bool cancelled) const;
   void extractPath(int goal_node, AoRrtResult& out) const;
 

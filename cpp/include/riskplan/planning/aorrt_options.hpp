@@ -46,10 +46,11 @@ inline constexpr double kMaxTimeLimit = 1e6;
     "hard check: every nominal substep keeps at least this rover-disc clearance to the nominal obstacles "     \
     "(less only if the start is closer: then the start's clearance); 0 = contact only")                       \
   X(int, max_nodes, 200000, "[2, 5e7]", "-", "tree size limit (memory guard); planning stops when reached")  \
-  X(double, risk_budget, 1.0, "(0, 1]", "-",                                                                \
+  X(double, chance_bound, 1.0, "(0, 1]", "-",                                                               \
     "chance constraint: a branch whose nominal boundary risk P_nom = 1 - prod_i Phi(c_i / sigma_i) (chance.hpp) "\
-    "exceeds it is pruned, as no route through it can meet the budget; 1 = off, the default: P_nom leaves out "\
-    "the tracking error, and at 0.01 it found fewer plans within the budget than no pruning (docs/aorrt.md)") \
+    "exceeds it is pruned, as no route through it can meet an acceptance bound this low (the risk budget, "   \
+    "risk_budget.hpp); 1 = off, the default: P_nom leaves out the tracking error, and at 0.01 it found fewer " \
+    "plans within the budget than no pruning (docs/aorrt.md)")                                                \
   X(double, waypoint_bias, 0.3, "[0, 1]", "-",                                                               \
     "after advance or updateObstacles: the probability of sampling a state of the previous best path (the "   \
     "waypoint cache of Bruce & Veloso's ERRT) instead of a uniform one; a fresh tree has no cache")            \
@@ -68,6 +69,18 @@ struct AoRrtOptions {
   void validate(const std::string& where = "AO-RRT option ") const;
   bool operator==(const AoRrtOptions& o) const;
 };
+
+/// The time limit an iteration budget runs under unless one is given: long enough that the iterations decide,
+/// so the plan is the same on any machine of the same build (riskplan_plan --max-iterations, the service's
+/// "iterations", riskplan plan --max-iterations; riskplan.planning.ITERATION_BUDGET_TIME_LIMIT_S in Python).
+inline constexpr double kIterationBudgetTimeLimit = 300.0;
+
+/// The one iteration-budget rule: `o` with max_iterations = `iterations`, and its time limit lifted to
+/// kIterationBudgetTimeLimit unless `time_limit_given`.
+inline void setIterationBudget(AoRrtOptions& o, std::int64_t iterations, bool time_limit_given) {
+  o.max_iterations = iterations;
+  if (!time_limit_given) o.time_limit = kIterationBudgetTimeLimit;
+}
 
 /// AO-RRT's edge cost without its risk term: effort (R_v v_cmd^2 + R_omega omega_cmd^2) T + time_weight T, for
 /// command u held T seconds. AO-RRT checks it against the bound before it tracks the edge under M.

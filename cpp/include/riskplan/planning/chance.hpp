@@ -11,7 +11,7 @@
 // error switched off. Tracking error only adds to it: Phi(-c / sigma) is
 // convex in c for c >= 0, so a zero-mean deviation about the reference raises
 // each obstacle's term on average (Jensen). A branch whose P_nom already
-// exceeds the risk budget can therefore not meet it, and AO-RRT prunes it;
+// exceeds the bound (AoRrtOptions::chance_bound) can therefore not meet it, and AO-RRT prunes it;
 // the planner spends its iterations on routes that can.
 //
 // P_nom of a path is exact from per-edge summaries: the minimum over the path
@@ -26,10 +26,6 @@
 #include "riskplan/risk/risk_fields.hpp"
 
 namespace riskplan::planning {
-
-/// The risk budget's default: the largest predicted collision probability a plan may have and still be driven
-/// (riskplan_plan --risk-budget, riskplan.plan(risk_budget=); python/riskplan/planning/risk_budget.py says why).
-inline constexpr double kDefaultRiskBudget = 0.01;
 
 /// Obstacles beyond this many of their sigmas from a path are left out of its P_nom (Phi(-6) = 1e-9).
 inline constexpr double kNearSigmas = 6.0;

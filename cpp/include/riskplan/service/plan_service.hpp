@@ -4,10 +4,14 @@
 // line with an "op" key:
 //
 //   {"op": "plan", "iterations": N, "time_limit": S, "fresh": false,
-//    "start": [5], "goal": [5]}              grow the kept tree by N iterations (S s at most; both optional:
-//                                             the options' budget) and answer the best plan as a
-//                                             riskplan.trajectory/1 document; "fresh" starts a new tree; a new
-//                                             "goal" (or a "start" that is not the root) starts a new problem
+//    "start": [5], "goal": [5],              grow the kept tree by N iterations (S s at most; both optional:
+//    "risk_budget": P}                        the options' budget) and answer the best plan as a
+//                                             riskplan.trajectory/1 document judged by the risk budget (P, else
+//                                             the service's; planning/risk_budget.hpp): "status" is
+//                                             over_risk_budget when its collision probability exceeds it, with
+//                                             "risk_budget", "nav2_error_code" and "nav2_error"; "fresh" starts a
+//                                             new tree; a new "goal" (or a "start" that is not the root) starts a
+//                                             new problem
 //   {"op": "advance", "state": [5], "time": T} the committed prefix ends T s along the plan at state
 //   {"op": "update", "scenario": {...}}         new obstacles: a scenario document in the file format (the same
 //                                             workspace, rover and goal; its start is ignored)
@@ -25,14 +29,17 @@
 
 #include "riskplan/io/json_io.hpp"
 #include "riskplan/planning/aorrt.hpp"
+#include "riskplan/planning/risk_budget.hpp"
 
-namespace riskplan::io {
+namespace riskplan::service {
 
 class PlanService {
  public:
-  /// The problem of `scenario` with the model and set M; `options` the planner's.
-  PlanService(const ScenarioData& scenario, const dynamics::RoverModel& model, const ConformalData& conformal,
-              const planning::AoRrtOptions& options);
+  /// The problem of `scenario` with the model and set M; `options` the planner's; `risk_budget` the acceptance
+  /// bound every plan answer is judged by (checked: planning::checkedRiskBudget).
+  PlanService(const io::ScenarioData& scenario, const dynamics::RoverModel& model,
+              const io::ConformalData& conformal, const planning::AoRrtOptions& options,
+              double risk_budget = planning::kDefaultRiskBudget);
   ~PlanService();
 
   /// One request line to one answer line (no newline). Never throws for a bad request: it answers {"error"}.
@@ -48,14 +55,15 @@ class PlanService {
   nlohmann::json stats() const;
   void newProblem(const planning::State& start, const planning::State& goal);
 
-  ScenarioData scenario_;
+  io::ScenarioData scenario_;
   dynamics::RoverModel model_;
-  ConformalData conformal_;
+  io::ConformalData conformal_;
   planning::TrackingSpread spread_;
   planning::AoRrtOptions options_;
+  double risk_budget_;
   std::unique_ptr<planning::AoRrtPlanner> planner_;
   long requests_ = 0, errors_ = 0;
   bool done_ = false;
 };
 
-}  // namespace riskplan::io
+}  // namespace riskplan::service

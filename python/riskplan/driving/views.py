@@ -37,10 +37,10 @@ _MIN_STEP_M = 0.5         # m, a view nearer than this along the route to where 
 
 
 def safe_prefix(route, scenario, check, model):
-    """The longest prefix of ``route`` (a riskplan.drive.route.Route) that passes ``check(rows, scenario)``
+    """The longest prefix of ``route`` (a riskplan.driving.route.Route) that passes ``check(rows, scenario)``
     together with the braking path from its end, as a Route that stops there; None when no prefix of at least
     ``_MIN_STEP_M`` does. Binary search over the dense rows: a longer prefix is never less risky."""
-    from riskplan.drive.rover import braking_path
+    from riskplan.driving.rover import braking_path
 
     rows = route.dense
     along = np.r_[0.0, np.cumsum(np.hypot(*np.diff(rows[:, 1:3], axis=0).T))]

@@ -5,7 +5,7 @@ The split-conformal set M (riskplan.dynamics.conformal) covers 95% of the learne
 was calibrated on*. On sand that slips more, or a slope that pulls sideways, it no longer does, and both
 collision_probability and the Monte Carlo of the training plant are then wrong together. The rover logs what it
 does at the plant's measurement rate (100 Hz: measured v_x and omega with the motion sensors' noise, and the
-commands, riskplan.drive.rover); each cycle :class:`OnlineConformal` turns the new rows into residual errors
+commands, riskplan.driving.rover); each cycle :class:`OnlineConformal` turns the new rows into residual errors
 e = d_target - Phi(v)u exactly as calibration did (riskplan.dynamics.targets, riskplan.dynamics.training), and:
 
 - **Adaptive conformal inference** (Gibbs & Candes 2021), per axis j: the set is [c_j - q_j, c_j + q_j] with c_j the
@@ -34,49 +34,17 @@ Units: m/s^2 and rad/s^2 for errors, seconds.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from riskplan.dynamics.conformal import ConformalSet, conformal_quantile, make_grid
-from riskplan.option_table import OptionTable, option
-
-ON_SHIFT = ("record", "stop")
-
-
-@dataclass(frozen=True)
-class AdaptiveOptions(OptionTable):
-    """How the drive keeps M honest (module docstring)."""
-
-    enabled: bool = option(True, "", "-", "update M online (ACI) and replan with it; off: the calibrated M throughout")
-    gamma: float = option(0.005, "(0, 1)", "-", "ACI's step size (Gibbs & Candes' choice)")
-    window_s: float = option(30.0, "(0, inf)", "s", "the errors the set is made of: the last this many seconds")
-    min_samples: int = option(200, "[20, 100000000]", "-", "errors before the set leaves the calibrated one")
-    block_s: float = option(1.0, "(0, inf)", "s", "the blocks whose mean errors the sustained set and the detector "
-                                                 "use (the calibrated sustained set's window)")
-    lateral_sigmas: float = option(5.0, "(0, inf)", "-",
-                                   "a block's mean sideways velocity beyond this many of its noise sigmas is a miss")
-    detector_k: float = option(0.3, "[0, 1]", "-", "CUSUM allowance per block: above the training terrain's miss rate")
-    detector_h: float = option(3.0, "(0, inf)", "-", "CUSUM threshold, in blocks")
-    on_shift: str = option("record", "", "-", "when the detector fires: record it (the drive goes on with the "
-                                              "adapted M), or stop where it is safe (status stopped_terrain)")
-    shrink: bool = option(False, "", "-",
-                          "let M shrink below the calibrated set where the rover's own errors are smaller; off: M "
-                          "only grows (the calibration's guarantee holds on the training terrain, and gentle "
-                          "driving is no evidence that harsher driving will be gentle too)")
-    replan_change: float = option(0.1, "[0, inf)", "-",
-                                  "M changed by more than this fraction of its calibrated half-width (either "
-                                  "axis, bound or centre) since the planner's last M: replan with the new one")
-
-    def cross_checks(self):
-        return [] if self.on_shift in ON_SHIFT else [f"on_shift must be one of {', '.join(ON_SHIFT)}, "
-                                                     f"got {self.on_shift!r}"]
 
 
 class OnlineConformal:
-    """The online M and the shift detector of one drive (module docstring)."""
+    """The online M and the shift detector of one drive (module docstring). ``options``: its settings (gamma,
+    window_s, min_samples, block_s, lateral_sigmas, detector_k, detector_h, shrink), as the drive's table
+    riskplan.driving.options.AdaptiveOptions holds them."""
 
-    def __init__(self, model, conformal: ConformalSet, options: AdaptiveOptions, rate_hz: float,
+    def __init__(self, model, conformal: ConformalSet, options, rate_hz: float,
                  position_noise_m: float = 0.002):
         self.model, self.base, self.o = model, conformal, options
         self.alpha = 1.0 - conformal.confidence
@@ -90,7 +58,6 @@ class OnlineConformal:
         self.log = {k: [] for k in ("t", "v_x", "omega", "v_cmd", "omega_cmd", "x", "y", "theta")}
         self.lateral_bound = options.lateral_sigmas * np.sqrt(2.0) * position_noise_m / options.block_s  # m/s
         self.lateral_blocks = 0
-        self.lateral_means: list = []
         self.errors = np.zeros((0, 2))
         self.error_t = np.zeros(0)
         self.level = np.full(2, self.alpha)          # alpha_{j,t}
@@ -183,7 +150,6 @@ class OnlineConformal:
         total = int(np.floor(self.error_t[-1] / self.o.block_s)) if len(self.error_t) else 0
         new = means[max(0, len(means) - max(0, total - self.blocks_done)):] if total > self.blocks_done else []
         lateral = self._lateral_block_means()
-        self.lateral_means += lateral
         for i, m in enumerate(new):
             miss = bool(((m < self.sus_lo) | (m > self.sus_hi)).any())
             if i < len(lateral):
@@ -224,7 +190,7 @@ class OnlineConformal:
                      "linear": [float(lo[0]), float(hi[0])], "angular": [float(lo[1]), float(hi[1])]}
         return ConformalSet(conf, linear, angular, make_grid(linear, angular, self.base.resolution),
                             int(len(self.errors)), (float(c[0]), float(c[1])), self.base.resolution, {},
-                            source="online (riskplan.drive.adaptive)", sustained=sustained)
+                            source="online (riskplan.dynamics.online_conformal)", sustained=sustained)
 
     def changed_since(self, other: ConformalSet) -> float:
         """The largest change of M's bounds or centre from ``other``'s, as a fraction of the calibrated
@@ -235,4 +201,4 @@ class OnlineConformal:
         return float(max(d))
 
 
-__all__ = ["AdaptiveOptions", "ON_SHIFT", "OnlineConformal"]
+__all__ = ["OnlineConformal"]

@@ -1,6 +1,8 @@
 """Options of a simulated mission (``riskplan.drive``), split by job, each a table (riskplan.option_table):
 
 - :class:`CameraOptions`: the simulated stereo camera on the mast;
+- :class:`AdaptiveOptions`: M kept honest online and the terrain-shift detector
+  (riskplan.dynamics.online_conformal), and what the drive does with them;
 - :class:`DrivePlanning`: how plans are made, checked and charged to the simulated clock;
 - :class:`DriveOptions`: the loop itself (its cycle, the committed horizon, the rover's localisation drift,
   the terrain, what the rover knows at the start), holding the other two.
@@ -12,13 +14,43 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from riskplan.drive.adaptive import AdaptiveOptions
 from riskplan.option_table import OptionTable, option
 from riskplan.planning.risk_budget import DEFAULT_RISK_BUDGET
 
 #: what the rover may know at the start (DriveOptions.knowledge)
 KNOWLEDGE = ("none", "prior", "world")
 
+#: what the drive does when the terrain-shift detector fires (AdaptiveOptions.on_shift)
+ON_SHIFT = ("record", "stop")
+
+
+@dataclass(frozen=True)
+class AdaptiveOptions(OptionTable):
+    """How the drive keeps M honest (riskplan.dynamics.online_conformal explains the set and the detector)."""
+
+    enabled: bool = option(True, "", "-", "update M online (ACI) and replan with it; off: the calibrated M throughout")
+    gamma: float = option(0.005, "(0, 1)", "-", "ACI's step size (Gibbs & Candes' choice)")
+    window_s: float = option(30.0, "(0, inf)", "s", "the errors the set is made of: the last this many seconds")
+    min_samples: int = option(200, "[20, 100000000]", "-", "errors before the set leaves the calibrated one")
+    block_s: float = option(1.0, "(0, inf)", "s", "the blocks whose mean errors the sustained set and the detector "
+                                                 "use (the calibrated sustained set's window)")
+    lateral_sigmas: float = option(5.0, "(0, inf)", "-",
+                                   "a block's mean sideways velocity beyond this many of its noise sigmas is a miss")
+    detector_k: float = option(0.3, "[0, 1]", "-", "CUSUM allowance per block: above the training terrain's miss rate")
+    detector_h: float = option(3.0, "(0, inf)", "-", "CUSUM threshold, in blocks")
+    on_shift: str = option("record", "", "-", "when the detector fires: record it (the drive goes on with the "
+                                              "adapted M), or stop where it is safe (status stopped_terrain)")
+    shrink: bool = option(False, "", "-",
+                          "let M shrink below the calibrated set where the rover's own errors are smaller; off: M "
+                          "only grows (the calibration's guarantee holds on the training terrain, and gentle "
+                          "driving is no evidence that harsher driving will be gentle too)")
+    replan_change: float = option(0.1, "[0, inf)", "-",
+                                  "M changed by more than this fraction of its calibrated half-width (either "
+                                  "axis, bound or centre) since the planner's last M: replan with the new one")
+
+    def cross_checks(self):
+        return [] if self.on_shift in ON_SHIFT else [f"on_shift must be one of {', '.join(ON_SHIFT)}, "
+                                                     f"got {self.on_shift!r}"]
 
 
 @dataclass(frozen=True)
@@ -74,7 +106,7 @@ class DrivePlanning(OptionTable):
 
 @dataclass(frozen=True)
 class DriveOptions(OptionTable):
-    """One simulated mission (riskplan.drive.drive). Each cycle the rover captures, perceives everything seen so
+    """One simulated mission (riskplan.drive). Each cycle the rover captures, perceives everything seen so
     far, checks the plan it drives on that map, replans from the end of the committed prefix when the check
     fails, and drives ``cycle_s`` of its plan; the plan always holds ``commit_s`` committed seconds ahead, ending
     where the rover can stop safely."""
@@ -92,7 +124,7 @@ class DriveOptions(OptionTable):
                                     "a perceived boundary that moved less than this since the last cycle (and whose "
                                     "sigma changed by less than sigma_tolerance) keeps its last form: re-perceiving "
                                     "jitters boundaries by millimetres, and each change costs the kept tree a "
-                                    "re-costing (riskplan.drive.sensing.stabilised)")
+                                    "re-costing (riskplan.driving.sensing.stabilised)")
     sigma_tolerance: float = option(0.1, "[0, inf)", "-", "the relative sigma change map_tolerance_m goes with")
     max_time_s: float = option(240.0, "(0, 100000]", "s", "the mission's simulated time limit")
     drift_per_m: float = option(0.02, "[0, inf)", "-", "localisation drift per metre driven (visual odometry's "
@@ -135,4 +167,5 @@ class DriveOptions(OptionTable):
         return problems
 
 
-__all__ = ["CameraOptions", "DEFAULT_RISK_BUDGET", "DriveOptions", "DrivePlanning"]
+__all__ = ["AdaptiveOptions", "CameraOptions", "DEFAULT_RISK_BUDGET", "DriveOptions", "DrivePlanning", "KNOWLEDGE",
+           "ON_SHIFT"]

@@ -1,69 +1,43 @@
 """How a drive plans: riskplan's planner (AO-RRT on a kept tree, then SCP), and the check every plan must pass
-before it is driven.
-
-A drive planner has
-
-- ``name``;
-- ``plan(scenario, t0, route, cycle)`` -> :class:`PlanOutcome`: a Route starting at mission time ``t0`` from
-  the scenario's start (None when it found none), the simulated time the plan is charged, and what it did;
-- ``check(rows, scenario)`` -> :class:`RouteCheck`: whether the route ahead (dense rows) may be driven on the
-  map of the moment;
-- ``every_cycle``: replan every cycle (a costmap stack) rather than when the check fails;
-- ``looks``: when no route may be driven, drive to a place that shows more (riskplan.drive.views);
-- ``map_of(doc)``: the perceived scenario document as this planner uses it (a costmap stack drops unknown
-  space, as nav2 does by default).
-
-The mission (riskplan.drive.mission) calls ``plan`` when the route ahead fails the check or leads nowhere (every
-cycle for ``every_cycle``), and, with ``improve_every``, to try a better plan. The peers of the drive benchmark
-are riskplan.drive.peers.
+before it is driven. What a drive planner is: riskplan.driving.interface.DrivePlanner.
 
 :class:`RiskplanPlanner`: the goal's tree is kept across replans (riskplan.planning.replan.Replanner: advanced
 to the new start, updated with the new map, seeded with the rest of the route it was driving), grown by
 ``replan_iterations``; a new goal (a view point) takes a fresh tree of ``first_iterations``. With ``refine``, the
 best AO-RRT plan is refined by SCP and kept when riskplan.plan's acceptance rule accepts it. A plan whose
-predicted collision probability on the map exceeds the risk budget, or that meets the map, is not driven.
+predicted collision probability on the map exceeds the risk budget (the one verdict,
+riskplan.planning.risk_budget.budget_verdict), or that meets the map, is not driven.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from riskplan.drive.route import Route
+from riskplan.driving.interface import PlanOutcome, Refusal, RouteCheck
+from riskplan.driving.route import Route
 from riskplan.planning import aorrt_options
 from riskplan.planning.collision_probability import collision_probability
+from riskplan.planning.control import DEFAULT_CONTROL
 from riskplan.planning.replan import Replanner
-
-
-@dataclass(frozen=True)
-class PlanOutcome:
-    route: Route | None        # the plan as a route from t0 (None: nothing to drive)
-    charged_s: float           # simulated planning time
-    wall_s: float              # measured planning time (s)
-    info: dict = field(default_factory=dict)  # status, collision_probability, iterations, warm, refined, why
-
-
-@dataclass(frozen=True)
-class RouteCheck:
-    ok: bool
-    collision_probability: float  # predicted, of the route ahead on the map (nan: nothing ahead)
-    reason: str                   # why it failed ("" when ok)
+from riskplan.planning.risk_budget import budget_verdict
 
 
 def check_route(rows: np.ndarray, scenario, budget: float, model, conformal, control) -> RouteCheck:
     """The check a route ahead (dense rows (T, 6)) must pass on the map of the moment: every nominal substep in
     the free space (no perceived footprint, no unknown space) and a predicted collision probability within
-    ``budget``."""
+    ``budget`` (the one verdict, budget_verdict)."""
     if len(rows) < 2:
-        return RouteCheck(True, 0.0, "")
+        return RouteCheck.passed(0.0)
     if not scenario.is_valid(rows[:, 1:3]).all():
-        return RouteCheck(False, 1.0, "the route ahead meets the map (a seen rock or unseen space)")
+        return RouteCheck.refused(Refusal.MEETS_MAP, 1.0, "the route ahead meets the map (a seen rock or unseen "
+                                                          "space)")
     p = collision_probability(scenario, rows, model, conformal, control).probability
-    if p > budget:
-        return RouteCheck(False, p, f"the route ahead is over the risk budget ({p:.3g} > {budget:g})")
-    return RouteCheck(True, p, "")
+    if budget_verdict("solved", True, p, budget)["over"]:
+        return RouteCheck.refused(Refusal.OVER_BUDGET, p, f"the route ahead is over the risk budget ({p:.3g} > "
+                                                          f"{budget:g})")
+    return RouteCheck.passed(p)
 
 
 class RiskplanPlanner:
@@ -73,6 +47,8 @@ class RiskplanPlanner:
     name = "riskplan"
     every_cycle = False
     looks = True
+    deliberates = True
+    replans = True
 
     def __init__(self, planning, model, conformal, risk_weight: float | None = None, refiner: str | None = None,
                  name: str | None = None):
@@ -84,35 +60,36 @@ class RiskplanPlanner:
         self.trees: dict = {}       # goal (x, y) -> (Replanner, mission time of its root), oldest first
         self.keep_trees = 2         # the mission goal's tree and the latest view's
         self.refined: dict = {}     # goal -> (its last RefineResult, mission time of its start)
-        self.plans = 0
 
-    def options(self, iterations: int, cycle: int, risk_budget: float = 1.0):
+    def options(self, iterations: int, cycle: int, chance_bound: float = 1.0):
         return aorrt_options(risk_weight=self.risk_weight, max_iterations=int(iterations), time_limit=600.0,
-                             seed=int(self.o.seed) + int(cycle), risk_budget=float(risk_budget))
+                             seed=int(self.o.seed) + int(cycle), chance_bound=float(chance_bound))
 
     @staticmethod
     def map_of(doc: dict) -> dict:
         return doc
 
     def check(self, rows, scenario) -> RouteCheck:
-        from riskplan.planning.control import DEFAULT_CONTROL
         return check_route(rows, scenario, self.o.risk_budget, self.model, self.conformal, DEFAULT_CONTROL)
 
-    deliberates = True
+    def use_disturbance_set(self, conformal) -> None:
+        """Plan and check with ``conformal`` from now on; the kept trees, built on the old M, go (the next plan
+        grows a fresh tree)."""
+        self.conformal = conformal
+        self.trees.clear()
 
     def plan(self, scenario, t0: float, route: Route | None, cycle: int, deliberate: bool = False) -> PlanOutcome:
         """A plan from the kept tree of this goal (a fresh one of ``first_iterations`` for a new goal).
         ``deliberate``: a fresh tree of ``deliberate_iterations``, for when the kept tree's best route was refused
         for its risk (the tree it replaces keeps its route when this one finds none)."""
-        self.plans += 1
         wall = time.perf_counter()
         key = tuple(round(float(v), 6) for v in scenario.goal) + (float(scenario.goal_tolerance_position),)
         kept = None if deliberate else self.trees.get(key)
         info = {"warm": kept is not None, "deliberate": bool(deliberate)}
         if kept is None:
             iterations = self.o.deliberate_iterations if deliberate else self.o.first_iterations
-            budget = self.o.risk_budget if self.o.chance_constraint else 1.0
-            tree = Replanner(scenario, self.options(iterations, cycle + (7919 if deliberate else 0), budget),
+            bound = self.o.risk_budget if self.o.chance_constraint else 1.0
+            tree = Replanner(scenario, self.options(iterations, cycle + (7919 if deliberate else 0), bound),
                              self.model, self.conformal)
             plan = tree.plan()
         else:
@@ -141,7 +118,7 @@ class RiskplanPlanner:
             return PlanOutcome(None, charged, time.perf_counter() - wall, info)
         final = plan
         if self.refiner != "none":
-            from riskplan.end_to_end import refine_options, refine_plan
+            from riskplan.refine.stage import refine_options, refine_plan
             last = self.refined.get(key)   # the goal's last refinement: the SCP's warm start
             refined, note = refine_plan(scenario, plan, self.refiner, self.model, self.conformal,
                                         refine_options({"progress": False}),
@@ -159,4 +136,4 @@ class RiskplanPlanner:
         return PlanOutcome(Route.of_plan(t0, final, dt), charged, time.perf_counter() - wall, info)
 
 
-__all__ = ["PlanOutcome", "RiskplanPlanner", "RouteCheck", "check_route"]
+__all__ = ["RiskplanPlanner", "check_route"]

@@ -1,10 +1,10 @@
 """The planners a drive is measured against (benchmarks/bench_drive.py), each a drive planner in the sense of
-riskplan.drive.planners, and :func:`drive_planner`, which builds any of them by name.
+riskplan.driving.planners, and :func:`drive_planner`, which builds any of them by name.
 
 ========  =====================================================================================================
 name      what it is
 ========  =====================================================================================================
-riskplan  riskplan's defaults, replanning (riskplan.drive.planners.RiskplanPlanner)
+riskplan  riskplan's defaults, replanning (riskplan.driving.planners.RiskplanPlanner)
 once      riskplan planning once, on the first perception, and driving that plan to its end without checking
           it again (no replanning). It plans on the detected obstacles only: a planner that never looks again
           cannot treat the space it has not seen as blocked, or it would never leave the start.
@@ -31,12 +31,13 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
-from riskplan.drive.planners import PlanOutcome, RiskplanPlanner, RouteCheck
-from riskplan.drive.route import Route
+from riskplan.driving.planners import PlanOutcome, RiskplanPlanner, RouteCheck
+from riskplan.driving.route import Route
 from riskplan.errors import RiskplanError
 from riskplan.option_table import OptionTable, option
 from riskplan.planning.collision_probability import collision_probability
 from riskplan.planning.control import DEFAULT_CONTROL
+from riskplan.planning.trajectory import Trajectory
 from riskplan.risk.grid import cell_centres, grid_graph, grid_path
 
 PEERS = ("riskplan", "once", "neutral", "costmap", "oracle")
@@ -81,10 +82,12 @@ class CostmapPlanner:
     name = "costmap"
     every_cycle = True
     looks = False
+    deliberates = False
+    replans = True
 
     def __init__(self, model, conformal, options: CostmapOptions = CostmapOptions()):
         self.model, self.conformal, self.o = model, conformal, options
-        self.plans = 0
+        self.plans = 0      # plans made: the first is cold, every later one warm (the costmap keeps no tree)
 
     @staticmethod
     def map_of(doc: dict) -> dict:
@@ -92,11 +95,15 @@ class CostmapPlanner:
 
     def check(self, rows, scenario) -> RouteCheck:
         if len(rows) < 2:
-            return RouteCheck(True, 0.0, "")
+            return RouteCheck.passed(0.0)
         if not scenario.is_valid(rows[:, 1:3]).all():
-            return RouteCheck(False, 1.0, "the route ahead enters a lethal cell")
+            return RouteCheck.refused(Refusal.MEETS_MAP, 1.0, "the route ahead enters a lethal cell")
         p = collision_probability(scenario, rows, self.model, self.conformal, DEFAULT_CONTROL).probability
-        return RouteCheck(True, p, "")   # the costmap has no risk budget: p is reported, not used
+        return RouteCheck.passed(p)   # the costmap has no risk budget: p is reported, not used
+
+    def use_disturbance_set(self, conformal) -> None:
+        """The M the route ahead's reported collision probability uses from now on."""
+        self.conformal = conformal
 
     def costs(self, scenario) -> tuple:
         """(centres (nx, ny, 2) m, cost (nx, ny) in [0, 254]): nav2's inflation costs of the scenario's cells."""
@@ -108,7 +115,7 @@ class CostmapPlanner:
         cost = np.where(scenario.is_valid(flat), cost, _LETHAL)
         return centres, cost.reshape(centres.shape[:2])
 
-    def plan(self, scenario, t0: float, route, cycle: int) -> PlanOutcome:
+    def plan(self, scenario, t0: float, route, cycle: int, deliberate: bool = False) -> PlanOutcome:
         self.plans += 1
         wall = time.perf_counter()
         centres, cost = self.costs(scenario)
@@ -141,16 +148,9 @@ def _nearest_cell(flat, passable, point):
     return int(idx[np.argmin(d)]) if d.min() <= 0.25 else None
 
 
-@dataclass(frozen=True)
-class _Reference:
-    controls: np.ndarray   # (K, 2)
-    substeps: np.ndarray   # (K,)
-    dense: np.ndarray      # (K + 1, 6)
-
-
 def pursue(model, start, waypoints, speed_mps: float, lookahead_m: float, tolerance_m: float,
            max_time_s: float = 300.0):
-    """A reference (controls, substeps, dense) of the nominal model following ``waypoints`` (P, 2) by pure
+    """A reference (a Trajectory of one-step edges) of the nominal model following ``waypoints`` (P, 2) by pure
     pursuit from ``start`` (5,): one held command per model step, the speed eased in sharp turns and near the
     end; None when it does not come within ``tolerance_m`` of the last waypoint in ``max_time_s``."""
     p = model.rover
@@ -180,7 +180,7 @@ def pursue(model, start, waypoints, speed_mps: float, lookahead_m: float, tolera
         return None
     if not controls:
         return None
-    return _Reference(np.array(controls), np.ones(len(controls), dtype=int), np.array(rows))
+    return Trajectory.of_controls(np.array(rows), np.array(controls), np.ones(len(controls), dtype=int), dt)
 
 
 def drive_planner(name: str, options, model, conformal):

@@ -2,7 +2,8 @@
 
 Top-level keys, for other tools to read:
 
-- ``status``: reached, stopped_no_route, stopped_budget, collided, timeout or interrupted;
+- ``status``: reached, stopped_no_route, stopped_budget, stopped_terrain, collided, timeout or interrupted
+  (riskplan.driving.result.STATUSES);
 - ``world``: the drawn world, a scenario document in the file format (docs/scenarios.md);
 - ``true_path``: (T, 5) [x, y, theta, v_x, omega] on the plant, one controller step (``controller_dt_s``) apart
   from t = 0 (m, rad, m/s, rad/s);
@@ -38,7 +39,7 @@ MEASURED = ("replan_latency_s", "plan_latency_s", "cycle_latency_s")
 
 
 def drive_document(result, scenario_name: str = "") -> dict:
-    """The drive.json document of a riskplan.drive.DriveResult (module docstring)."""
+    """The drive.json document of a riskplan.driving.DriveResult (module docstring)."""
     dt = float(np.diff(result.true_path[:2, 0])[0]) if len(result.true_path) > 1 else None
     return {
         "format": FORMAT,

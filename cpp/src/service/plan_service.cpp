@@ -1,11 +1,14 @@
-#include "riskplan/io/plan_service.hpp"
+#include "riskplan/service/plan_service.hpp"
 
 #include <chrono>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
-namespace riskplan::io {
+namespace riskplan::service {
 namespace {
+
+using io::ConformalData;
+using io::ScenarioData;
 
 using Clock = std::chrono::steady_clock;
 
@@ -25,26 +28,17 @@ planning::State state(const nlohmann::json& j, const std::string& key) {
   return x;
 }
 
-nlohmann::json report(const planning::ReplanReport& r) {
-  return {{"kept", r.kept},       {"dropped", r.dropped},         {"rechecked", r.rechecked},
-          {"recosted", r.recosted}, {"seeded", r.seeded},         {"reconnected", r.reconnected},
-          {"has_solution", r.has_solution}, {"cost", r.cost}};
-}
-
-nlohmann::json statsJson(const planning::TreeStats& s) {
-  return {{"iterations", s.iterations},       {"nodes", s.nodes},
-          {"invalid_extensions", s.invalid_extensions}, {"bound_rejections", s.bound_rejections},
-          {"pruned_nodes", s.pruned_nodes},   {"ensemble_rollouts", s.ensemble_rollouts},
-          {"solutions", s.solutions},         {"kept_nodes", s.kept_nodes},
-          {"dropped_nodes", s.dropped_nodes}, {"rechecked_edges", s.rechecked_edges},
-          {"recosted_edges", s.recosted_edges}, {"seeded_nodes", s.seeded_nodes}};
-}
-
 }  // namespace
 
 PlanService::PlanService(const ScenarioData& scenario, const dynamics::RoverModel& model,
-                         const ConformalData& conformal, const planning::AoRrtOptions& options)
-    : scenario_(scenario), model_(model), conformal_(conformal), spread_(trackingSpread(conformal)), options_(options) {
+                         const ConformalData& conformal, const planning::AoRrtOptions& options,
+                         double risk_budget)
+    : scenario_(scenario),
+      model_(model),
+      conformal_(conformal),
+      spread_(io::trackingSpread(conformal)),
+      options_(options),
+      risk_budget_(planning::checkedRiskBudget(risk_budget)) {
   newProblem(scenario.start, scenario.goal);
 }
 
@@ -108,14 +102,19 @@ nlohmann::json PlanService::dispatch(const nlohmann::json& request) {
 nlohmann::json PlanService::plan(const nlohmann::json& request) {
   for (auto it = request.begin(); it != request.end(); ++it)
     if (it.key() != "op" && it.key() != "iterations" && it.key() != "time_limit" && it.key() != "fresh" &&
-        it.key() != "start" && it.key() != "goal")
-      bad(it.key(), "unknown key (plan takes iterations, time_limit, fresh, start, goal)");
+        it.key() != "start" && it.key() != "goal" && it.key() != "risk_budget")
+      bad(it.key(), "unknown key (plan takes iterations, time_limit, fresh, start, goal, risk_budget)");
   planning::AoRrtOptions o = options_;
   if (request.contains("iterations")) {
     const auto& n = request["iterations"];
     if (!n.is_number_integer() || n.get<long long>() < 1) bad("iterations", "expected an integer >= 1");
-    o.max_iterations = n.get<std::int64_t>();
-    o.time_limit = 300.0;  // an iteration budget decides, as riskplan plan --max-iterations
+    planning::setIterationBudget(o, n.get<std::int64_t>(), false);  // the time limit below may still be given
+  }
+  double budget = risk_budget_;
+  if (request.contains("risk_budget")) {
+    const auto& b = request["risk_budget"];
+    if (!b.is_number() || b.is_boolean()) bad("risk_budget", "expected a probability in (0, 1]");
+    budget = planning::checkedRiskBudget(b.get<double>(), "request: risk_budget");
   }
   if (request.contains("time_limit")) {
     const auto& t = request["time_limit"];
@@ -134,8 +133,9 @@ nlohmann::json PlanService::plan(const nlohmann::json& request) {
   const auto t0 = Clock::now();
   const planning::AoRrtResult r = planner_->grow();
   const double plan_s = seconds(t0, Clock::now());
-  nlohmann::json answer = trajectoryJson(scenario_.name, planner_->problem(), r, o, &spread_);
-  answer["stats"] = statsJson(r.stats);
+  nlohmann::json answer = io::trajectoryJson(scenario_.name, planner_->problem(), r, o, &spread_);
+  io::judgeBudget(answer, r, o, budget);
+  answer["stats"] = planning::toJson(r.stats);
   answer["timings"]["plan_s"] = plan_s;
   answer["timings"]["metrics_s"] = seconds(t0, Clock::now()) - plan_s;
   return answer;
@@ -148,7 +148,7 @@ nlohmann::json PlanService::advance(const nlohmann::json& request) {
   if (!request.contains("time") || !request["time"].is_number() || request["time"].is_boolean())
     bad("time", "expected the committed prefix's duration, s");
   const planning::ReplanReport r = planner_->advance(state(request["state"], "state"), request["time"].get<double>());
-  nlohmann::json answer = {{"report", report(r)}};
+  nlohmann::json answer = {{"report", planning::toJson(r)}};
   answer["timings"]["advance_s"] = r.time_s;
   return answer;
 }
@@ -163,21 +163,22 @@ nlohmann::json PlanService::update(const nlohmann::json& request) {
     doc["start"] = std::vector<double>(p.start.data(), p.start.data() + 5);
     doc["goal"] = std::vector<double>(p.goal.data(), p.goal.data() + 5);
   }
-  const ScenarioData s = parseScenario(doc, "request: scenario");
+  const ScenarioData s = io::parseScenario(doc, "request: scenario");
   if (s.workspace != scenario_.workspace || s.robot_radius != scenario_.robot_radius)
     bad("scenario", "must keep the workspace and the rover radius of the service's problem");
   const planning::ReplanReport r = planner_->updateObstacles(risk::ObstacleField(s.obstacles, s.robot_radius));
-  nlohmann::json answer = {{"report", report(r)}};
+  nlohmann::json answer = {{"report", planning::toJson(r)}};
   answer["timings"]["update_s"] = r.time_s;
   return answer;
 }
 
 nlohmann::json PlanService::stats() const {
   const planning::AoRrtResult r = planner_->result();
-  nlohmann::json answer = {{"stats", statsJson(r.stats)}, {"has_solution", r.has_solution}, {"cost", r.cost},
+  nlohmann::json answer = {{"stats", planning::toJson(r.stats)}, {"has_solution", r.has_solution}, {"cost", r.cost},
                            {"threads", planner_->threads()}, {"requests", requests_}, {"errors", errors_}};
-  answer["options"] = toJson(options_);
+  answer["options"] = planning::toJson(options_);
+  answer["risk_budget"] = risk_budget_;
   return answer;
 }
 
-}  // namespace riskplan::io
+}  // namespace riskplan::service

@@ -6,7 +6,8 @@ controller that closes the loop on the belief.
 - The believed pose is the true one plus a localisation error that random-walks in x and y by ``drift_per_m``
   times each step's distance (visual odometry's drift; heading and velocities are taken as measured well).
 - The controller is the planners' Kanayama law with slip-adjusted feed-forward
-  (riskplan.evaluation.montecarlo.slip_adjusted_feedforward), fed the *believed* pose: the rover follows its
+  (riskplan.planning.tracking: slip_adjusted_feedforward and tracked_command, the Monte Carlo's own step), fed
+  the *believed* pose: the rover follows its
   plan as it believes it is doing, so its true path carries the drift.
 - A run collides when the rover disc meets an obstacle of the true world at any step.
 
@@ -18,8 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from riskplan.dynamics.simulator import PlantNoise, SlipTerrain, plant_step
-from riskplan.evaluation.montecarlo import slip_adjusted_feedforward
-from riskplan.planning.tracking import kanayama_command
+from riskplan.planning.tracking import slip_adjusted_feedforward, tracked_command
 
 
 class Rover:
@@ -36,9 +36,8 @@ class Rover:
         self.dt, self.sub = p.dt, int(sub_steps)
         self.u_lo, self.u_hi = np.array([p.v_cmd_min, p.omega_cmd_min]), np.array([p.v_cmd_max, p.omega_cmd_max])
         self.noise = PlantNoise(terrain, 1, self.dt / self.sub, rng)
-        self.distance_m = 0.0
         self.believed_log: list = []                 # (5,) the believed state after each step, in order
-        # what the rover's own sensors log at every plant substep (riskplan.drive.adaptive reads it): measured
+        # what the rover's own sensors log at every plant substep (riskplan.dynamics.online_conformal reads it): measured
         # v_x and omega (the motion sensors' noise, as in the training logs), the command, and the pose it
         # believes (odometry, with the position sensor's noise)
         self.sensor_rng = sensor_rng if sensor_rng is not None else np.random.default_rng(0)
@@ -68,7 +67,6 @@ class Rover:
                 self.sensor_log[k].append(float(v))
         self.true = x[0]
         d = float(np.hypot(*(self.true[:2] - before)))
-        self.distance_m += d
         if self.drift_per_m > 0 and d > 0:
             self.error += self.rng.normal(0.0, self.drift_per_m * d, 2)
         self.believed_log.append(self.believed)
@@ -77,25 +75,24 @@ class Rover:
         """Track dense reference rows (T, 6) for their T - 1 steps, on the belief; the true states after each
         step (T - 1, 5) and the index of the first step that meets the true ``world`` (None when none)."""
         ff = slip_adjusted_feedforward(self.model, rows) if len(rows) >= 2 else np.zeros((0, 2))
+        # a generator: each command is computed from the pose the step before it left (closed loop)
+        return self._run((tracked_command(self.control, self.believed, rows[i, 1:4], ff[i], self.u_lo, self.u_hi)
+                          for i in range(len(rows) - 1)), world)
+
+    def hold(self, steps: int, world) -> tuple:
+        """Command a stop for ``steps`` steps (the rover brakes, then stands); as :meth:`track`."""
+        return self._run([np.zeros(2)] * int(steps), world)
+
+    def _run(self, commands, world) -> tuple:
+        """Step the plant once per command (an iterable, drawn one step at a time); (true states (n, 5), index of
+        the first step that meets ``world``, or None)."""
         out, hit = [], None
-        for i in range(len(rows) - 1):
-            u = np.clip(kanayama_command(self.control, self.believed, rows[i, 1:4], ff[i]), self.u_lo, self.u_hi)
+        for i, u in enumerate(commands):
             self._step(u)
             out.append(self.true.copy())
             if hit is None and len(world.obstacles) and world.sdf(self.true[None, :2])[0] < 0.0:
                 hit = i
         return np.array(out).reshape(-1, 5), hit
-
-    def hold(self, steps: int, world) -> tuple:
-        """Command a stop for ``steps`` steps (the rover brakes, then stands); as :meth:`track`."""
-        out, hit = [], None
-        for i in range(int(steps)):
-            self._step(np.zeros(2))
-            out.append(self.true.copy())
-            if hit is None and len(world.obstacles) and world.sdf(self.true[None, :2])[0] < 0.0:
-                hit = i
-        return np.array(out).reshape(-1, 5), hit
-
 
     def take_log(self) -> dict:
         """The sensor log rows since the last call (columns of equal length), emptied."""

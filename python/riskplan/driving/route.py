@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from riskplan.planning.trajectory import Trajectory
+
 
 @dataclass(frozen=True)
 class Edge:
@@ -30,7 +32,8 @@ class Route:
 
     @classmethod
     def of_plan(cls, t0: float, plan, dt: float) -> "Route":
-        """A plan (an object with controls (K, 2), substeps (K,), dense (N, 6)) starting at mission time t0."""
+        """A plan (a riskplan.planning.trajectory.Trajectory, or a result that holds one: controls (K, 2),
+        substeps (K,), dense (N, 6)) starting at mission time t0."""
         dense = np.array(plan.dense, dtype=float)
         dense[:, 0] = t0 + dt * np.arange(len(dense))
         starts = t0 + dt * np.concatenate([[0], np.cumsum(plan.substeps)[:-1]]) if len(plan.substeps) else []
@@ -78,19 +81,21 @@ class Route:
         stop = Route((), self.dense[self.index(t):self.index(t) + 1].copy(), self.dt)
         return self.splice(t, stop)
 
+    def trajectory(self) -> Trajectory:
+        """The route as a control path (dense times from 0 at its start)."""
+        dense = np.array(self.dense, dtype=float)
+        dense[:, 0] -= dense[0, 0]
+        return Trajectory.of_controls(dense, [e.u for e in self.edges], [e.n for e in self.edges], self.dt)
+
     def remaining(self, t: float):
-        """(controls (K, 2), substeps (K,)) of the edges after mission time t, the edge t falls in cut to its
-        remaining substeps: the rest of the route as a control path from its state at t."""
-        t_at = float(self.dense[self.index(t), 0])
-        controls, substeps = [], []
-        for e in self.edges:
-            end = e.t0 + e.n * self.dt
-            if end <= t_at + 1e-9:
-                continue
-            done = max(0, int(round((t_at - e.t0) / self.dt)))
-            controls.append(e.u)
-            substeps.append(e.n - done)
-        return np.asarray(controls, dtype=float).reshape(-1, 2), np.asarray(substeps, dtype=np.int32)
+        """(controls (K, 2), substeps (K,)) of the rest of the route after mission time t as a control path from
+        its state at t (Trajectory.after, the one cut rule)."""
+        rest = self.trajectory().after(t - self.t_start)
+        return np.asarray(rest.controls, dtype=float).reshape(-1, 2), np.asarray(rest.substeps, dtype=np.int32)
+
+    def retimed(self, t0: float) -> "Route":
+        """The same route starting at mission time t0."""
+        return Route.of_plan(t0, self.trajectory(), self.dt)
 
     def length_m(self, t_from: float | None = None) -> float:
         p = self.dense[self.index(t_from) if t_from is not None else 0:, 1:3]
