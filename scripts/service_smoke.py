@@ -22,7 +22,11 @@ def main(argv) -> int:
         return json.loads(proc.stdout.readline())
 
     plan = ask('{"op": "plan", "iterations": 1500}')
-    assert plan["ok"] and plan["status"] == "solved" and plan["stats"]["iterations"] == 1500, plan.get("status")
+    assert plan["ok"] and plan["stats"]["iterations"] == 1500, plan.get("status")
+    # the risk budget's verdict (default 0.01): over it exactly when the plan's collision probability is
+    over = plan["metrics"]["collision_probability"] > plan["risk_budget"]
+    assert plan["status"] == ("over_risk_budget" if over else "solved"), plan["status"]
+    assert plan["nav2_error_code"] == (208 if over else 0), plan["nav2_error_code"]
     dense = plan["dense"]
     row = dense[len(dense) // 4]
     advance = ask(json.dumps({"op": "advance", "state": row[1:], "time": row[0]}))
@@ -31,8 +35,10 @@ def main(argv) -> int:
     scenario["obstacles"].append({"circle": {"center": [row[1] + 1.0, row[2] + 0.6], "radius": 0.1}, "sigma": 0.05})
     update = ask(json.dumps({"op": "update", "scenario": scenario}))
     assert update["ok"] and update["report"]["kept"] >= 1, update
-    again = ask('{"op": "plan", "iterations": 500}')
-    assert again["ok"] and again["states"][0] == row[1:], again.get("status")
+    again = ask('{"op": "plan", "iterations": 500, "risk_budget": 1.0}')
+    # a request's own budget of 1 accepts any plan: solved, or no solution yet on the changed map
+    assert again["ok"] and again["status"] in ("solved", "no_solution") and again["states"][0] == row[1:], \
+        again.get("status")
     bad = ask('{"op": "fly"}')
     assert "error" in bad and "op" in bad["error"], bad
     stats = ask('{"op": "stats"}')

@@ -13,7 +13,9 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <algorithm>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -88,74 +90,102 @@ int serveRequests(const io::ScenarioData& s, const dynamics::RoverModel& model, 
   return 0;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  std::string scenario, model, conformal, options_path, out;
-  std::string time_limit, seed, risk_weight, max_iterations, threads, risk_budget;
+/// The command line: each flag's value by name ("--seed" -> "3"), and --serve.
+struct Flags {
+  std::map<std::string, std::string> values;
   bool serve = false;
+  bool help = false;
+  std::string get(const std::string& flag) const {
+    const auto it = values.find(flag);
+    return it == values.end() ? std::string() : it->second;
+  }
+  bool given(const std::string& flag) const { return values.count(flag) > 0; }
+};
+
+/// The flags, or the usage error that ends the run (empty when they parse).
+std::string parseFlags(int argc, char** argv, Flags& flags) {
+  static const char* known[] = {"--scenario", "--model",          "--conformal", "--options",     "--out",
+                                "--time-limit", "--seed",         "--risk-weight", "--max-iterations",
+                                "--threads",    "--risk-budget"};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--help" || a == "-h") {
-      std::cout << kUsage;
-      return 0;
+      flags.help = true;
+      return "";
     }
     if (a == "--serve") {
-      serve = true;
+      flags.serve = true;
       continue;
     }
-    if (i + 1 >= argc) return usage("missing value after " + a);
-    const std::string v = argv[++i];
-    if (a == "--scenario") scenario = v;
-    else if (a == "--model") model = v;
-    else if (a == "--conformal") conformal = v;
-    else if (a == "--options") options_path = v;
-    else if (a == "--out") out = v;
-    else if (a == "--time-limit") time_limit = v;
-    else if (a == "--seed") seed = v;
-    else if (a == "--risk-weight") risk_weight = v;
-    else if (a == "--max-iterations") max_iterations = v;
-    else if (a == "--threads") threads = v;
-    else if (a == "--risk-budget") risk_budget = v;
-    else return usage("unknown option " + a);
+    if (std::find(std::begin(known), std::end(known), a) == std::end(known)) return "unknown option " + a;
+    if (i + 1 >= argc) return "missing value after " + a;
+    flags.values[a] = argv[++i];
   }
-  if (scenario.empty() || model.empty() || conformal.empty() || (out.empty() && !serve))
-    return usage(serve ? "--scenario, --model and --conformal are required"
-                       : "--scenario, --model, --conformal and --out are required");
+  for (const char* required : {"--scenario", "--model", "--conformal"})
+    if (flags.get(required).empty())
+      return flags.serve ? "--scenario, --model and --conformal are required"
+                         : "--scenario, --model, --conformal and --out are required";
+  if (!flags.serve && flags.get("--out").empty()) return "--scenario, --model, --conformal and --out are required";
+  return "";
+}
+
+/// AO-RRT's options: the --options file, then the flags over it (a bad flag is reported before any file is read).
+planning::AoRrtOptions optionsOf(const Flags& f) {
+  planning::AoRrtOptions options = f.given("--options")
+                                       ? planning::aorrtOptionsFromJson(io::readJsonFile(f.get("--options")))
+                                       : planning::AoRrtOptions();
+  if (f.given("--time-limit")) options.time_limit = parseNumber("--time-limit", f.get("--time-limit"));
+  if (f.given("--seed")) options.seed = parseCount("--seed", f.get("--seed"), UINT64_MAX);
+  if (f.given("--max-iterations"))
+    planning::setIterationBudget(
+        options, static_cast<std::int64_t>(parseCount("--max-iterations", f.get("--max-iterations"), INT64_MAX)),
+        f.given("--time-limit"));
+  if (f.given("--threads")) options.threads = static_cast<int>(parseCount("--threads", f.get("--threads"), 256));
+  if (f.given("--risk-weight")) options.risk_weight = parseNumber("--risk-weight", f.get("--risk-weight"));
+  options.validate();
+  return options;
+}
+
+/// One plan, judged by the risk budget and written to --out; the exit status (0 within the budget, else 3).
+int planOnce(const Flags& f, const io::ScenarioData& s, const dynamics::RoverModel& model, const io::ConformalData& m,
+             const planning::AoRrtOptions& options, double budget) {
+  const planning::PlanningProblem problem = io::planningProblem(s, model, m);
+  planning::AoRrtPlanner planner(problem, options);
+  const planning::AoRrtResult r = planner.plan();
+  const planning::TrackingSpread spread = io::trackingSpread(m);
+  nlohmann::json doc = io::trajectoryJson(s.name, problem, r, options, &spread);
+  const planning::BudgetVerdict verdict = io::judgeBudget(doc, r, options, budget);
+  const std::string out = f.get("--out");
+  io::writeFileAtomic(out, doc.dump(1) + "\n");
+  std::cout << s.name << ": " << doc["status"].get<std::string>();
+  if (r.has_solution)
+    std::cout << ", cost " << r.cost << ", " << r.controls.rows() << " edges, collision probability "
+              << doc["metrics"]["collision_probability"].get<double>();
+  std::cout << ", " << r.stats.iterations << " iterations in " << r.timings.total_s << " s -> " << out << "\n";
+  return verdict.within ? 0 : 3;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Flags flags;
+  const std::string problem = parseFlags(argc, argv, flags);
+  if (flags.help) {
+    std::cout << kUsage;
+    return 0;
+  }
+  if (!problem.empty()) return usage(problem);
   try {
-    // options first (the flags override the file), so a bad flag is reported before any file is read
-    planning::AoRrtOptions options =
-        options_path.empty() ? planning::AoRrtOptions() : planning::aorrtOptionsFromJson(io::readJsonFile(options_path));
-    if (!time_limit.empty()) options.time_limit = parseNumber("--time-limit", time_limit);
-    if (!seed.empty()) options.seed = parseCount("--seed", seed, UINT64_MAX);
-    if (!max_iterations.empty())
-      planning::setIterationBudget(
-          options, static_cast<std::int64_t>(parseCount("--max-iterations", max_iterations, INT64_MAX)),
-          !time_limit.empty());
-    if (!threads.empty()) options.threads = static_cast<int>(parseCount("--threads", threads, 256));
-    if (!risk_weight.empty()) options.risk_weight = parseNumber("--risk-weight", risk_weight);
-    options.validate();
-    const double budget = risk_budget.empty() ? planning::kDefaultRiskBudget
-                                              : planning::checkedRiskBudget(parseNumber("--risk-budget", risk_budget),
-                                                                            "--risk-budget");
-    const io::ScenarioData s = io::readScenarioJson(scenario);
-    const io::ConformalData m = io::parseConformal(io::readJsonFile(conformal), conformal);
-    if (serve) return serveRequests(s, dynamics::RoverModel(dynamics::loadModelFile(model)), m, options, budget);
-    planning::PlanningProblem problem(dynamics::RoverModel(dynamics::loadModelFile(model)),
-                                      risk::ObstacleField(s.obstacles, s.robot_radius), s.workspace, s.start, s.goal,
-                                      s.goal_tolerance_position, s.goal_tolerance_heading, m.grid);
-    planning::AoRrtPlanner planner(problem, options);
-    const planning::AoRrtResult r = planner.plan();
-    const planning::TrackingSpread spread = io::trackingSpread(m);
-    nlohmann::json doc = io::trajectoryJson(s.name, problem, r, options, &spread);
-    const planning::BudgetVerdict verdict = io::judgeBudget(doc, r, options, budget);
-    io::writeFileAtomic(out, doc.dump(1) + "\n");
-    std::cout << s.name << ": " << doc["status"].get<std::string>();
-    if (r.has_solution)
-      std::cout << ", cost " << r.cost << ", " << r.controls.rows() << " edges, collision probability "
-                << doc["metrics"]["collision_probability"].get<double>();
-    std::cout << ", " << r.stats.iterations << " iterations in " << r.timings.total_s << " s -> " << out << "\n";
-    return verdict.within ? 0 : 3;
+    const planning::AoRrtOptions options = optionsOf(flags);
+    const double budget = flags.given("--risk-budget")
+                              ? planning::checkedRiskBudget(parseNumber("--risk-budget", flags.get("--risk-budget")),
+                                                            "--risk-budget")
+                              : planning::kDefaultRiskBudget;
+    const io::ScenarioData s = io::readScenarioJson(flags.get("--scenario"));
+    const io::ConformalData m = io::parseConformal(io::readJsonFile(flags.get("--conformal")), flags.get("--conformal"));
+    const dynamics::RoverModel model(dynamics::loadModelFile(flags.get("--model")));
+    if (flags.serve) return serveRequests(s, model, m, options, budget);
+    return planOnce(flags, s, model, m, options, budget);
   } catch (const std::invalid_argument& e) {  // every reader and validator reports bad input this way
     std::cerr << "error: " << e.what() << "\n";
     return 2;

@@ -261,3 +261,50 @@ def test_ten_million_points_are_voxel_downsampled():
     assert res.voxel_m > 0 and res.n_used <= PerceptionOptions().max_points and res.n_input == n
     assert len(res.obstacles) == 1
     assert np.linalg.norm(res.obstacles[0].footprint.center - [3.25, 2.25]) < 0.1
+
+
+# -- what perception writes, its own loader accepts -----------------------------------------------------------
+def test_the_reported_footprint_that_rounding_left_concave_is_written_convex():
+    """The footprint of a new user's cloud (issue #40): after rounding to 0.1 mm the turn at (7.3476, 4.1595) was
+    -4.8e-7, and the loader refused the map perception wrote."""
+    from riskplan import _core
+    from riskplan.perception.pipeline import _rounded
+
+    v = [[7.406, 4.0475], [7.8989, 4.1234], [7.8644, 4.2809], [7.7295, 4.4181], [7.4935, 4.4967],
+         [7.3472, 4.4034], [7.3476, 4.1595], [7.3767, 4.1037]]
+    assert "non-convex" in _core.convex_polygon_problem(v)
+    out = _rounded({"polygon": v, "sigma": 0.05123456})["polygon"]
+    assert _core.convex_polygon_problem(out) == ""
+    assert all(p in v for p in out) and len(out) == 7          # the concave vertex dropped, the rest kept
+
+
+def test_every_footprint_perception_writes_loads(tmp_path):
+    """A property over many clouds: clusters of points around random centres far from the origin (where 0.1 mm
+    rounding is coarse against the coordinates), some with nearly collinear boundary runs; each fitted
+    footprint, written as the file format writes it, is accepted by the scenario loader."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    from riskplan import _core
+    from riskplan.perception.footprints import fit_footprint
+    from riskplan.perception.pipeline import PerceivedObstacle
+
+    @settings(max_examples=300, deadline=None, derandomize=True)
+    @given(st.integers(0, 2 ** 32 - 1))
+    def check(seed):
+        rng = np.random.default_rng(seed)
+        centre = rng.uniform(2.0, 40.0, 2)
+        n = int(rng.integers(8, 80))
+        pts = centre + rng.normal(0.0, rng.uniform(0.02, 0.4), (n, 2))
+        if rng.uniform() < 0.5:   # a nearly straight edge: points a few micrometres off a line
+            a, b = pts[0], pts[1]
+            t = rng.uniform(0, 1, 6)[:, None]
+            pts = np.vstack([pts, a + t * (b - a) + rng.normal(0.0, 3e-6, (6, 2))])
+        f = fit_footprint(np.column_stack([pts, np.full(len(pts), 0.3)]), circle_tol=0.0, max_vertices=12,
+                          min_edge=1e-4)
+        if f is None or f.kind != "polygon":
+            return
+        doc = PerceivedObstacle(f, 0.05, 3.0, 1.0, 1.0).to_dict()
+        assert _core.convex_polygon_problem(doc["polygon"]) == "", (seed, doc["polygon"])
+
+    check()

@@ -155,6 +155,21 @@ def test_the_service_keeps_its_tree_and_answers_bad_requests(corridor):
         assert stats["errors"] == 1 and stats["requests"] == 6
 
 
+def test_the_service_keeps_the_risk_budget_and_stays_up():
+    """riskplan_plan --serve --risk-budget 1e-9 on the paper scenario, as a new user tried it: the plan answer says
+    over_risk_budget with nav2's NO_VALID_PATH (it once said solved), the service stays up, and the next request
+    under a normal budget of its own is solved; the service's stats carry its budget."""
+    paper = riskplan.load_scenario("paper")
+    with PlannerService(paper, aorrt_options(**OPTIONS), risk_budget=1e-9) as svc:
+        strict = svc.plan(iterations=3000)
+        assert strict["metrics"]["collision_probability"] > 1e-9
+        assert strict["status"] == "over_risk_budget" and strict["nav2_error"] == "NO_VALID_PATH"
+        assert strict["nav2_error_code"] == 208 and strict["risk_budget"] == 1e-9
+        relaxed = svc.plan(iterations=100, risk_budget=1.0)
+        assert relaxed["status"] == "solved" and relaxed["nav2_error_code"] == 0
+        assert svc.stats()["risk_budget"] == 1e-9
+
+
 def test_the_service_stops_cleanly_at_the_end_of_input(tmp_path, corridor):
     from riskplan.files import write_json_atomic
 

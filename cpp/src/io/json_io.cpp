@@ -298,6 +298,12 @@ nlohmann::json trajectoryJson(const std::string& name, const planning::PlanningP
   return doc;
 }
 
+planning::PlanningProblem planningProblem(const ScenarioData& s, const dynamics::RoverModel& model,
+                                          const ConformalData& conformal) {
+  return planning::PlanningProblem(model, risk::ObstacleField(s.obstacles, s.robot_radius), s.workspace, s.start,
+                                   s.goal, s.goal_tolerance_position, s.goal_tolerance_heading, conformal.grid);
+}
+
 planning::BudgetVerdict judgeBudget(nlohmann::json& doc, const planning::AoRrtResult& plan,
                                     const planning::AoRrtOptions& options, double budget) {
   const double p = plan.has_solution ? doc.at("metrics").at("collision_probability").get<double>() : 0.0;

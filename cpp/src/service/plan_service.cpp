@@ -45,14 +45,10 @@ PlanService::PlanService(const ScenarioData& scenario, const dynamics::RoverMode
 PlanService::~PlanService() = default;
 
 void PlanService::newProblem(const planning::State& start, const planning::State& goal) {
-  const std::vector<risk::Obstacle> obstacles =
-      planner_ ? planner_->problem().field->obstacles() : scenario_.obstacles;
+  if (planner_) scenario_.obstacles = planner_->problem().field->obstacles();  // the map as the last update left it
   scenario_.start = start;
   scenario_.goal = goal;
-  planning::PlanningProblem problem(model_, risk::ObstacleField(obstacles, scenario_.robot_radius), scenario_.workspace,
-                                    start, goal, scenario_.goal_tolerance_position, scenario_.goal_tolerance_heading,
-                                    conformal_.grid);
-  planner_ = std::make_unique<planning::AoRrtPlanner>(problem, options_);
+  planner_ = std::make_unique<planning::AoRrtPlanner>(io::planningProblem(scenario_, model_, conformal_), options_);
 }
 
 std::string PlanService::handle(const std::string& line) {

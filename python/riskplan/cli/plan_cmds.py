@@ -93,8 +93,9 @@ def planner_overrides(args) -> tuple:
         raise RiskplanError(f"{'--rare' if args.rare else '--terrain'} applies to the validation: give --validate N")
     given = overrides(args, args.option_flags, {"refine": {"progress": not args.no_progress}})
     aorrt, refine = {k: v for k, v in given.items() if k != "refine"}, given["refine"]
-    if "max_iterations" in aorrt and "time_limit" not in aorrt:
-        aorrt["time_limit"] = 300.0
+    if "max_iterations" in aorrt and "time_limit" not in aorrt:   # the one iteration-budget rule (C++'s)
+        from riskplan import _core
+        aorrt["time_limit"] = _core.ITERATION_BUDGET_TIME_LIMIT
     if args.clearance_margin is not None:
         from riskplan import _core
         domain = next(row[2] for row in _core.AoRrtOptions.fields() if row[0] == "clearance_margin")

@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from riskplan import _core
 from riskplan.driving.interface import PlanOutcome, Refusal, RouteCheck
 from riskplan.driving.route import Route
 from riskplan.planning import aorrt_options
@@ -62,7 +63,8 @@ class RiskplanPlanner:
         self.refined: dict = {}     # goal -> (its last RefineResult, mission time of its start)
 
     def options(self, iterations: int, cycle: int, chance_bound: float = 1.0):
-        return aorrt_options(risk_weight=self.risk_weight, max_iterations=int(iterations), time_limit=600.0,
+        return aorrt_options(risk_weight=self.risk_weight, max_iterations=int(iterations),
+                             time_limit=_core.ITERATION_BUDGET_TIME_LIMIT,
                              seed=int(self.o.seed) + int(cycle), chance_bound=float(chance_bound))
 
     @staticmethod

@@ -22,7 +22,7 @@ from riskplan.perception.uncertainty import SigmaRule
 from riskplan.perception.visibility import (UnknownSpaceOptions, Visibility, compute_visibility,
                                             unknown_regions)
 from riskplan.scenario.model import core_shape
-from riskplan.scenario.outline import polygon_area
+from riskplan.scenario.outline import polygon_area, rounded_convex_polygon
 
 
 @dataclass(frozen=True)
@@ -75,8 +75,8 @@ def _rounded(obstacle: dict) -> dict:
     if "circle" in obstacle:
         shape = {"circle": {"center": [r(c) for c in obstacle["circle"]["center"]],
                             "radius": r(obstacle["circle"]["radius"])}}
-    else:
-        shape = {"polygon": [[r(a), r(b)] for a, b in obstacle["polygon"]]}
+    else:   # convex after the rounding too: the loader refuses a polygon rounding left just concave
+        shape = {"polygon": rounded_convex_polygon(obstacle["polygon"], 4)}
     return {**shape, "sigma": r(obstacle["sigma"])}
 
 

@@ -37,10 +37,11 @@ def onboard_tool() -> Path | None:
 
 class PlannerService:
     """One ``riskplan_plan --serve`` process planning ``scenario`` with ``options`` (an AoRrtOptions); ``model`` and
-    ``conformal``: files (default: the bundled ones)."""
+    ``conformal``: files (default: the bundled ones); ``risk_budget``: what every plan answer is judged by (the
+    service's default, planning.risk_budget.DEFAULT_RISK_BUDGET, when None)."""
 
     def __init__(self, scenario, options: "_core.AoRrtOptions | None" = None, model=None, conformal=None,
-                 tool=None):
+                 tool=None, risk_budget: float | None = None):
         tool = Path(tool) if tool is not None else onboard_tool()
         if tool is None or not Path(tool).exists():
             raise RiskplanError("PlannerService: riskplan_plan is not installed next to riskplan._core (build the "
@@ -53,6 +54,8 @@ class PlannerService:
         if options is not None:
             write_json_atomic(folder / "options.json", options.to_dict())
             args += ["--options", str(folder / "options.json")]
+        if risk_budget is not None:
+            args += ["--risk-budget", repr(float(risk_budget))]
         self._process = subprocess.Popen(args, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                          text=True, bufsize=1)
 
@@ -71,10 +74,13 @@ class PlannerService:
         return answer
 
     def plan(self, iterations: int | None = None, fresh: bool = False, start=None, goal=None,
-             time_limit: float | None = None) -> dict:
-        """Grow the service's tree (a riskplan.trajectory/1 document of the best plan, with stats and timings)."""
+             time_limit: float | None = None, risk_budget: float | None = None) -> dict:
+        """Grow the service's tree (a riskplan.trajectory/1 document of the best plan, with stats and timings; its
+        ``status`` over_risk_budget when the plan's collision probability exceeds the budget, with
+        ``nav2_error_code``)."""
         fields = {"fresh": bool(fresh)}
-        for key, value in (("iterations", iterations), ("start", start), ("goal", goal), ("time_limit", time_limit)):
+        for key, value in (("iterations", iterations), ("start", start), ("goal", goal), ("time_limit", time_limit),
+                           ("risk_budget", risk_budget)):
             if value is not None:
                 fields[key] = value
         return self.request("plan", **fields)

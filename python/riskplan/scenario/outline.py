@@ -145,3 +145,31 @@ def inset_polygon(vertices, t: float) -> np.ndarray:
     if len(out) < 3 or polygon_area(out) <= 0.0:
         raise ValueError(f"inset_polygon: {t:g} m reaches the polygon's inradius; nothing is left")
     return _simple(out)
+
+def rounded_convex_polygon(vertices, decimals: int = 4) -> list:
+    """The polygon's vertices rounded to ``decimals`` (m; 4: 0.1 mm, the file format's precision), as a polygon
+    the scenario loader accepts: rounding can leave a nearly collinear vertex just concave, or two vertices equal,
+    and then the vertices are the convex hull of the rounded points with the degenerate ones dropped (the shape
+    moves by at most the rounding). Unchanged, and in its order, whenever the rounded polygon is already one the
+    loader accepts (the C++ check, geometry/shapes.cpp)."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    from riskplan import _core
+
+    p = np.round(np.asarray(vertices, dtype=float), decimals)
+    if not _core.convex_polygon_problem([list(v) for v in p]):
+        return p.tolist()
+    p = np.unique(p, axis=0)
+    try:
+        p = p[ConvexHull(p).vertices]           # counter-clockwise, strictly convex up to Qhull's precision
+    except (QhullError, ValueError):
+        return p.tolist()                        # fewer than 3 distinct points: the loader names the problem
+    scale = float(np.ptp(p, axis=0).max()) or 1.0
+    while len(p) > 3:                            # drop what the loader calls collinear (its tolerance, 1e-12 s^2)
+        a, b, c = np.roll(p, 1, axis=0), p, np.roll(p, -1, axis=0)
+        turn = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
+        flat = np.flatnonzero(np.abs(turn) <= 1e-9 * scale * scale)
+        if not len(flat):
+            break
+        p = np.delete(p, flat[0], axis=0)
+    return p.tolist()

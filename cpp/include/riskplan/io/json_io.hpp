@@ -75,6 +75,11 @@ nlohmann::json trajectoryJson(const std::string& scenario_name, const planning::
                               const planning::AoRrtResult& plan, const planning::AoRrtOptions& options,
                               const planning::TrackingSpread* spread = nullptr);
 
+/// The planning problem of a scenario with a model and a set M: its obstacles, workspace, start, goal and
+/// tolerances (the one C++ builder: riskplan_plan and its service; Python's is planning.build_problem).
+planning::PlanningProblem planningProblem(const ScenarioData& scenario, const dynamics::RoverModel& model,
+                                          const ConformalData& conformal);
+
 /// The risk budget's verdict (planning::budgetVerdict) on the plan `plan` whose trajectory document `doc`
 /// (trajectoryJson, with a tracking spread) carries its collision probability, written into `doc`:
 /// "risk_budget", "status" (over_risk_budget when over), "nav2_error_code" (the number) and "nav2_error" (its
