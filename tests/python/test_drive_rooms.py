@@ -230,3 +230,62 @@ def _drive_planning():
 def _drive_options(**changes):
     from riskplan.driving import DriveOptions
     return DriveOptions(max_time_s=20.0, planning=_drive_planning(), **changes)
+
+
+def test_deliberation_searches_afresh_only_for_a_route_refused_for_its_risk():
+    """Deliberate applies when the goal's route was refused over the budget by a planner that deliberates; it
+    asks for a fresh search (deliberate=True), records it, and charges its time."""
+    from riskplan.driving.recovery import Deliberate
+    from riskplan.driving.state import CycleRecord
+
+    asked = []
+    route = Route.of_plan(0.0, PLAN, DT)
+
+    class Deliberating:
+        deliberates, looks = True, True
+
+        def plan(self, scenario, t0, ahead, cycle, deliberate=False):
+            asked.append(deliberate)
+            return PlanOutcome(route, 4.5, 0.1, {"status": "solved", "iterations": 30000})
+
+        @staticmethod
+        def check(rows, sc):
+            return RouteCheck.passed(1e-4)
+
+    def context(refusal, planner=Deliberating()):
+        return RecoveryContext(planner, MODEL, _drive_options(), _scenario(), None,
+                               PlanOutcome(route, 0.3, 0.0), refusal, True, 0.0, None, 0,
+                               np.array([0.5, 1.5, 0.0, 0.0, 0.0]), 0.0, CycleRecord(0, 0.0, [], []), {}, 0.3)
+
+    rung = Deliberate()
+    assert not rung.applies(context(Refusal.MEETS_MAP)) and not rung.applies(context(Refusal.NONE))
+    c = context(Refusal.OVER_BUDGET)
+    assert rung.applies(c)
+    found = rung.attempt(c)
+    assert asked == [True] and found.route is route and found.goal == "goal"
+    assert c.record.deliberated and c.charged_s == pytest.approx(0.3 + 4.5) and c.info["deliberate"]["status"] == \
+        "solved"
+
+    class Hasty(Deliberating):
+        deliberates = False
+
+    assert not rung.applies(context(Refusal.OVER_BUDGET, Hasty()))
+
+
+def test_view_targets_on_a_known_map_are_closer_looks_facing_away_from_the_start():
+    """Without a perception (a map known beforehand) the only view is the closer look before the refused route's
+    first risky stretch, pulled back off the map, heading away from the start."""
+    from riskplan.driving.views import VIEW_TOLERANCE_M, view_targets
+
+    rock = {"circle": {"center": [3.0, 1.75], "radius": 0.2}, "sigma": 0.1}
+    scenario = _scenario(obstacles=[rock])
+    straight = _plan([[0.3, 0.0]] * 30, [10] * 30)   # along y = 1.5 past the rock
+    targets = view_targets(None, scenario, Route.of_plan(0.0, straight, DT), clearance_m=0.15)
+    assert 1 <= len(targets) <= 4
+    start = scenario.start[:2]
+    for x, y, theta, v, w in targets:
+        assert scenario.is_valid(np.array([[x, y]]))[0] and v == 0.0 and w == 0.0
+        assert np.hypot(x - start[0], y - start[1]) > VIEW_TOLERANCE_M
+        assert theta == pytest.approx(np.arctan2(y - start[1], x - start[0]))
+        assert x < 3.0   # before the rock, where the look is closer than from the start
+    assert view_targets(None, scenario, None, clearance_m=0.15) == []   # no refused route, nothing seen: no view
