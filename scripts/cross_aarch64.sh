@@ -61,7 +61,7 @@ file build/aarch64/cpp/riskplan_plan | sed 's/^/[cross] /'
 
 for dir in build/aarch64 build/aarch64-orin; do
   echo "== ctest under qemu-aarch64 ($dir) =="
-  ctest --test-dir "$dir" --output-on-failure
+  ctest --test-dir "$dir" --output-on-failure -j2   # two at a time: most tests are one emulated thread
 done
 
 echo "== the paper scenario on aarch64 and on x86, same seed, same iteration budget =="

@@ -25,7 +25,7 @@ cmake --build "$BUILD" -- -j2 >/dev/null || cmake --build "$BUILD" -- -j1
 export ASAN_OPTIONS="detect_leaks=0:abort_on_error=1"   # CPython and JAX keep their arenas: leaks are not ours
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 echo "== ctest (AddressSanitizer + UndefinedBehaviorSanitizer) =="
-ctest --test-dir "$BUILD" --output-on-failure
+ctest --test-dir "$BUILD" --output-on-failure -j2
 echo "== pytest smoke on the sanitized extension =="
 # the package from the source tree, with the sanitized _core in place of the installed one
 SMOKE="$BUILD/python"
@@ -59,4 +59,4 @@ if [ ! -f "$TSAN/CMakeCache.txt" ]; then
 fi
 cmake --build "$TSAN" -- -j2 >/dev/null || cmake --build "$TSAN" -- -j1
 # halt_on_error: a race fails the test that found it; the tests plan on 2 and 4 threads
-TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1" ctest --test-dir "$TSAN" --output-on-failure
+TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1" ctest --test-dir "$TSAN" --output-on-failure -j2
