@@ -1,6 +1,6 @@
 """Whole missions, every planner side by side in one run (issue #32): does the rover get there safely, and how fast?
 
-Worlds: ``--generated`` generated maps (``scenarios generate``: seeds 201.., densities spread evenly over 0.10-0.20)
+Worlds: ``--generated`` generated maps (``scenarios generate``: seeds 201.., densities spread evenly over 0.05-0.20)
 plus the bundled ``paper`` and ``corridor``, each drawn with ``--seeds`` seeds (riskplan.drive: one world per
 scenario and seed, the rover's captures, drift and slip noise seeded by the same seed). Every planner drives the
 same world with the same captures, drift and slip noise (riskplan.driving.peers):
@@ -40,38 +40,69 @@ from riskplan.driving import DriveOptions
 from riskplan.driving.peers import PEERS
 from riskplan.experiments.executors import EXECUTORS, run_tasks
 from riskplan.files import write_json_atomic
+from riskplan.planning import aorrt_options
 from riskplan.scenario.generate import GeneratorOptions, generate_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def worlds(generated: int) -> list:
+def worlds(generated: int, first_seed: int = 201, densities=(0.05, 0.20)) -> list:
     """[(name, scenario document)]: the bundled paper and corridor, then generated maps of rising density."""
     out = [(name, riskplan.load_scenario(name).to_dict()) for name in ("paper", "corridor")]
-    for i, density in enumerate(np.linspace(0.10, 0.20, generated)):
-        seed = 201 + i
+    for i, density in enumerate(np.linspace(densities[0], densities[1], generated)):
+        seed = first_seed + i
         out.append((f"generated-{seed}-d{density:.3f}",
                     generate_scenario(seed, GeneratorOptions(density=round(float(density), 3)))))
     return out
 
 
+def route_of_world(scenario, seed: int, model) -> dict:
+    """Whether a route exists in the world a drive of ``seed`` draws (riskplan.evaluation.worlds, as the drive
+    does), independently of AO-RRT: a grid route (riskplan.planning.grid_route) keeping the rover disc plus
+    kappa(alpha) sigma at the perception's sigma floor off the true rocks; its length at the rover's top speed is
+    BARN's optimal time."""
+    from riskplan import _core
+    from riskplan.evaluation.worlds import draw_displacements, realized_world
+    from riskplan.perception.uncertainty import SigmaRule
+    from riskplan.planning.grid_route import grid_route
+
+    world = realized_world(scenario, draw_displacements(scenario, seed))
+    clearance = _core.cvar_kappa(aorrt_options().alpha) * SigmaRule().sigma_floor
+    route = grid_route(world, clearance_m=clearance)
+    return {"route_exists": route.found, "route_clearance_m": clearance,
+            "optimal_time_s": route.length_m / model.rover.v_cmd_max if route.found else None}
+
+
 def one_drive(task: dict) -> dict:
     """A drive of one planner in one world (a worker's task): its record, without the bulky arrays."""
+    from dataclasses import replace
+
     from riskplan.driving import drive
     from riskplan.driving.peers import drive_planner
     from riskplan.dynamics import load_conformal, load_model
     from riskplan.scenario.loader import scenario_from_dict
 
     model, conformal = load_model(), load_conformal()
-    planner, options = drive_planner(task["planner"], DriveOptions(), model, conformal)
+    base = DriveOptions()
+    base = replace(base, planning=replace(base.planning, unknown=task.get("unknown", base.planning.unknown)))
+    planner, options = drive_planner(task["planner"], base, model, conformal)
     scenario = scenario_from_dict(task["scenario"], source=task["world"])
     t0 = time.perf_counter()
     r = drive(scenario, options, task["seed"], planner=planner, model=model, conformal=conformal)
     return {"world": task["world"], "seed": task["seed"], "planner": task["planner"], "status": r.status,
-            "summary": r.summary, "wall_s": time.perf_counter() - t0,
+            "summary": r.summary, "wall_s": time.perf_counter() - t0, **route_of_world(scenario, task["seed"], model),
             "warm_latency_s": [c["latency"]["replan_s"] for c in r.cycles
                                if c["replanned"] and c.get("plan_info", {}).get("warm") and not c["deliberated"]],
             "cycle_s": options.cycle_s}
+
+
+def barn_score(record: dict) -> float:
+    """The BARN challenge's metric (Daffan/the-barn-challenge): success x optimal time / clip(time, 2 optimal,
+    8 optimal); 0 for a drive that did not arrive or a world without a route."""
+    opt = record.get("optimal_time_s")
+    if record["status"] != "reached" or not opt:
+        return 0.0
+    return float(opt / np.clip(record["summary"]["time_to_goal_s"], 2 * opt, 8 * opt))
 
 
 def _median(values):
@@ -110,7 +141,17 @@ def summarise(records: list) -> dict:
         predicted = [p for r in rs for p in r["summary"]["predicted_collision_probability"] if p is not None]
         per_drive_max = [max(r["summary"]["predicted_collision_probability"], default=0.0) for r in rs]
         collided = statuses.count("collided")
+        exists = [r for r in rs if r.get("route_exists")]
         out[name] = {
+            "route_exists": len(exists),
+            "reached_where_route_pct": _pct(sum(r["status"] == "reached" for r in exists), len(exists)),
+            "collided_where_route_pct": _pct(sum(r["status"] == "collided" for r in exists), len(exists)),
+            "timeout_where_route_pct": _pct(sum(r["status"] == "timeout" for r in exists), len(exists)),
+            "barn_score": float(np.mean([barn_score(r) for r in exists])) if exists else None,
+            "optimistic_plans": int(sum(r["summary"].get("optimistic_plans", 0) for r in rs)),
+            "optimistic_blocked": int(sum(r["summary"].get("optimistic_blocked", 0) for r in rs)),
+            "optimistic_blocked_prior": float(sum(r["summary"].get("optimistic_blocked_prior", 0.0) for r in rs)),
+            "dead_ends": int(sum(bool(r["summary"].get("dead_end")) for r in rs)),
             "drives": n,
             "reached_pct": _pct(len(reached), n),
             "collided_pct": _pct(collided, n),
@@ -161,6 +202,17 @@ def report(summary: dict, meta: dict) -> str:
                      f"{_fmt(s['latency_p50_cycle_fraction'])} | {_fmt(s['waited_pct'], '.1f')} "
                      f"({_fmt(s['waited_plan_valid_pct'], '.1f')}) | {_fmt(s['predicted_p_mean'], '.2g')} | "
                      f"{_fmt(s['realised_collision_rate'], '.3f')} |")
+    lines += ["", "| planner | worlds with a route | reached there % | collided there % | timeout there % | BARN score "
+              "| optimistic routes | their tails found blocked (prior's expectation) | dead ends |",
+              "| --- | " + " | ".join(["---"] * 8) + " |"]
+    for name in [p for p in PEERS if p in summary]:
+        s = summary[name]
+        lines.append(f"| {name} | {s['route_exists']} of {s['drives']} | {_fmt(s['reached_where_route_pct'], '.1f')} | "
+                     f"{_fmt(s['collided_where_route_pct'], '.1f')} | {_fmt(s['timeout_where_route_pct'], '.1f')} | "
+                     f"{_fmt(s['barn_score'], '.3f')} | {s['optimistic_plans']} | {s['optimistic_blocked']} "
+                     f"({s['optimistic_blocked_prior']:.1f}) | {s['dead_ends']} |")
+    lines += ["", "For scale: move_base + DWA on BARN's 50 held-out worlds, 88% success and 4.8% collisions (the BARN "
+              "challenge's baseline)."]
     r = summary.get("riskplan")
     if r:
         peers_colliding = [p for p, s in summary.items() if p not in ("riskplan", "oracle") and s["collisions"] > 0]
@@ -190,14 +242,17 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--generated", type=int, default=20, help="generated worlds (default 20)")
     ap.add_argument("--seeds", type=int, default=3, help="seeds per world (default 3)")
+    ap.add_argument("--first-seed", type=int, default=201, help="the first generated world's seed (default 201)")
+    ap.add_argument("--unknown", default="priced", choices=("priced", "obstacle"),
+                    help="DrivePlanning.unknown for every planner (default priced, the drive's default)")
     ap.add_argument("--planners", nargs="+", default=list(PEERS), choices=PEERS)
     ap.add_argument("--executor", default="process", choices=EXECUTORS)
     ap.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--out", default=None, help="results JSON (every drive's record and the summary)")
     args = ap.parse_args()
-    ws = worlds(args.generated)
-    tasks = [{"world": name, "scenario": doc, "seed": seed, "planner": p}
+    ws = worlds(args.generated, args.first_seed)
+    tasks = [{"world": name, "scenario": doc, "seed": seed, "planner": p, "unknown": args.unknown}
              for name, doc in ws for seed in range(1, args.seeds + 1) for p in args.planners]
     t0 = time.perf_counter()
     run = run_tasks(one_drive, tasks, executor=args.executor, workers=args.workers, address=args.address,
@@ -207,7 +262,7 @@ def main() -> int:
         print(f"drive {tasks[i]['world']} seed {tasks[i]['seed']} {tasks[i]['planner']}: {e}", file=sys.stderr)
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True,
                             text=True).stdout.strip()
-    meta = {"drives": len(records), "worlds": len(ws), "seeds": args.seeds, "commit": commit,
+    meta = {"drives": len(records), "worlds": len(ws), "seeds": args.seeds, "commit": commit, "unknown": args.unknown,
             "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}",
             "wall_s": time.perf_counter() - t0, "errors": len(run.errors), "interrupted": run.interrupted,
             "worlds_done": len({r["world"] for r in records})}

@@ -11,6 +11,7 @@ add_library(riskplan_core STATIC
   src/dynamics/rover_model.cpp
   src/risk/cvar.cpp
   src/planning/problem.cpp
+  src/planning/unknown_space.cpp
   src/planning/edge_evaluator.cpp
   src/planning/state_cost_nearest.cpp
   src/planning/control_options.cpp

@@ -20,6 +20,22 @@ namespace riskplan::bindings {
 
 namespace {
 
+/// Core shapes (Circle or ConvexPolygon objects) from a Python sequence; a TypeError names the first other one.
+std::vector<riskplan::geometry::Shape> shapesOf(const py::sequence& items, const char* where) {
+  std::vector<riskplan::geometry::Shape> out;
+  for (std::size_t k = 0; k < items.size(); ++k) {
+    py::handle h = items[k];
+    if (py::isinstance<riskplan::geometry::Circle>(h))
+      out.emplace_back(h.cast<riskplan::geometry::Circle>());
+    else if (py::isinstance<riskplan::geometry::ConvexPolygon>(h))
+      out.emplace_back(h.cast<riskplan::geometry::ConvexPolygon>());
+    else
+      throw py::type_error(std::string(where) + "[" + std::to_string(k) + "]: expected a Circle or ConvexPolygon, got " +
+                           std::string(py::str(py::type::handle_of(h).attr("__name__"))));
+  }
+  return out;
+}
+
 /// Run plan()/grow() with the GIL released, polling for Ctrl-C.
 template <class Method>
 AoRrtResult runInterruptibly(AoRrtPlanner& planner, Method method) {
@@ -52,11 +68,31 @@ void bindProblem(py::module_& m) {
       "empirical_cvar", [](Eigen::VectorXd v, double alpha) { return risk::empiricalCvar(v, alpha); },
       py::arg("values"), py::arg("alpha"), "Mean of the worst alpha-fraction of values (fractional atom allowed).");
 
-  py::class_<PlanningProblem>(m, "PlanningProblem", "Model, obstacles, start, goal region and the set M.")
-      .def(py::init<dynamics::RoverModel, risk::ObstacleField, const Eigen::Vector2d&, const State&, const State&,
-                    double, double, const Disturbances&>(),
+  py::class_<PlanningProblem>(m, "PlanningProblem",
+                              "Model, obstacles, start, goal region and the set M; `unknown`: unseen space AO-RRT "
+                              "prices per metre (AoRrtOptions.unknown_cost_per_m), not an obstacle.")
+      .def(py::init([](dynamics::RoverModel model, risk::ObstacleField field, const Eigen::Vector2d& workspace,
+                       const State& start, const State& goal, double tol_pos, double tol_heading,
+                       const Disturbances& disturbances, const py::sequence& unknown) {
+             const double r = field.robotRadius();
+             PlanningProblem p(std::move(model), std::move(field), workspace, start, goal, tol_pos, tol_heading,
+                               disturbances);
+             auto shapes = shapesOf(unknown, "unknown");
+             if (!shapes.empty()) p.unknown = std::make_shared<const UnknownSpace>(std::move(shapes), r);
+             return p;
+           }),
            py::arg("model"), py::arg("field"), py::arg("workspace"), py::arg("start"), py::arg("goal"),
-           py::arg("goal_tolerance_position"), py::arg("goal_tolerance_heading"), py::arg("disturbances"))
+           py::arg("goal_tolerance_position"), py::arg("goal_tolerance_heading"), py::arg("disturbances"),
+           py::arg("unknown") = py::tuple())
+      .def_property_readonly("unknown_regions", [](const PlanningProblem& p) { return p.unknown->regions().size(); },
+                             "how many unknown regions the problem prices")
+      .def(
+          "unknown_length",
+          [](const PlanningProblem& p, const Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, 2,
+                                                                                Eigen::RowMajor>>& xy) {
+            return p.unknown->lengthInside(xy);
+          },
+          py::arg("xy"), "metres of the polyline (n, 2) along which the rover disc overlaps the unknown space")
       .def_readonly("start", &PlanningProblem::start)
       .def_readonly("goal", &PlanningProblem::goal)
       .def_readonly("disturbances", &PlanningProblem::disturbances)
@@ -184,17 +220,20 @@ void bindPlanner(py::module_& m) {
           "or start from `state` and replay the rest of the path. A report dict (kept, dropped, seeded, ...).")
       .def(
           "update_obstacles",
-          [](AoRrtPlanner& p, const risk::ObstacleField& field) {
+          [](AoRrtPlanner& p, const risk::ObstacleField& field, std::optional<py::sequence> unknown) {
+            auto space = p.problem().unknown;
+            if (unknown) space = std::make_shared<const UnknownSpace>(shapesOf(*unknown, "unknown"), field.robotRadius());
             ReplanReport r;
             {
               py::gil_scoped_release release;
-              r = p.updateObstacles(field);
+              r = p.updateMap(field, space);
             }
             return reportDict(r);
           },
-          py::arg("field"),
+          py::arg("field"), py::arg("unknown") = py::none(),
           "New obstacles for the kept tree: colliding edges go with their subtrees, CVaRs that may have changed are "
-          "recomputed. A report dict (kept, dropped, rechecked, recosted, ...).")
+          "recomputed; `unknown` (shapes; None: unchanged) the new priced unknown space, each edge it may reach "
+          "repriced. A report dict (kept, dropped, rechecked, recosted, repriced, ...).")
       .def(
           "seed",
           [](AoRrtPlanner& p, const Controls& controls, const Eigen::VectorXi& substeps) {

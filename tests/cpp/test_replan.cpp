@@ -15,6 +15,8 @@
 #include "riskplan/planning/risk_budget.hpp"
 #include "riskplan/service/plan_service.hpp"
 #include "riskplan/planning/aorrt.hpp"
+#include "riskplan/planning/path_score.hpp"
+#include "riskplan/planning/unknown_space.hpp"
 #include "riskplan/planning/thread_pool.hpp"
 
 using namespace riskplan;
@@ -75,7 +77,8 @@ void expectHonestTree(const planning::AoRrtPlanner& planner, const planning::Pla
     ASSERT_TRUE(ev.reference(from, u, substeps[i], ref)) << "node " << i << ": its edge now meets an obstacle";
     EXPECT_LE((ref.row(substeps[i]) - nodes.row(i).head<5>()).cwiseAbs().maxCoeff(), 1e-12) << "node " << i;
     ev.track(ref, u, ens);
-    const double cost = planning::edgeCost(o, u, substeps[i] * problem.model.params().dt, ens.cvar);
+    const double cost = planning::edgeCost(o, u, substeps[i] * problem.model.params().dt, ens.cvar,
+                                           problem.unknown->lengthInside(ref));
     EXPECT_NEAR(edge_costs[i], cost, 1e-12 * std::max(1.0, cost)) << "node " << i << ": a stale edge cost";
     EXPECT_NEAR(nodes(i, 5), nodes(p, 5) + edge_costs[i], 1e-9 * std::max(1.0, nodes(i, 5))) << "node " << i;
   }
@@ -313,6 +316,53 @@ TEST(Replan, NewObstaclesLeaveOnlyValidEdgesWithHonestCosts) {
   EXPECT_TRUE(grown.has_solution);
   expectHonestTree(planner, updated, o);
   EXPECT_THROW(planner.updateObstacles(risk::ObstacleField(changed, 0.3)), std::invalid_argument);  // another rover
+}
+
+std::shared_ptr<const planning::UnknownSpace> box(double x0, double y0, double x1, double y1) {
+  return std::make_shared<const planning::UnknownSpace>(
+      std::vector<geometry::Shape>{geometry::ConvexPolygon({{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}})}, 0.2);
+}
+
+TEST(UnknownSpace, IsPricedPerMetreNeverAnObstacleAndStaysExactThroughUpdates) {
+  // a band of unseen space across the whole workspace: every route crosses it, so it must not be an obstacle
+  auto problem = makeProblem(rocks());
+  problem.unknown = box(2.4, 0.0, 2.9, 4.0);
+  EXPECT_TRUE(problem.unknown->overlaps({2.25, 1.0}));   // the rover disc (0.2 m) reaches into it
+  EXPECT_FALSE(problem.unknown->overlaps({2.15, 1.0}));
+  auto o = options(3000);
+  o.unknown_cost_per_m = 2.0;
+  planning::AoRrtPlanner planner(problem, o);
+  const auto plan = planner.plan();
+  ASSERT_TRUE(plan.has_solution);
+  const auto score = planning::scorePath(problem, o, plan.controls, plan.substeps);
+  EXPECT_GE(score.unknown_m, 0.5 + 2 * 0.2 - 0.05);  // the band's width and the disc on both sides, at least
+  EXPECT_NEAR(score.cost, plan.cost, 1e-9 * std::max(1.0, plan.cost));  // the price is in the path's cost
+  expectHonestTree(planner, problem, o);
+  // the band is seen: half of it goes; every edge near the change repriced, the costs exact again
+  const auto report = planner.updateMap(*problem.field, box(2.4, 0.0, 2.9, 2.0));
+  EXPECT_GT(report.repriced, 0);
+  EXPECT_EQ(report.dropped, 0);  // unknown space is never a reason to drop an edge
+  auto seen = problem;
+  seen.unknown = box(2.4, 0.0, 2.9, 2.0);
+  expectHonestTree(planner, seen, o);
+  const auto same = planner.updateMap(*problem.field, box(2.4, 0.0, 2.9, 2.0));
+  EXPECT_EQ(same.repriced, 0);
+  EXPECT_THROW(planner.updateMap(*problem.field, nullptr), std::invalid_argument);
+}
+
+TEST(UnknownSpace, APriceSteersTheRouteOutOfIt) {
+  auto problem = makeProblem({});
+  problem.unknown = box(1.6, 1.0, 4.4, 3.0);  // the straight line's middle, with free space round it
+  auto o = options(4000);
+  o.unknown_cost_per_m = 0.0;
+  const auto free = planning::AoRrtPlanner(problem, o).plan();
+  o.unknown_cost_per_m = 5.0;
+  const auto priced = planning::AoRrtPlanner(problem, o).plan();
+  ASSERT_TRUE(free.has_solution);
+  ASSERT_TRUE(priced.has_solution);
+  const auto in = [&](const planning::AoRrtResult& r) { return problem.unknown->lengthInside(r.dense.rightCols<5>()); };
+  EXPECT_GT(in(free), 1.0);
+  EXPECT_LT(in(priced), 0.5 * in(free));
 }
 
 TEST(Replan, SeedReplaysAPathUpToItsFirstInvalidEdge) {

@@ -55,7 +55,8 @@ void AoRrtPlanner::setOptions(const AoRrtOptions& options) {
                                options.yaw_rate_weight != options_.yaw_rate_weight;
   const int threads = options.threads > 0 ? options.threads : hardwareThreads();
   if (options.batch != options_.batch || options.risk_weight != options_.risk_weight ||
-      options.alpha != options_.alpha || !(options.control == options_.control))
+      options.alpha != options_.alpha || options.unknown_cost_per_m != options_.unknown_cost_per_m ||
+      !(options.control == options_.control))
     pending_.clear(), pending_next_ = 0;  // computed with the old options
   options_ = options;
   if (!pool_ || pool_->size() != threads) pool_ = std::make_unique<ThreadPool>(threads);
@@ -151,7 +152,8 @@ bool AoRrtPlanner::finishEdge(Edge& edge, Worker& w) const {
     edge.spread = w.ensemble.spread;
     tracked = true;
   }
-  edge.cost = edgeCost(options_, edge.u, edge.substeps * problem_.model.params().dt, edge.cvar);
+  edge.unknown_m = problem_.unknown->lengthInside(w.best);
+  edge.cost = edgeCost(options_, edge.u, edge.substeps * problem_.model.params().dt, edge.cvar, edge.unknown_m);
   const Eigen::Vector2d lo = w.best.leftCols<2>().colwise().minCoeff(), hi = w.best.leftCols<2>().colwise().maxCoeff();
   edge.center = 0.5 * (lo + hi);
   edge.reach = ((w.best.leftCols<2>().rowwise() - edge.center.transpose()).rowwise().norm()).maxCoeff();

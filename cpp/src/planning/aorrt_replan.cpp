@@ -319,20 +319,28 @@ bool AoRrtPlanner::refreshEdge(Node& nd, const Node& parent, const EdgeRecheck& 
     std::sort(mapped.begin(), mapped.end(), [](const auto& a, const auto& b) { return a.obstacle < b.obstacle; });
     nd.edge.near = std::move(mapped);
   }
+  double unknown_m = nd.edge.unknown_m;
   if (what.recheck || what.recost || what.rechance) {
     Node fresh;
     ++report.rechecked;
     // the edge now meets an obstacle, or its path the bound: it goes, with its subtree
     if (!makeNode(nd.parent, parent.x, nd.edge.u, nd.edge.substeps, w, fresh)) return false;
     nd.edge.near = fresh.edge.near;
+    unknown_m = fresh.edge.unknown_m;
     if (what.recost) {
       ++report.recosted;
       if (options_.risk_weight > 0.0) ++stats_.ensemble_rollouts;
       nd.edge.cvar = fresh.edge.cvar;
-      nd.edge.cost = fresh.edge.cost;
       nd.edge.spread = fresh.edge.spread;
     }
+  } else if (what.reprice) {  // a nominal rollout: the reference's metres in the new unknown space
+    w.evaluator.reference(parent.x, nd.edge.u, nd.edge.substeps, w.candidate);
+    unknown_m = problem_.unknown->lengthInside(w.candidate);
   }
+  if (what.reprice) ++report.repriced;
+  nd.edge.unknown_m = unknown_m;
+  nd.edge.cost = edgeCost(options_, nd.edge.u, nd.edge.substeps * problem_.model.params().dt, nd.edge.cvar,
+                          nd.edge.unknown_m);
   nd.cost = parent.cost + nd.edge.cost;  // parents come first: the costs are honest down the tree
   if (chanceOn()) {
     nd.path_near = mergeNear(parent.path_near, nd.edge.near);
@@ -345,21 +353,39 @@ bool AoRrtPlanner::refreshEdge(Node& nd, const Node& parent, const EdgeRecheck& 
   return true;
 }
 
-ReplanReport AoRrtPlanner::updateObstacles(const risk::ObstacleField& field) {
+bool AoRrtPlanner::mayMeetChanged(const Node& nd, const UnknownSpace& before,
+                                  const std::vector<std::size_t>& changed) const {
+  const std::size_t n_before = before.regions().size();
+  for (std::size_t k : changed) {
+    const UnknownSpace& space = k < n_before ? before : *problem_.unknown;
+    if (space.mayMeet(k < n_before ? k : k - n_before, nd.edge.center, nd.edge.reach)) return true;
+  }
+  return false;
+}
+
+ReplanReport AoRrtPlanner::updateMap(const risk::ObstacleField& field, std::shared_ptr<const UnknownSpace> unknown) {
   const auto t0 = Clock::now();
   if (field.robotRadius() != problem_.field->robotRadius())
     throw std::invalid_argument("updateObstacles: the rover radius must stay " +
                                 std::to_string(problem_.field->robotRadius()) + " m, got " +
                                 std::to_string(field.robotRadius()));
+  if (!unknown) throw std::invalid_argument("updateMap: the unknown space must not be null (an empty one: no unknown)");
+  if (!unknown->empty() && unknown->robotRadius() != field.robotRadius())
+    throw std::invalid_argument("updateMap: the unknown space's rover radius (" +
+                                std::to_string(unknown->robotRadius()) + " m) must be the field's (" +
+                                std::to_string(field.robotRadius()) + " m)");
   ReplanReport report;
   const auto& old_obstacles = problem_.field->obstacles();
   const std::vector<risk::Obstacle> added = missingFrom(field.obstacles(), old_obstacles);
   const std::vector<risk::Obstacle> removed = missingFrom(old_obstacles, field.obstacles());
   const std::vector<int> to_new = renumbering(old_obstacles, field.obstacles());
+  const std::shared_ptr<const UnknownSpace> before = problem_.unknown;
+  const std::vector<std::size_t> changed = before->changedIn(*unknown);
   problem_.field = std::make_shared<const risk::ObstacleField>(field);
   problem_.checker = std::make_shared<const collision::FootprintChecker>(*problem_.field, problem_.workspace);
+  problem_.unknown = std::move(unknown);
   rebuildEvaluators();  // they hold the problem's field; the margin holdable from the root may change too
-  if (!started_ || (added.empty() && removed.empty())) {
+  if (!started_ || (added.empty() && removed.empty() && changed.empty())) {
     report.kept = static_cast<std::int64_t>(nodes_.size());
     closeReport(report, t0);
     return report;
@@ -368,21 +394,24 @@ ReplanReport AoRrtPlanner::updateObstacles(const risk::ObstacleField& field) {
     waypoints_.clear();
     for (int i : bestChain()) if (i != 0) waypoints_.push_back(nodes_[i].x);
   }
+  const bool priced = !changed.empty();  // even at price 0: unknown_m stays exact for a later price
   std::vector<char> alive(nodes_.size(), 1);
   Worker& w = *workers_[0];
   for (std::size_t i = 1; i < nodes_.size(); ++i) {
     Node& nd = nodes_[i];
     const Node& parent = nodes_[nd.parent];
-    alive[i] = alive[nd.parent] &&
-               refreshEdge(nd, parent, recheckOf(nd, parent, added, removed, w), to_new, report, w);
+    EdgeRecheck what = recheckOf(nd, parent, added, removed, w);
+    what.reprice = priced && mayMeetChanged(nd, *before, changed);
+    alive[i] = alive[nd.parent] && refreshEdge(nd, parent, what, to_new, report, w);
   }
-  const std::int64_t before = static_cast<std::int64_t>(nodes_.size());
+  const std::int64_t before_n = static_cast<std::int64_t>(nodes_.size());
   compact(alive, 0.0);
   report.kept = static_cast<std::int64_t>(nodes_.size());
-  report.dropped = before - report.kept;
+  report.dropped = before_n - report.kept;
   stats_.dropped_nodes += report.dropped;
   stats_.rechecked_edges += report.rechecked;
   stats_.recosted_edges += report.recosted;
+  stats_.repriced_edges += report.repriced;
   closeReport(report, t0);
   if (report.has_solution) trace_.push_back({timings_.total_s, stats_.iterations, c_best_});
   return report;

@@ -35,7 +35,9 @@ PathScore scorePath(const PlanningProblem& problem, const AoRrtOptions& o,
     }
     score.effort += effort;
     score.cvar_sum += cvar;
-    score.cost += edgeCost(o, u, T, cvar);
+    const double unknown_m = problem.unknown->lengthInside(ref);
+    score.unknown_m += unknown_m;
+    score.cost += edgeCost(o, u, T, cvar, unknown_m);
     x = ref.bottomRows<1>().transpose();
     score.states.row(k + 1) = x.transpose();
     if (ref.rows() != n + 1) {  // stopped at an invalid substep: the rest cannot be replayed

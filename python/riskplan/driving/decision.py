@@ -10,6 +10,8 @@ START_BLOCKED    the map puts the plan's start inside an obstacle     no
 NO_PLAN          there is no route ahead to drive                     no
 ROUTE_REFUSED    the route ahead failed its check on this map         no
 TO_VIEW          the route leads to a view point, not the goal        yes
+SHORT_OF_GOAL    the route ahead was cut back at point R (its tail    yes
+                 not yet seen free) and now stops short of the goal
 IMPROVEMENT      an improvement try (DrivePlanning.improve_every)     yes
 MODEL_CHANGED    the disturbance set M changed (riskplan.driving      yes
                  .adaptation)
@@ -34,6 +36,7 @@ class Reason(enum.Enum):
     NO_PLAN = "no plan to drive"
     ROUTE_REFUSED = "the route ahead failed its check"
     TO_VIEW = "the route leads to a view, not the goal"
+    SHORT_OF_GOAL = "the route ahead stops short of the goal"
     IMPROVEMENT = "improvement"
     MODEL_CHANGED = "the disturbance set changed"
     EVERY_CYCLE = "every cycle"
@@ -44,11 +47,12 @@ class Reason(enum.Enum):
         return self in _OPTIONAL
 
 
-_OPTIONAL = frozenset({Reason.TO_VIEW, Reason.IMPROVEMENT, Reason.MODEL_CHANGED, Reason.EVERY_CYCLE})
+_OPTIONAL = frozenset({Reason.TO_VIEW, Reason.SHORT_OF_GOAL, Reason.IMPROVEMENT, Reason.MODEL_CHANGED,
+                       Reason.EVERY_CYCLE})
 
 
 def why_replan(*, start_blocked: bool, moving: bool, check, to_view: bool, improve: bool, model_changed: bool,
-               every_cycle: bool) -> Reason | None:
+               every_cycle: bool, short_of_goal: bool = False) -> Reason | None:
     """This cycle's reason to replan (module docstring), or None to keep driving the route ahead. ``check``: the
     route ahead's RouteCheck on this map (None when there is no route ahead or no map)."""
     if start_blocked:
@@ -59,6 +63,8 @@ def why_replan(*, start_blocked: bool, moving: bool, check, to_view: bool, impro
         return Reason.ROUTE_REFUSED
     if to_view:
         return Reason.TO_VIEW
+    if short_of_goal:
+        return Reason.SHORT_OF_GOAL
     if improve:
         return Reason.IMPROVEMENT
     if model_changed:

@@ -21,7 +21,9 @@ map) and perceives the rest. Each cycle of ``cycle_s`` simulated seconds (:meth:
    (riskplan.driving.recovery: deliberate, the safe part, view points, a look around) runs before the cycle
    counts as one without a plan. The simulated clock charges the plan its documented time, and a plan that
    comes after the rover reached the end of its committed prefix makes it wait;
-6. **commit**: the committed prefix always ends where the rover can stop (its braking path clear on the map);
+6. **commit**: the committed prefix always ends at point R, where the rover can stop (riskplan.driving
+   .commitment: the prefix and its braking path in seen-free space, for the nominal rover and the tracked ensemble
+   under M); the route beyond may cross unseen space (riskplan.driving.optimism), which a later cycle sees;
 7. **drive** ``cycle_s`` of the route on the ground-truth plant with the tracking controller on the believed
    pose (riskplan.driving.rover), checking every step against the true world;
 8. **adapt** M to the rover's own log (riskplan.driving.adaptation).
@@ -86,6 +88,7 @@ class Mission:
         self.adaptation = Adaptation.of(options.adaptive, model, conformal, plant)
         self.recoveries = tuple(recoveries) if recoveries is not None else ladder()
         self.on_cycle = on_cycle
+        self.conformal = conformal  # the calibrated M; the commitment's ensemble uses the one plans are made with
 
     def set_world(self, world: Scenario) -> None:
         """The true world changes under the rover from now on (a rock rolls in: a test or a what-if)."""
@@ -111,7 +114,8 @@ class Mission:
         if moving and (scenario is None or (check is not None and not check.ok)) and rec.plan_status == "kept":
             self._brake(scenario, t_ce, rec)   # nothing replaces the refused route: stop where it is safe
         if not s.driven_blind:
-            keep_safe_stop(s, scenario, self.setup.model, o.commit_s, rec)
+            keep_safe_stop(s, scenario, self.setup.model, o.commit_s, rec,
+                           self.adaptation.planned_with if self.adaptation is not None else self.conformal)
         rec.latency = latency
         go_on = self._drive(rec)
         if go_on and self.adaptation is not None:
@@ -165,6 +169,9 @@ class Mission:
         if moving and scenario is not None and not self.state.driven_blind:
             check = self.setup.planner.check(self.state.route.rows(self.state.t), scenario)
             rec.predicted_collision_probability = check.collision_probability
+            if check.refusal is Refusal.MEETS_MAP and self.state.route_unknown_m > 0:
+                self.trace.optimism["optimistic_blocked"] += 1   # its unseen tail turned out rock
+                self.state.route_unknown_m = 0.0
         latency["check_s"] = time.perf_counter() - t2
         return check
 
@@ -174,8 +181,9 @@ class Mission:
             return None
         improve = (planning.improve_every > 0 and k % planning.improve_every == 0 and check is not None
                    and check.ok and s.route_goal == "goal")
+        short = moving and s.route_goal == "goal" and not self.setup.base.in_goal(s.route.state_at(s.route.t_end))
         return why_replan(start_blocked=scenario is None, moving=moving, check=check,
-                          to_view=s.route_goal != "goal", improve=improve,
+                          to_view=s.route_goal != "goal", short_of_goal=short, improve=improve,
                           model_changed=self.adaptation is not None and self.adaptation.model_changed,
                           every_cycle=self.setup.planner.every_cycle)
 
@@ -208,7 +216,10 @@ class Mission:
         # the route ahead still passes its check (an improvement try, a costmap's every-cycle replan, or a drive
         # to a view that may now see the goal): a goal route replaces it, or it stays
         optional = moving and check is not None and check.ok
-        if new is None and not optional:
+        if new is None and not optional and outcome.route is None:
+            # no route at all: at a real dead end no recovery can help (unseen space counts as passable there)
+            info["dead_end"] = self._dead_end() or None
+        if new is None and not optional and not info.get("dead_end"):
             found = climb(self.recoveries, c)
             if found is not None:
                 new, new_check, goal = found.route, found.check, found.goal
@@ -252,10 +263,24 @@ class Mission:
             s.route = s.route.splice(t_ce, new)
         s.route_goal = goal
         s.driven_blind = not self.setup.planner.replans
+        self._count_optimism(outcome.info.get("unknown_m", 0.0) if goal == "goal" else 0.0, scenario)
         rec.plan_status = "replanned" if goal == "goal" else "view"
         rec.predicted_collision_probability = new_check.collision_probability
         t_from = t_ce if moving else s.route.t_start
-        self.trace.plans.append({"t": float(t_from), "goal": goal, "dense": s.route.rows(t_from)})
+        self.trace.plans.append({"t": float(t_from), "cycle": int(rec.cycle), "goal": goal,
+                                 "dense": s.route.rows(t_from)})
+
+    def _count_optimism(self, unknown_m: float, scenario) -> None:
+        """An adopted route that crosses ``unknown_m`` m of unseen space: counted, with the prior's chance that
+        its unseen part holds rock (riskplan.driving.optimism.blocked_prior)."""
+        from riskplan.driving.optimism import blocked_prior, rock_cover
+
+        self.state.route_unknown_m = float(unknown_m)
+        if unknown_m > 0:
+            o = self.setup.options.planning
+            rho = o.rock_cover if o.rock_cover >= 0 else rock_cover(scenario)
+            self.trace.optimism["optimistic_plans"] += 1
+            self.trace.optimism["optimistic_blocked_prior"] += blocked_prior(rho, unknown_m, scenario.robot_radius)
 
     # -- driving -------------------------------------------------------------------------------------------------
     def _drive(self, rec: CycleRecord) -> bool:
@@ -313,9 +338,27 @@ class Mission:
             s.status = s.stop_reason
             return False
         if s.no_plan >= o.stop_after and (s.route is None or ended):
-            s.status = "stopped_budget" if s.over_budget else "stopped_no_route"
-            return False
+            if s.over_budget:
+                s.status = "stopped_budget"
+                return False
+            s.dead_end = self._dead_end()
+            if s.dead_end:  # stopped_no_route only at a real dead end; otherwise the ladder goes on trying
+                s.status = "stopped_no_route"
+                return False
         return s.t < o.max_time_s - 1e-9
+
+    def _dead_end(self) -> str:
+        """Why the latest map, from where the rover believes it stands, is a dead end ("" when it is not)."""
+        from riskplan.driving.recovery import dead_end
+        from riskplan.scenario.loader import scenario_from_dict
+
+        doc = self.trace.maps[-1] if self.trace.maps else self.setup.base.to_dict()
+        here = dict(doc, start=[float(v) for v in self.state.rover.believed])
+        try:
+            scenario = scenario_from_dict(here)
+        except ValueError:  # the believed pose inside the map: the map's own start then
+            scenario = scenario_from_dict(doc)
+        return dead_end(scenario)
 
     # -- the result ----------------------------------------------------------------------------------------------
     def result(self) -> DriveResult:
@@ -324,6 +367,7 @@ class Mission:
         goal_error = float(np.hypot(*(s.rover.true[:2] - self.setup.base.goal[:2])))
         summary = summarise(s.status, s.t, true, goal_error, tr.cycles, tr.flips, len(tr.captures), o.terrain,
                             self.adaptation.summary() if self.adaptation is not None else None)
+        summary.update(dead_end=s.dead_end or None, **tr.optimism)
         return DriveResult(s.status, self.setup.world_doc, true, np.array(tr.believed_path),
                            tuple(c.to_dict() for c in tr.cycles), tuple(tr.plans), tuple(tr.captures),
                            tuple(tr.maps), summary, o.to_dict(), self.setup.seed, self.setup.planner.name)

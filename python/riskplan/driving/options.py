@@ -15,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from riskplan.option_table import OptionTable, option
+from riskplan.planning.problem import UNKNOWN_MODES
 from riskplan.planning.risk_budget import DEFAULT_RISK_BUDGET
 
 #: what the rover may know at the start (DriveOptions.knowledge)
@@ -102,6 +103,22 @@ class DrivePlanning(OptionTable):
     improve_every: int = option(0, "[0, 1000]", "-", "cycles between improvement replans of a plan that passes its "
                                                      "check (0: replan only when the check fails)")
     seed: int = option(1, "[0, inf)", "-", "AO-RRT's seed (each plan adds the cycle's number)")
+    unknown: str = option("priced", "", "-",
+                          "how a route counts space no capture saw: priced (it may cross it at a cost per metre, "
+                          "never counted as risk; the rover commits only seen-free space: riskplan.driving."
+                          "optimism) or obstacle (kept out as if solid, as releases before 0.9 did)")
+    rock_cover: float = option(-1.0, "[-1, 1)", "-",
+                               "prior fraction of unseen ground covered by rock, which prices unseen space "
+                               "(riskplan.driving.optimism); < 0: the map's own estimate (seen rock area over seen "
+                               "area, 0.02-0.5); give an orbital rock-abundance figure where one exists")
+    unknown_detour_m: float = option(2.0, "[0, inf)", "m",
+                                     "the detour rock found in unseen space costs, at the rover's top speed: the "
+                                     "price per metre of unseen route is rock_cover times this at AO-RRT's time "
+                                     "weight (0: unseen space is free)")
+
+    def cross_checks(self):
+        return [] if self.unknown in UNKNOWN_MODES else [f"unknown must be one of {', '.join(UNKNOWN_MODES)}, "
+                                                         f"got {self.unknown!r}"]
 
 
 @dataclass(frozen=True)

@@ -5,8 +5,10 @@ before it is driven. What a drive planner is: riskplan.driving.interface.DrivePl
 to the new start, updated with the new map, seeded with the rest of the route it was driving), grown by
 ``replan_iterations``; a new goal (a view point) takes a fresh tree of ``first_iterations``. With ``refine``, the
 best AO-RRT plan is refined by SCP and kept when riskplan.plan's acceptance rule accepts it. A plan whose
-predicted collision probability on the map exceeds the risk budget (the one verdict,
-riskplan.planning.risk_budget.budget_verdict), or that meets the map, is not driven.
+predicted collision probability on the seen rocks exceeds the risk budget (the one verdict,
+riskplan.planning.risk_budget.budget_verdict), or that meets a seen rock, is not driven. Unseen space is priced
+(DrivePlanning.unknown, riskplan.driving.optimism): the route may cross it, and the commitment keeps the rover
+out of it (riskplan.driving.commitment).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import numpy as np
 
 from riskplan import _core
 from riskplan.driving.interface import PlanOutcome, Refusal, RouteCheck
+from riskplan.driving.optimism import unknown_cost_per_m
 from riskplan.driving.route import Route
 from riskplan.planning import aorrt_options
 from riskplan.planning.collision_probability import collision_probability
@@ -25,15 +28,19 @@ from riskplan.planning.replan import Replanner
 from riskplan.planning.risk_budget import budget_verdict
 
 
-def check_route(rows: np.ndarray, scenario, budget: float, model, conformal, control) -> RouteCheck:
+def check_route(rows: np.ndarray, scenario, budget: float, model, conformal, control,
+                unknown: str = "obstacle") -> RouteCheck:
     """The check a route ahead (dense rows (T, 6)) must pass on the map of the moment: every nominal substep in
-    the free space (no perceived footprint, no unknown space) and a predicted collision probability within
-    ``budget`` (the one verdict, budget_verdict)."""
+    the free space (no perceived footprint; no unknown space either, unless ``unknown`` is "priced": then the
+    route may cross it, and the commitment keeps the rover out of it, riskplan.driving.commitment) and a
+    predicted collision probability on the seen rocks within ``budget`` (the one verdict, budget_verdict)."""
     if len(rows) < 2:
         return RouteCheck.passed(0.0)
+    if unknown == "priced":
+        scenario = scenario.seen
     if not scenario.is_valid(rows[:, 1:3]).all():
-        return RouteCheck.refused(Refusal.MEETS_MAP, 1.0, "the route ahead meets the map (a seen rock or unseen "
-                                                          "space)")
+        return RouteCheck.refused(Refusal.MEETS_MAP, 1.0, "the route ahead meets the map (a seen rock" +
+                                  (")" if unknown == "priced" else " or unseen space)"))
     p = collision_probability(scenario, rows, model, conformal, control).probability
     if budget_verdict("solved", True, p, budget)["over"]:
         return RouteCheck.refused(Refusal.OVER_BUDGET, p, f"the route ahead is over the risk budget ({p:.3g} > "
@@ -62,17 +69,24 @@ class RiskplanPlanner:
         self.keep_trees = 2         # the mission goal's tree and the latest view's
         self.refined: dict = {}     # goal -> (its last RefineResult, mission time of its start)
 
-    def options(self, iterations: int, cycle: int, chance_bound: float = 1.0):
-        return aorrt_options(risk_weight=self.risk_weight, max_iterations=int(iterations),
-                             time_limit=_core.ITERATION_BUDGET_TIME_LIMIT,
-                             seed=int(self.o.seed) + int(cycle), chance_bound=float(chance_bound))
+    def options(self, iterations: int, cycle: int, chance_bound: float = 1.0, scenario=None):
+        """AO-RRT's options of a fresh tree; unseen space priced from ``scenario``'s rock cover (a tree keeps
+        the price it was grown with, so its costs stay exact)."""
+        o = aorrt_options(risk_weight=self.risk_weight, max_iterations=int(iterations),
+                          time_limit=_core.ITERATION_BUDGET_TIME_LIMIT,
+                          seed=int(self.o.seed) + int(cycle), chance_bound=float(chance_bound))
+        if scenario is not None and self.o.unknown == "priced":
+            o = o.replace(unknown_cost_per_m=unknown_cost_per_m(self.o, scenario, self.model.rover.v_cmd_max,
+                                                                o.time_weight))
+        return o
 
     @staticmethod
     def map_of(doc: dict) -> dict:
         return doc
 
     def check(self, rows, scenario) -> RouteCheck:
-        return check_route(rows, scenario, self.o.risk_budget, self.model, self.conformal, DEFAULT_CONTROL)
+        return check_route(rows, scenario, self.o.risk_budget, self.model, self.conformal, DEFAULT_CONTROL,
+                           self.o.unknown)
 
     def use_disturbance_set(self, conformal) -> None:
         """Plan and check with ``conformal`` from now on; the kept trees, built on the old M, go (the next plan
@@ -91,8 +105,8 @@ class RiskplanPlanner:
         if kept is None:
             iterations = self.o.deliberate_iterations if deliberate else self.o.first_iterations
             bound = self.o.risk_budget if self.o.chance_constraint else 1.0
-            tree = Replanner(scenario, self.options(iterations, cycle + (7919 if deliberate else 0), bound),
-                             self.model, self.conformal)
+            tree = Replanner(scenario, self.options(iterations, cycle + (7919 if deliberate else 0), bound, scenario),
+                             self.model, self.conformal, unknown=self.o.unknown)
             plan = tree.plan()
         else:
             tree, tree_t0 = kept
@@ -135,6 +149,8 @@ class RiskplanPlanner:
                 info["refiner_error"] = note
         dt = self.model.rover.dt
         info["collision_probability"] = float(final.metrics["collision_probability"])
+        if "unknown_m" in final.metrics:
+            info["unknown_m"] = float(final.metrics["unknown_m"])
         return PlanOutcome(Route.of_plan(t0, final, dt), charged, time.perf_counter() - wall, info)
 
 

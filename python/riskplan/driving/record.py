@@ -15,11 +15,14 @@ Top-level keys, for other tools to read:
 - ``summary``: collisions, replans, time_to_goal_s, distance_m, replan_latency_s {p50, p99, n} (measured: the goal's
   plan on the kept tree, without views or deliberation), plan_latency_s, cycle_latency_s, charged_latency_s, waited_cycles, waited_cycles_plan_valid,
   path_flips, path_flips_per_10m, goal_error_m, cycles, captures, predicted_collision_probability (per adopted
-  plan).
+  plan), dead_end (why the map had no way to the goal through seen-free and unknown space, for stopped_no_route;
+  else null), optimistic_plans (adopted goal routes that crossed unseen space), optimistic_blocked (of those, how
+  many the check later refused for a rock seen in that tail) and optimistic_blocked_prior (the rock-cover prior's
+  expected count of such refusals, riskplan.driving.optimism.blocked_prior).
 
 and beside them ``format``, ``scenario`` (the scenario's name), ``planner``, ``seed``, ``options`` (the
 DriveOptions as data), ``controller_dt_s``, ``believed_path`` (T, 5) the believed states, as true_path, ``plans`` (every route
-adopted: t, goal, dense (N, 6)), ``captures`` (t, believed and true camera origin) and ``final_map`` (the last
+adopted: t (where it starts), cycle (the cycle that adopted it), goal, dense (N, 6)), ``captures`` (t, believed and true camera origin) and ``final_map`` (the last
 map planned on, a scenario document). The measured latencies are the only values a seed does not fix
 (:data:`MEASURED`).
 """
@@ -53,7 +56,8 @@ def drive_document(result, scenario_name: str = "") -> dict:
         "true_path": np.round(result.true_path[:, 1:], 9).tolist(),
         "believed_path": np.round(result.believed_path[:, 1:], 9).tolist(),
         "cycles": list(result.cycles),
-        "plans": [{"t": p["t"], "goal": p["goal"], "dense": np.round(p["dense"], 9).tolist()} for p in result.plans],
+        "plans": [{"t": p["t"], "cycle": p.get("cycle"), "goal": p["goal"], "dense": np.round(p["dense"], 9).tolist()}
+                  for p in result.plans],
         "captures": [{"t": c.t, "origin": c.origin.tolist(), "true_origin": c.true_origin.tolist(),
                       "points": int(len(c.points))} for c in result.captures],
         "final_map": result.final_map,

@@ -10,8 +10,15 @@ recovery                  what it tries
                           its own, then look again (riskplan.driving.views.safe_prefix)
 :class:`ViewPoints`       plan to a place that shows more: a closer look, before the route skims unknown space,
                           where the optimistic route leaves the seen space (riskplan.driving.views.view_targets)
+:class:`AlongGridRoute`   a grid route to the goal through seen-free and unknown space exists
+                          (riskplan.planning.grid_route): plan to its points 1-3 m ahead in seen-free space, the
+                          guidance a narrow passage needs that random extensions rarely thread
 :class:`LookAround`       standing still: turn in place by most of the camera's field of view, and look again
 ========================  ====================================================================================
+
+A drive stops with ``stopped_no_route`` only at a real dead end: the ladder found nothing for ``stop_after``
+cycles and :func:`dead_end` finds no grid route to the goal through seen-free and unknown space (the record's
+``dead_end`` says why). Otherwise it goes on trying until its time limit.
 
 Each is an object with ``applies(context)`` and ``attempt(context)``, which returns a :class:`Found` route or None;
 the first that finds one ends the ladder. Adding a recovery is adding an entry to :data:`LADDER` (or passing a
@@ -141,6 +148,66 @@ class ViewPoints:
         return None
 
 
+class AlongGridRoute:
+    """Guidance: a grid route to the goal on the map, unseen space passable (riskplan.planning.grid_route); plan
+    to its points ``GRID_STEPS_M`` ahead whose rover disc keeps ``view_clearance_m`` in seen-free space, nearest
+    the goal first."""
+
+    def applies(self, c: RecoveryContext) -> bool:
+        return c.planner.looks
+
+    def attempt(self, c: RecoveryContext) -> Found | None:
+        from riskplan.planning.grid_route import grid_route
+
+        scenario = c.scenario
+        guide = grid_route(scenario, clearance_m=GUIDE_CLEARANCE_M, unknown="free")
+        if not guide.found:
+            c.info["grid_route"] = guide.why
+            return None
+        along = np.r_[0.0, np.cumsum(np.hypot(*np.diff(guide.path, axis=0).T))]
+        clear = scenario.sdf(guide.path) if len(scenario.obstacles) else np.full(len(guide.path), np.inf)
+        for step in sorted(GRID_STEPS_M, reverse=True):
+            k = int(np.searchsorted(along, min(step, along[-1])))
+            k = min(k, len(guide.path) - 1)
+            while k > 0 and clear[k] < c.options.view_clearance_m:  # back to where it is seen and clear
+                k -= 1
+            if along[k] < VIEW_TOLERANCE_M:
+                continue
+            ahead = guide.path[min(k + 3, len(guide.path) - 1)] - guide.path[k]
+            target = [float(guide.path[k, 0]), float(guide.path[k, 1]), float(np.arctan2(ahead[1], ahead[0])), 0.0,
+                      0.0]
+            doc = dict(scenario.to_dict(), goal=target, goal_tolerance={"position": VIEW_TOLERANCE_M})
+            sub = clear_of(doc, scenario.start, target)
+            if sub is None:
+                continue
+            view = c.planner.plan(sub, c.t_ce, c.ahead, c.cycle)
+            c.charged_s += view.charged_s
+            info = flat(view.info)
+            route, check = c.admissible(view, sub, info)
+            c.info["grid_route"] = dict(info, target=[round(v, 3) for v in target[:2]], ahead_m=round(float(along[k]), 2))
+            if route is not None:
+                return Found(route, check)
+        return None
+
+
+#: the clearance (m) the guiding grid route keeps: AO-RRT's hard margin (AoRrtOptions.clearance_margin), so that it
+#: finds the passages the planner may take
+GUIDE_CLEARANCE_M = 0.05
+
+#: how far along the grid route (m) AlongGridRoute places its targets: about a next-best-view step and two more
+GRID_STEPS_M = (1.0, 2.0, 3.0)
+
+
+def dead_end(scenario) -> str:
+    """Why the rover is at a real dead end on ``scenario`` (the map of the moment, its start the rover's): no grid
+    route to the goal through seen-free and unknown space (riskplan.planning.grid_route) that keeps AO-RRT's hard
+    margin (GUIDE_CLEARANCE_M), so none the planner may take; "" when a route exists."""
+    from riskplan.planning.grid_route import grid_route
+
+    route = grid_route(scenario, clearance_m=GUIDE_CLEARANCE_M, unknown="free")
+    return "" if route.found else route.why
+
+
 class LookAround:
     """A mast camera sees one way: standing still, turn where it stands and look again. A turn is most of the
     camera's field of view (left first, then on), at most enough turns to have looked all round from one spot;
@@ -169,7 +236,7 @@ class LookAround:
 
 def ladder() -> tuple:
     """A fresh recovery ladder in its order (module docstring); recoveries may keep state across cycles."""
-    return (Deliberate(), SafePart(), ViewPoints(), LookAround())
+    return (Deliberate(), SafePart(), ViewPoints(), AlongGridRoute(), LookAround())
 
 
 #: the ladder's recoveries in order (each mission makes its own with :func:`ladder`)
@@ -210,5 +277,5 @@ def turn_in_place(model, state, angle_rad: float, t0: float, omega_cmd: float | 
     return Route.of_plan(t0, plan, dt)
 
 
-__all__ = ["Deliberate", "Found", "LADDER", "LookAround", "RecoveryContext", "SafePart", "ViewPoints", "climb",
-           "flat", "ladder", "turn_in_place"]
+__all__ = ["AlongGridRoute", "Deliberate", "Found", "GRID_STEPS_M", "GUIDE_CLEARANCE_M", "LADDER", "LookAround", "RecoveryContext",
+           "SafePart", "ViewPoints", "climb", "dead_end", "flat", "ladder", "turn_in_place"]

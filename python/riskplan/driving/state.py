@@ -52,6 +52,8 @@ class DriveState:
     status: str = "timeout"
     driven_blind: bool = False
     stop_reason: str = ""
+    route_unknown_m: float = 0.0  # m of the route adopted last that crossed unseen space (its optimistic tail)
+    dead_end: str = ""          # why the last dead-end test found no way (riskplan.driving.recovery.dead_end)
     terrain_changed: bool = False
 
     @property
@@ -72,6 +74,8 @@ class Trace:
     true_path: list = field(default_factory=list)
     believed_path: list = field(default_factory=list)
     flips: int = 0
+    optimism: dict = field(default_factory=lambda: {"optimistic_plans": 0, "optimistic_blocked": 0,
+                                                    "optimistic_blocked_prior": 0.0})
 
 
 #: record keys written only when set (None: absent from the row)

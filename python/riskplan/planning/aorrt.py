@@ -110,6 +110,8 @@ def aorrt_plan(r: "_core.AoRrtResult", problem: "_core.PlanningProblem", opts: "
         metrics = stage_metrics(problem, trajectory, opts, r.timings["total_s"], conformal.tracking_spread(),
                                 edge_cvar=r.edge_cvar if opts.risk_weight > 0 else None,
                                 extra={"cost": float(r.cost)})
+        if problem.unknown_regions:  # priced unseen space: the metres the route crosses (never counted as risk)
+            metrics["unknown_m"] = float(problem.unknown_length(np.ascontiguousarray(r.dense[:, 1:3])))
     return AoRrtPlan(
         status=r.status, has_solution=r.has_solution, cost=float(r.cost), trajectory=trajectory,
         edge_cvar=frozen(r.edge_cvar), edge_cost=frozen(r.edge_cost), trace=frozen(r.trace),

@@ -33,12 +33,15 @@ class Replanner:
     """One scenario's AO-RRT tree, kept across :meth:`advance`, :meth:`update` and :meth:`seed` (module docstring)."""
 
     def __init__(self, scenario: Scenario, options: "_core.AoRrtOptions | None" = None,
-                 model: RoverModelFile | None = None, conformal: ConformalSet | None = None):
+                 model: RoverModelFile | None = None, conformal: ConformalSet | None = None,
+                 unknown: str = "obstacle"):
         self.model = model if model is not None else load_model()
         self.conformal = conformal if conformal is not None else load_conformal()
         self.options = options if options is not None else aorrt_options()
         self.scenario = scenario
-        self._planner = _core.AoRrtPlanner(build_problem(scenario, self.model, self.conformal), self.options)
+        self.unknown = unknown  # riskplan.planning.problem.UNKNOWN_MODES: unseen space an obstacle, or a price
+        self._planner = _core.AoRrtPlanner(build_problem(scenario, self.model, self.conformal, unknown),
+                                           self.options)
         self.reports: list = []  # every advance / update / seed report, in order
 
     @property
@@ -69,13 +72,17 @@ class Replanner:
         return report
 
     def update(self, scenario: Scenario) -> dict:
-        """New obstacles (the scenario's; workspace, rover and goal as before): the kept tree re-checked."""
+        """New obstacles (the scenario's; workspace, rover and goal as before): the kept tree re-checked (and, with
+        unseen space priced, every edge near a changed unknown region repriced)."""
         if not np.allclose(scenario.workspace, self.scenario.workspace) or \
                 scenario.robot_radius != self.scenario.robot_radius or \
                 not np.allclose(scenario.goal, self.scenario.goal):
             raise RiskplanError("Replanner.update: the scenario must keep the workspace, the rover radius and the "
                                 "goal of the tree (plan a new Replanner for another problem)")
-        report = self._planner.update_obstacles(scenario.field)
+        if self.unknown == "priced":
+            report = self._planner.update_obstacles(scenario.seen.field, scenario.unknown_shapes)
+        else:
+            report = self._planner.update_obstacles(scenario.field)
         self.scenario = scenario
         self.reports.append({"op": "update", **report})
         return report

@@ -7,7 +7,7 @@ second and radians per second for the velocity part of a state
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Optional, Union
 
@@ -17,11 +17,13 @@ from riskplan import _core
 from riskplan.angles import wrap_angle
 
 
-#: What an obstacle of a scenario stands for (the file format's optional ``kind``, "rock" when absent). Every kind
-#: is planned around alike; the kind says what it is to a reader, a figure and the drive loop.
+#: What an obstacle of a scenario stands for (the file format's optional ``kind``, "rock" when absent). A plan of a
+#: scenario plans around every kind alike; a drive prices unknown space per metre instead (the freespace
+#: assumption: riskplan.planning.problem.build_problem's ``unknown="priced"``) and commits only seen-free space.
 OBSTACLE_KINDS = {
     "rock": "a mapped or detected obstacle: rock, wall, anything solid (the default)",
-    "unknown": "space no capture saw (riskplan.perception.visibility), kept out as if solid until it is seen",
+    "unknown": "space no capture saw (riskplan.perception.visibility): kept out as if solid by a plan, priced per "
+               "metre by a drive's route, never entered by what a drive commits",
 }
 DEFAULT_KIND = "rock"
 
@@ -47,8 +49,11 @@ class CircleObstacle:
     sigma: float
     kind: str = DEFAULT_KIND
 
+    def to_core_shape(self) -> "_core.Circle":
+        return _core.Circle(self.center, self.radius)
+
     def to_core(self) -> "_core.Obstacle":
-        return _core.Obstacle(_core.Circle(self.center, self.radius), self.sigma)
+        return _core.Obstacle(self.to_core_shape(), self.sigma)
 
     def to_dict(self) -> dict:
         return _with_kind({"circle": {"center": self.center.tolist(), "radius": self.radius}, "sigma": self.sigma},
@@ -63,8 +68,11 @@ class PolygonObstacle:
     sigma: float
     kind: str = DEFAULT_KIND
 
+    def to_core_shape(self) -> "_core.ConvexPolygon":
+        return _core.ConvexPolygon(list(self.vertices))
+
     def to_core(self) -> "_core.Obstacle":
-        return _core.Obstacle(_core.ConvexPolygon(list(self.vertices)), self.sigma)
+        return _core.Obstacle(self.to_core_shape(), self.sigma)
 
     def to_dict(self) -> dict:
         return _with_kind({"polygon": self.vertices.tolist(), "sigma": self.sigma}, self.kind)
@@ -113,6 +121,18 @@ class Scenario:
     def field(self) -> "_core.ObstacleField":
         """The C++ obstacle field (risk and distance queries)."""
         return _core.ObstacleField([o.to_core() for o in self.obstacles], self.robot_radius)
+
+    @cached_property
+    def seen(self) -> "Scenario":
+        """This scenario without its obstacles of kind unknown: what has been seen (itself when it has none)."""
+        if not any(o.kind == "unknown" for o in self.obstacles):
+            return self
+        return replace(self, obstacles=tuple(o for o in self.obstacles if o.kind != "unknown"))
+
+    @property
+    def unknown_shapes(self) -> list:
+        """The core shapes (``_core.ConvexPolygon`` / ``_core.Circle``) of the obstacles of kind unknown."""
+        return [o.to_core_shape() for o in self.obstacles if o.kind == "unknown"]
 
     @cached_property
     def checker(self) -> "_core.FootprintChecker":

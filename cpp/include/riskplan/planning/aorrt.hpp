@@ -159,7 +159,11 @@ class AoRrtPlanner {
   /// The committed prefix ends `time_s` seconds along the best path, at state x (header comment).
   ReplanReport advance(const State& x, double time_s);
   /// New obstacles for the kept tree (header comment); the rover, workspace and goal are unchanged.
-  ReplanReport updateObstacles(const risk::ObstacleField& field);
+  ReplanReport updateObstacles(const risk::ObstacleField& field) { return updateMap(field, problem_.unknown); }
+  /// New obstacles and new unknown space (PlanningProblem::unknown): as updateObstacles, and every kept edge a
+  /// changed unknown region may reach (its reference's bounding disc) has its metres in unknown space, and so its
+  /// price, recomputed: the costs stay exact down the tree.
+  ReplanReport updateMap(const risk::ObstacleField& field, std::shared_ptr<const UnknownSpace> unknown);
   /// Replay `controls` (K, 2) with `substeps` (K,) from the root as new nodes, up to the first invalid edge.
   ReplanReport seed(const Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>& controls,
                     const Eigen::Ref<const Eigen::VectorXi>& substeps);
@@ -187,6 +191,7 @@ class AoRrtPlanner {
     int substeps = 0;
     double cvar = 0.0;    ///< CVaR_alpha of the tracked ensemble (m s)
     double cost = 0.0;    ///< edgeCost
+    double unknown_m = 0.0;  ///< m of the reference in unknown space (unknown_space.hpp), priced in cost
     double spread = 0.0;  ///< m: how far any tracked rollout strays from the reference (0 untracked)
     Eigen::Vector2d center = Eigen::Vector2d::Zero();  ///< the reference's bounding disc: centre (m) ...
     double reach = 0.0;                                ///< ... and radius (m)
@@ -284,9 +289,13 @@ class AoRrtPlanner {
     bool recheck = false;  ///< an added obstacle may reach the nominal reference's hard-check margin
     bool recost = false;   ///< a changed obstacle may change the ensemble's CVaR
     bool rechance = false; ///< an added obstacle may change the path's P_nom
+    bool reprice = false;  ///< a changed unknown region may reach the reference: its metres in it again
   };
   EdgeRecheck recheckOf(const Node& nd, const Node& parent, const std::vector<risk::Obstacle>& added,
                         const std::vector<risk::Obstacle>& removed, Worker& w) const;
+  /// Whether a changed unknown region (indices into old regions, then new: UnknownSpace::changedIn) may reach
+  /// the edge's reference disc.
+  bool mayMeetChanged(const Node& nd, const UnknownSpace& before, const std::vector<std::size_t>& changed) const;
   /// One kept edge on the new field: re-tracked and re-costed as `what` says, its path's P_nom again; false
   /// when it goes (it meets an obstacle, or its path breaks the bound).
   bool refreshEdge(Node& nd, const Node& parent, const EdgeRecheck& what, const std::vector<int>& to_new,

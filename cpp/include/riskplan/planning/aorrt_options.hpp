@@ -32,6 +32,10 @@ inline constexpr double kMaxTimeLimit = 1e6;
   X(ControlOptions, control, ControlOptions{}, "", "-",                                                         \
     "Kanayama gains and effort weights of the tracked edges and the effort cost (ControlOptions)")              \
   X(double, time_weight, 0.2, "[0, inf)", "1/s", "cost per second of travel (keeps the planner from crawling)") \
+  X(double, unknown_cost_per_m, 0.1, "[0, inf)", "1/m",                                                     \
+    "cost per metre of nominal reference along which the rover disc overlaps unknown space (PlanningProblem::" \
+    "unknown, unknown_space.hpp): the expected cost of finding rock there; the drive sets it from its prior of " \
+    "rock cover (riskplan.driving.options); never counted as risk")                                           \
   X(int, min_substeps, 5, "[1, 1000]", "-", "shortest edge, in RK4 substeps of dt")                             \
   X(int, max_substeps, 20, "[1, 1000]", "-", "longest edge, in RK4 substeps of dt (n_t); >= min_substeps")     \
   X(int, extension_candidates, 4, "[1, 1000]", "-", "random (control, duration) pairs tried per extension; the " \
@@ -89,9 +93,10 @@ inline double nominalEdgeCost(const AoRrtOptions& o, const Eigen::Vector2d& u, d
 }
 
 /// AO-RRT's edge cost, the one definition the planner and path scoring (path_score.hpp) share:
-/// nominalEdgeCost + risk_weight CVaR_alpha (cvar in m s).
-inline double edgeCost(const AoRrtOptions& o, const Eigen::Vector2d& u, double T, double cvar) {
-  return nominalEdgeCost(o, u, T) + o.risk_weight * cvar;
+/// nominalEdgeCost + risk_weight CVaR_alpha (cvar in m s) + unknown_cost_per_m unknown_m (the metres of the
+/// reference in unknown space, unknown_space.hpp).
+inline double edgeCost(const AoRrtOptions& o, const Eigen::Vector2d& u, double T, double cvar, double unknown_m) {
+  return nominalEdgeCost(o, u, T) + o.risk_weight * cvar + o.unknown_cost_per_m * unknown_m;
 }
 
 /// Fields present in `j` override the defaults; unknown keys are rejected.

@@ -17,6 +17,7 @@ struct PathScore {
   double cost = 0.0;         ///< sum of edge costs
   double cvar_sum = 0.0;     ///< sum of edge CVaRs (m s)
   double effort = 0.0;       ///< sum of (R_v v^2 + R_w w^2) T
+  double unknown_m = 0.0;    ///< m of the references in unknown space (PlanningProblem::unknown)
   Eigen::Matrix<double, Eigen::Dynamic, 5, Eigen::RowMajor> states;  ///< re-simulated knots (K + 1, 5)
 };
 

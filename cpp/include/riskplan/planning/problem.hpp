@@ -8,6 +8,7 @@
 
 #include "riskplan/collision/footprint_checker.hpp"
 #include "riskplan/dynamics/rover_model.hpp"
+#include "riskplan/planning/unknown_space.hpp"
 #include "riskplan/risk/risk_fields.hpp"
 
 namespace riskplan::planning {
@@ -35,6 +36,9 @@ struct PlanningProblem {
   double goal_tolerance_position;  ///< m
   double goal_tolerance_heading;   ///< rad; <= 0 means any heading
   Disturbances disturbances;       ///< the grid M, (2, M)
+  /// Unseen space AO-RRT prices per metre (unknown_space.hpp; AoRrtOptions::unknown_cost_per_m), never an
+  /// obstacle: empty unless set (then unseen space, if any, is in `field` as obstacles).
+  std::shared_ptr<const UnknownSpace> unknown = std::make_shared<const UnknownSpace>();
 
   /// Is x in the goal region (position, and heading when a tolerance is set)?
   bool inGoal(const State& x) const;

@@ -24,6 +24,7 @@ namespace riskplan::planning {
   X(std::int64_t, dropped_nodes, 0, "replanning: nodes advance and updateObstacles removed")                \
   X(std::int64_t, rechecked_edges, 0, "replanning: kept edges re-simulated against new obstacles")          \
   X(std::int64_t, recosted_edges, 0, "replanning: kept edges whose CVaR was recomputed")                    \
+  X(std::int64_t, repriced_edges, 0, "replanning: kept edges whose metres in unknown space were recomputed")  \
   X(std::int64_t, seeded_nodes, 0, "replanning: nodes inserted by replaying a path")                        \
   X(std::int64_t, chance_pruned, 0, "extensions and kept nodes refused by the chance constraint")
 
@@ -32,6 +33,7 @@ namespace riskplan::planning {
   X(std::int64_t, dropped, 0, "nodes removed (off the new root's subtree, or their edge now collides)")     \
   X(std::int64_t, rechecked, 0, "edges re-simulated against the new obstacles")                             \
   X(std::int64_t, recosted, 0, "edges whose CVaR was recomputed")                                           \
+  X(std::int64_t, repriced, 0, "edges whose metres in unknown space were recomputed (a changed region near)")  \
   X(std::int64_t, seeded, 0, "nodes inserted by replaying a path")                                          \
   X(bool, reconnected, false, "advance: x lay on the path, the tree was re-rooted there")                   \
   X(bool, has_solution, false, "a solution survives (its cost re-based)")                                   \

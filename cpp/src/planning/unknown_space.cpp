@@ -1,0 +1,76 @@
+#include "riskplan/planning/unknown_space.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace riskplan::planning {
+
+namespace {
+
+void boundingDisc(const geometry::Shape& s, Eigen::Vector2d& c, double& r) {
+  if (const auto* circle = std::get_if<geometry::Circle>(&s)) {
+    c = circle->center();
+    r = circle->radius();
+    return;
+  }
+  const auto& v = std::get<geometry::ConvexPolygon>(s).vertices();
+  Eigen::Vector2d lo = v.front(), hi = v.front();
+  for (const auto& p : v) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  c = 0.5 * (lo + hi);
+  r = 0.0;
+  for (const auto& p : v) r = std::max(r, (p - c).norm());
+}
+
+}  // namespace
+
+UnknownSpace::UnknownSpace(std::vector<geometry::Shape> regions, double robot_radius)
+    : regions_(std::move(regions)), radius_(robot_radius) {
+  if (!(std::isfinite(robot_radius) && robot_radius > 0.0))
+    throw std::invalid_argument("unknown space: robot_radius must be finite and > 0 m, got " +
+                                std::to_string(robot_radius));
+  centers_.resize(regions_.size());
+  radii_.resize(regions_.size());
+  for (std::size_t k = 0; k < regions_.size(); ++k) boundingDisc(regions_[k], centers_[k], radii_[k]);
+}
+
+bool UnknownSpace::overlaps(const Eigen::Vector2d& p) const {
+  for (std::size_t k = 0; k < regions_.size(); ++k) {
+    if ((p - centers_[k]).norm() >= radii_[k] + radius_) continue;
+    if (geometry::signedDistance(regions_[k], p) < radius_) return true;
+  }
+  return false;
+}
+
+bool UnknownSpace::mayMeet(std::size_t k, const Eigen::Vector2d& center, double reach) const {
+  return (center - centers_.at(k)).norm() < radii_[k] + radius_ + reach + 1e-9;
+}
+
+bool sameShape(const geometry::Shape& a, const geometry::Shape& b) {
+  if (a.index() != b.index()) return false;
+  if (const auto* ca = std::get_if<geometry::Circle>(&a)) {
+    const auto& cb = std::get<geometry::Circle>(b);
+    return ca->center() == cb.center() && ca->radius() == cb.radius();
+  }
+  return std::get<geometry::ConvexPolygon>(a).vertices() == std::get<geometry::ConvexPolygon>(b).vertices();
+}
+
+std::vector<std::size_t> UnknownSpace::changedIn(const UnknownSpace& other) const {
+  // indices into the concatenation [this regions..., other's regions...] of the regions the other set lacks
+  std::vector<std::size_t> changed;
+  auto in = [](const geometry::Shape& s, const std::vector<geometry::Shape>& set) {
+    for (const auto& t : set)
+      if (sameShape(s, t)) return true;
+    return false;
+  };
+  for (std::size_t k = 0; k < regions_.size(); ++k)
+    if (!in(regions_[k], other.regions_)) changed.push_back(k);
+  for (std::size_t k = 0; k < other.regions_.size(); ++k)
+    if (!in(other.regions_[k], regions_)) changed.push_back(regions_.size() + k);
+  return changed;
+}
+
+}  // namespace riskplan::planning
