@@ -247,6 +247,9 @@ void bindPlanner(py::module_& m) {
       .def_property_readonly("options", &AoRrtPlanner::options)
       .def("set_options", &AoRrtPlanner::setOptions, py::arg("options"),
            "New options between calls (validated); the tree is kept unless the distance weights change.")
+      .def("set_guide", &AoRrtPlanner::setGuide, py::arg("xy"),
+           "A guiding route of positions (P, 2) m, drawn with the waypoint cache (aorrt.hpp); empty removes it.")
+      .def_property_readonly("guide_size", &AoRrtPlanner::guideSize)
       .def("tree_nodes", &AoRrtPlanner::treeNodes, "(nodes, 6): x, y, theta, v_x, omega, cost")
       .def("tree_parents", &AoRrtPlanner::treeParents)
       .def("tree_controls", &AoRrtPlanner::treeControls, "(nodes, 2): each node's edge control (the root's 0)")

@@ -365,6 +365,40 @@ TEST(UnknownSpace, APriceSteersTheRouteOutOfIt) {
   EXPECT_LT(in(priced), 0.5 * in(free));
 }
 
+TEST(Guide, AGridRouteThreadsANarrowPassageAndKeepsThePlanAFunctionOfItsSeed) {
+  // a wall 1.4 m thick across the workspace with one 0.8 m slit, off the straight line
+  auto wall = [](double y0, double y1) {
+    return risk::Obstacle{geometry::ConvexPolygon({{2.3, y0}, {3.7, y0}, {3.7, y1}, {2.3, y1}}), 0.02};
+  };
+  const auto problem = makeProblem({wall(0.0, 2.6), wall(3.4, 4.0)});
+  Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> guide(9, 2);
+  guide << 0.5, 2.0, 1.2, 2.5, 1.9, 3.0, 2.3, 3.0, 3.0, 3.0, 3.7, 3.0, 4.2, 2.6, 4.9, 2.2, 5.5, 2.0;
+  int guided = 0, plain = 0;
+  const int seeds = 10;  // measured here: guided 8 of 10, plain 5 (700 iterations; 16 seeds: 11 and 6)
+  for (std::uint64_t seed = 1; seed <= static_cast<std::uint64_t>(seeds); ++seed) {
+    const auto o = options(700, 1, seed);
+    planning::AoRrtPlanner a(problem, o);
+    plain += a.plan().has_solution;
+    planning::AoRrtPlanner b(problem, o);
+    b.setGuide(guide);
+    EXPECT_EQ(b.guideSize(), 9u);
+    const auto r = b.plan();
+    guided += r.has_solution;
+    if (seed == 1) {
+      planning::AoRrtPlanner c(problem, o);
+      c.setGuide(guide);
+      const auto again = c.plan();  // the same seed, batch and guide: the same plan
+      EXPECT_EQ(again.has_solution, r.has_solution);
+      if (r.has_solution) EXPECT_EQ(again.cost, r.cost);
+    }
+  }
+  EXPECT_GE(guided, plain + 2) << "guided " << guided << " of " << seeds << ", plain " << plain;
+  planning::AoRrtPlanner d(problem, options(10));
+  Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> bad(1, 2);
+  bad << std::nan(""), 1.0;
+  EXPECT_THROW(d.setGuide(bad), std::invalid_argument);
+}
+
 TEST(Replan, SeedReplaysAPathUpToItsFirstInvalidEdge) {
   const auto problem = makeProblem(rocks());
   const auto o = options(3000);

@@ -34,6 +34,37 @@ def _feed(terrains, seed, options=AdaptiveOptions(), commands=None):
     return on
 
 
+def _cruise(seconds: float, seed: int) -> np.ndarray:
+    """(n, 2) commands at 100 Hz as a drive gives them: a forward speed held 3-6 s at a time, gentle weaving."""
+    rng = np.random.default_rng(seed)
+    n = int(seconds * 100)
+    u = np.zeros((n, 2))
+    i = 0
+    while i < n:
+        hold = int(rng.uniform(3, 6) * 100)
+        u[i:i + hold, 0] = rng.uniform(0.25, MODEL.rover.v_cmd_max)
+        i += hold
+    u[:, 1] = 0.3 * np.sin(np.arange(n) / 100 * 2 * np.pi / rng.uniform(4, 8))
+    return u
+
+
+def test_sand_is_flagged_by_the_slip_gain_within_seconds_and_cruising_on_training_terrain_never():
+    """Sand's extra slip is in the speed a command reaches: the slip-gain CUSUM flags it within seconds of the
+    change (measured 2-11 s on seeds 0-9), where the block-mean test alone took 20-30 s; cruising on the training
+    terrain it stays quiet."""
+    after = []
+    for s in range(5):
+        on = _feed([("training", 40.0), ("sand", 40.0)], 60 + s, commands=_cruise(40, s))
+        assert on.shifted and on.shift_by == "slip gain", (s, on.shift_by)
+        after.append(on.shift_t - 40.0)
+    assert min(after) >= 0.0 and max(after) <= 12.0 and np.median(after) <= 6.0, after
+    for s in range(2):
+        quiet = _feed([("training", 120.0)], 41 + s, commands=_cruise(120, s + 1))
+        assert quiet.slip_cusum < AdaptiveOptions().slip_cusum_h and quiet.shift_by != "slip gain"
+        gains = np.array([g for g in quiet.gains if g is not None])
+        assert len(gains) > 100 and abs(np.median(gains) - 1.0) < 0.04   # the shadow model agrees with the plant
+
+
 def test_on_the_training_terrain_the_online_set_covers_and_the_detector_stays_quiet():
     on = _feed([("training", 90.0)], 1)
     cov = on.coverage()

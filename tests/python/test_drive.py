@@ -100,6 +100,7 @@ def _clearance(points: np.ndarray, ob: dict) -> float:
 def test_a_walled_off_world_ends_standing_still_and_collision_free():
     r = drive(_scenario(WALLED), QUICK, seed=1, model=MODEL, conformal=CONFORMAL)
     assert r.status == "stopped_no_route", r.status
+    assert "no way through seen-free and unknown space" in r.summary["dead_end"]  # a real dead end, and why
     assert r.summary["collisions"] == 0
     assert r.true_path[-1, 1] < 2.0 - 0.2                         # on its side of the wall
     assert abs(r.true_path[-1, 4]) < 0.02                         # standing
@@ -253,8 +254,10 @@ def test_the_cli_writes_the_drive_and_its_bag_at_version_8(tmp_path):
 def test_a_budget_no_route_can_meet_ends_stopped_budget_standing_and_safe():
     """The oracle's map, a budget of 1e-12 and no recoveries: every route to the goal found is refused for its
     risk, so after stop_after cycles without a plan the rover stops with stopped_budget where it stands."""
+    # unguided (guide off): the routes AO-RRT finds in 3 000 iterations pass the rock closer than 1e-12 allows
     tight = DriveOptions(max_time_s=30.0, knowledge="world",
-                         planning=DrivePlanning(first_iterations=3000, replan_iterations=800, risk_budget=1e-12))
+                         planning=DrivePlanning(first_iterations=3000, replan_iterations=800, risk_budget=1e-12,
+                                                guide=False))
     m = Mission(_scenario(SMALL), tight, 3, model=MODEL, conformal=CONFORMAL, recoveries=())
     k = 0
     while m.cycle(k):
@@ -304,7 +307,7 @@ def test_improvement_tries_keep_the_old_route_unless_cheaper_by_the_flip_margin(
     kept_old = [c for c in tries if "kept_old" in c["plan_info"]]
     assert kept_old and all("refused" in c["plan_info"] for c in tries if c not in kept_old)
     assert any(c["plan_info"]["cost"] < c["plan_info"].get("previous_cost", 0.0) for c in kept_old)
-    assert r.status == "reached" and r.summary["path_flips"] == 0
+    assert r.status == "reached" and not any(c["flip"] for c in tries)   # no improvement try flipped sides
 
 
 def test_the_ground_changes_under_the_rover_when_told():

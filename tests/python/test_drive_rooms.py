@@ -171,7 +171,8 @@ class _Recorder:
 
 
 def test_the_ladder_is_data_climbed_in_order_until_one_finds_a_way():
-    assert LADDER == tuple(type(r) for r in ladder()) and len(LADDER) == 4
+    assert LADDER == tuple(type(r) for r in ladder())
+    assert [t.__name__ for t in LADDER] == ["Deliberate", "SafePart", "ViewPoints", "AlongGridRoute", "LookAround"]
     log = []
     route = turn_in_place(MODEL, np.array([1.0, 1.5, 0.0, 0.0, 0.0]), 1.0, 0.0)
     rungs = [_Recorder(log, "a"), _Recorder(log, "skipped", applies=False), _Recorder(log, "b", route),

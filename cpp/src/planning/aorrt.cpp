@@ -78,6 +78,19 @@ StateCostNearest AoRrtPlanner::emptyIndex() const {
                           params.v_cmd_min, params.v_cmd_max);
 }
 
+void AoRrtPlanner::setGuide(const Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>& xy) {
+  if (!xy.allFinite()) throw std::invalid_argument("setGuide: the guide's positions must be finite");
+  const auto& p = problem_.model.params();
+  guide_.clear();
+  for (Eigen::Index i = 0; i < xy.rows(); ++i) {
+    const Eigen::Index j = std::min<Eigen::Index>(i + 1, xy.rows() - 1), h = j > i ? i : std::max<Eigen::Index>(0, i - 1);
+    const double dx = xy(j, 0) - xy(h, 0), dy = xy(j, 1) - xy(h, 1);
+    State x;
+    x << xy(i, 0), xy(i, 1), (dx == 0.0 && dy == 0.0) ? 0.0 : std::atan2(dy, dx), 0.5 * p.v_cmd_max, 0.0;
+    guide_.push_back(x);
+  }
+}
+
 void AoRrtPlanner::clear() {
   started_ = false;
   waypoints_.clear();
@@ -116,8 +129,10 @@ AoRrtPlanner::Draw AoRrtPlanner::draw() {
   const double r = problem_.checker->robotRadius();
   const double width = problem_.workspace.x(), height = problem_.workspace.y();
   Draw d;
-  if (!waypoints_.empty() && unit(rng_) < o.waypoint_bias) {  // no draw for a fresh tree: its stream is unchanged
-    d.xs = waypoints_[std::min(waypoints_.size() - 1, static_cast<std::size_t>(unit(rng_) * waypoints_.size()))];
+  const std::size_t cached = waypoints_.size(), pool = cached + guide_.size();
+  if (pool > 0 && unit(rng_) < o.waypoint_bias) {  // no draw without cache or guide: a fresh tree's stream is unchanged
+    const std::size_t k = std::min(pool - 1, static_cast<std::size_t>(unit(rng_) * pool));
+    d.xs = k < cached ? waypoints_[k] : guide_[k - cached];
   } else if (unit(rng_) < o.goal_bias) {
     const double a = uniform(-kPi, kPi), rad = problem_.goal_tolerance_position * std::sqrt(unit(rng_));
     d.xs << problem_.goal[0] + rad * std::cos(a), problem_.goal[1] + rad * std::sin(a),

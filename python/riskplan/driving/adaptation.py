@@ -33,7 +33,8 @@ class Adaptation:
         self.online.add(sensor_log)
         if self.online.shifted and not self.shift_recorded:
             self.shift_recorded = True
-            record.terrain_shift = {"t": self.online.shift_t, "cusum": self.online.cusum}
+            record.terrain_shift = {"t": self.online.shift_t, "cusum": self.online.cusum,
+                                    "by": self.online.shift_by}
             if self.o.on_shift == "stop":  # stop where the committed prefix ends (a safe stop), and plan no more
                 state.stop_reason = "stopped_terrain"
                 if state.moving:

@@ -37,6 +37,17 @@ class AdaptiveOptions(OptionTable):
                                                  "use (the calibrated sustained set's window)")
     lateral_sigmas: float = option(5.0, "(0, inf)", "-",
                                    "a block's mean sideways velocity beyond this many of its noise sigmas is a miss")
+    slip_gain_sigma: float = option(0.035, "(0, inf)", "-",
+                                    "the spread of a block's slip gain (measured over the model's mean speed) on the "
+                                    "training terrain, the slip-gain CUSUM's unit (riskplan.dynamics.online_conformal;"
+                                    " measured 0.031-0.042 about a median of 1.01-1.03 on cruising logs, sand "
+                                    "0.94-0.97)")
+    slip_cusum_k: float = option(0.4, "[0, inf)", "-", "slip-gain CUSUM allowance per block, in sigmas")
+    slip_cusum_h: float = option(4.0, "(0, inf)", "-", "slip-gain CUSUM threshold, in sigmas (sand flagged 2-11 s "
+                                                      "after the change on 10 seeds, no alarm in 10 min of training "
+                                                      "terrain: tests/python/test_adaptive.py)")
+    gain_min_speed: float = option(0.1, "[0, inf)", "m/s", "a block commanded slower than this (or reversing) at "
+                                                           "any step gives no slip gain")
     detector_k: float = option(0.3, "[0, 1]", "-", "CUSUM allowance per block: above the training terrain's miss rate")
     detector_h: float = option(3.0, "(0, inf)", "-", "CUSUM threshold, in blocks")
     on_shift: str = option("record", "", "-", "when the detector fires: record it (the drive goes on with the "
@@ -115,6 +126,11 @@ class DrivePlanning(OptionTable):
                                      "the detour rock found in unseen space costs, at the rover's top speed: the "
                                      "price per metre of unseen route is rock_cover times this at AO-RRT's time "
                                      "weight (0: unseen space is free)")
+
+    guide: bool = option(True, "", "-",
+                         "guide AO-RRT by a grid route on the map (AO-RRT's margin off the seen rocks, unseen space "
+                         "passable when priced): its states join the waypoint cache the search samples from, which "
+                         "threads narrow passages (riskplan.planning.grid_route)")
 
     def cross_checks(self):
         return [] if self.unknown in UNKNOWN_MODES else [f"unknown must be one of {', '.join(UNKNOWN_MODES)}, "

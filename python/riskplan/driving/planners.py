@@ -88,6 +88,16 @@ class RiskplanPlanner:
         return check_route(rows, scenario, self.o.risk_budget, self.model, self.conformal, DEFAULT_CONTROL,
                            self.o.unknown)
 
+    def _guide(self, tree, scenario) -> None:
+        """With ``guide``: a grid route to this goal on the map (riskplan.planning.grid_route, AO-RRT's margin,
+        unseen space passable when it is priced), every third cell, as the tree's guide; none when there is none."""
+        if not self.o.guide:
+            return
+        from riskplan.planning.grid_route import PLANNER_MARGIN_M, grid_route
+
+        route = grid_route(scenario, PLANNER_MARGIN_M, unknown="free" if self.o.unknown == "priced" else "blocked")
+        tree.set_guide(route.path[::3] if route.found else np.zeros((0, 2)))
+
     def use_disturbance_set(self, conformal) -> None:
         """Plan and check with ``conformal`` from now on; the kept trees, built on the old M, go (the next plan
         grows a fresh tree)."""
@@ -107,6 +117,7 @@ class RiskplanPlanner:
             bound = self.o.risk_budget if self.o.chance_constraint else 1.0
             tree = Replanner(scenario, self.options(iterations, cycle + (7919 if deliberate else 0), bound, scenario),
                              self.model, self.conformal, unknown=self.o.unknown)
+            self._guide(tree, scenario)
             plan = tree.plan()
         else:
             tree, tree_t0 = kept
@@ -120,6 +131,7 @@ class RiskplanPlanner:
                     if seeded["has_solution"]:  # the old route's cost on AO-RRT's scale, for the flip margin
                         info["previous_cost"] = float(seeded["cost"])
             iterations = self.o.replan_iterations
+            self._guide(tree, scenario)
             plan = tree.plan(iterations)
         if deliberate and not plan.has_solution:  # keep the tree that has a route
             return PlanOutcome(None, iterations * self.o.iteration_s, time.perf_counter() - wall,

@@ -22,8 +22,8 @@ Top-level keys, for other tools to read:
 
 and beside them ``format``, ``scenario`` (the scenario's name), ``planner``, ``seed``, ``options`` (the
 DriveOptions as data), ``controller_dt_s``, ``believed_path`` (T, 5) the believed states, as true_path, ``plans`` (every route
-adopted: t (where it starts), cycle (the cycle that adopted it), goal, dense (N, 6)), ``captures`` (t, believed and true camera origin) and ``final_map`` (the last
-map planned on, a scenario document). The measured latencies are the only values a seed does not fix
+adopted: t (where it starts), cycle (the cycle that adopted it), goal, dense (N, 6)), ``captures`` (t, believed
+and true camera origin) and ``final_map`` (the last map planned on, a scenario document). The measured latencies are the only values a seed does not fix
 (:data:`MEASURED`).
 """
 

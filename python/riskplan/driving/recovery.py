@@ -35,6 +35,7 @@ from riskplan.driving.interface import Refusal
 from riskplan.driving.route import Route
 from riskplan.driving.sensing import clear_of
 from riskplan.driving.views import VIEW_TOLERANCE_M, safe_prefix, view_targets
+from riskplan.planning.grid_route import PLANNER_MARGIN_M, grid_route
 from riskplan.planning.trajectory import Trajectory
 
 
@@ -157,8 +158,6 @@ class AlongGridRoute:
         return c.planner.looks
 
     def attempt(self, c: RecoveryContext) -> Found | None:
-        from riskplan.planning.grid_route import grid_route
-
         scenario = c.scenario
         guide = grid_route(scenario, clearance_m=GUIDE_CLEARANCE_M, unknown="free")
         if not guide.found:
@@ -184,15 +183,16 @@ class AlongGridRoute:
             c.charged_s += view.charged_s
             info = flat(view.info)
             route, check = c.admissible(view, sub, info)
-            c.info["grid_route"] = dict(info, target=[round(v, 3) for v in target[:2]], ahead_m=round(float(along[k]), 2))
+            c.info["grid_route"] = dict(info, target=[round(v, 3) for v in target[:2]],
+                                        ahead_m=round(float(along[k]), 2))
             if route is not None:
                 return Found(route, check)
         return None
 
 
-#: the clearance (m) the guiding grid route keeps: AO-RRT's hard margin (AoRrtOptions.clearance_margin), so that it
-#: finds the passages the planner may take
-GUIDE_CLEARANCE_M = 0.05
+#: the clearance (m) the guiding grid route keeps: AO-RRT's hard margin, so that it finds the passages the planner
+#: may take
+GUIDE_CLEARANCE_M = PLANNER_MARGIN_M
 
 #: how far along the grid route (m) AlongGridRoute places its targets: about a next-best-view step and two more
 GRID_STEPS_M = (1.0, 2.0, 3.0)
@@ -202,8 +202,6 @@ def dead_end(scenario) -> str:
     """Why the rover is at a real dead end on ``scenario`` (the map of the moment, its start the rover's): no grid
     route to the goal through seen-free and unknown space (riskplan.planning.grid_route) that keeps AO-RRT's hard
     margin (GUIDE_CLEARANCE_M), so none the planner may take; "" when a route exists."""
-    from riskplan.planning.grid_route import grid_route
-
     route = grid_route(scenario, clearance_m=GUIDE_CLEARANCE_M, unknown="free")
     return "" if route.found else route.why
 
@@ -277,5 +275,5 @@ def turn_in_place(model, state, angle_rad: float, t0: float, omega_cmd: float | 
     return Route.of_plan(t0, plan, dt)
 
 
-__all__ = ["AlongGridRoute", "Deliberate", "Found", "GRID_STEPS_M", "GUIDE_CLEARANCE_M", "LADDER", "LookAround", "RecoveryContext",
-           "SafePart", "ViewPoints", "climb", "dead_end", "flat", "ladder", "turn_in_place"]
+__all__ = ["AlongGridRoute", "Deliberate", "Found", "GRID_STEPS_M", "GUIDE_CLEARANCE_M", "LADDER", "LookAround",
+           "RecoveryContext", "SafePart", "ViewPoints", "climb", "dead_end", "flat", "ladder", "turn_in_place"]

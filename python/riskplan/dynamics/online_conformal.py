@@ -27,7 +27,11 @@ e = d_target - Phi(v)u exactly as calibration did (riskplan.dynamics.targets, ri
   it, from its logged poses (v_lat = -sin(theta) x' + cos(theta) y', which a unicycle never has and the model
   knows nothing of), exceeds ``lateral_sigmas`` times what the position sensor's noise alone gives a block
   (sqrt(2) meas_pos / block_s): a side slope's creep (benchmarks/bench_terrain.py measures how fast it fires and
-  how often it fires falsely).
+  how often it fires falsely). Beside it, a standardised one-sided CUSUM on each block's **slip gain** g (the mean
+  measured speed over the block against that of a shadow of the learned model run on the logged commands since
+  the log began, about 1 on the terrain it learned): S_g = max(0, S_g + clip((1 - g) / sigma_g, -3,
+  3) - k_g), flagging once S_g > h_g. Sand changes the gain at once (its slip is in the speed the rover reaches
+  for a command), where the block-mean test of the acceleration errors sees it only while the rover speeds up.
 
 Units: m/s^2 and rad/s^2 for errors, seconds.
 """
@@ -58,6 +62,13 @@ class OnlineConformal:
         self.log = {k: [] for k in ("t", "v_x", "omega", "v_cmd", "omega_cmd", "x", "y", "theta")}
         self.lateral_bound = options.lateral_sigmas * np.sqrt(2.0) * position_noise_m / options.block_s  # m/s
         self.lateral_blocks = 0
+        self.gain_blocks = 0
+        self.slip_cusum = 0.0
+        self._rover = model.rover_model()
+        self._shadow = None                           # the learned model's state run on the commands (slip gain)
+        self._per = int(round(options.block_s * rate_hz))
+        self.shift_by = ""                            # which test fired: "block errors" or "slip gain"
+        self.gains: list = []                         # every block's slip gain ratio (None: too slow to tell)
         self.errors = np.zeros((0, 2))
         self.error_t = np.zeros(0)
         self.level = np.full(2, self.alpha)          # alpha_{j,t}
@@ -145,18 +156,55 @@ class OnlineConformal:
             self.lateral_blocks += 1
         return out
 
+    def _gain_block_ratios(self) -> list:
+        """The slip gain of each whole block of the log not yet taken: the rover's mean measured speed over the block
+        against the mean speed of a shadow of the learned model that runs on the logged commands (one per model step)
+        from the log's first measured velocities, never reset, so its speed is what the model says the commands
+        reach on the terrain it learned; None where a commanded speed falls below ``gain_min_speed`` (a rover that
+        barely moves, or reverses, says little of its slip)."""
+        t = np.asarray(self.log["t"])
+        per = int(round(self.o.block_s * self.rate))
+        sub = max(1, int(round(self.model.rover.dt * self.rate)))
+        out = []
+        while (self.gain_blocks + 1) * per < len(t):
+            a, b = self.gain_blocks * per, (self.gain_blocks + 1) * per
+            self.gain_blocks += 1
+            if self._shadow is None:
+                self._shadow = np.array([0.0, 0.0, 0.0, np.mean(self.log["v_x"][a:a + sub]),
+                                         np.mean(self.log["omega"][a:a + sub])])
+            v_cmd, w_cmd = np.asarray(self.log["v_cmd"][a:b]), np.asarray(self.log["omega_cmd"][a:b])
+            predicted = []
+            for k in range(0, b - a, sub):
+                self._shadow = np.asarray(self._rover.rollout(self._shadow, np.array([v_cmd[k], w_cmd[k]]), 1,
+                                                              np.zeros(2)))[-1]
+                self._shadow[:3] = 0.0   # the speed alone matters: no pose to drift
+                predicted.append(self._shadow[3])
+            if v_cmd.min() < self.o.gain_min_speed:  # forward at least this fast throughout
+                out.append(None)
+                continue
+            out.append(float(np.mean(self.log["v_x"][a:b]) / max(abs(np.mean(predicted)), 1e-9)))
+        return out
+
     def _detect(self) -> None:
         means = self._block_means()
         total = int(np.floor(self.error_t[-1] / self.o.block_s)) if len(self.error_t) else 0
         new = means[max(0, len(means) - max(0, total - self.blocks_done)):] if total > self.blocks_done else []
         lateral = self._lateral_block_means()
+        gains = self._gain_block_ratios()
+        self.gains += gains
+        for g in gains:  # every block's gain, as the log completes it: standardised, one-sided (sand lowers it)
+            if g is not None:
+                z = float(np.clip((1.0 - g) / self.o.slip_gain_sigma, -3.0, 3.0))
+                self.slip_cusum = max(0.0, self.slip_cusum + z - self.o.slip_cusum_k)
+                if self.shift_t is None and self.slip_cusum > self.o.slip_cusum_h:
+                    self.shift_t, self.shift_by = float(self.log["t"][self.gain_blocks * self._per - 1]), "slip gain"
         for i, m in enumerate(new):
             miss = bool(((m < self.sus_lo) | (m > self.sus_hi)).any())
             if i < len(lateral):
                 miss = miss or abs(lateral[i]) > self.lateral_bound
             self.cusum = max(0.0, self.cusum + miss - self.o.detector_k)
             if self.shift_t is None and self.cusum > self.o.detector_h:
-                self.shift_t = float(self.error_t[-1])
+                self.shift_t, self.shift_by = float(self.error_t[-1]), "block errors"
         self.blocks_done = max(self.blocks_done, total)
 
     @property

@@ -22,10 +22,15 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
+from riskplan import _core
 from riskplan.risk.grid import cell_centres, grid_graph, grid_path
 
 #: how a grid route counts the scenario's obstacles of kind unknown
 UNKNOWN_AS = ("free", "blocked")
+
+#: the clearance (m) a grid route keeps for the planner: AO-RRT's hard margin (AoRrtOptions.clearance_margin's
+#: default, one definition in C++), so that it finds the passages the planner may take
+PLANNER_MARGIN_M = _core.DEFAULT_CLEARANCE_MARGIN
 
 
 @dataclass(frozen=True)
@@ -78,4 +83,4 @@ def grid_route(scenario, clearance_m: float = 0.0, cell_m: float = 0.1, unknown:
     return GridRoute(True, path, float(dist[best]))
 
 
-__all__ = ["GridRoute", "UNKNOWN_AS", "grid_route", "passable_cells"]
+__all__ = ["GridRoute", "PLANNER_MARGIN_M", "UNKNOWN_AS", "grid_route", "passable_cells"]

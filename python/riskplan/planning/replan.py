@@ -87,6 +87,11 @@ class Replanner:
         self.reports.append({"op": "update", **report})
         return report
 
+    def set_guide(self, xy) -> None:
+        """A guiding route of positions (P, 2) m (a grid route, riskplan.planning.grid_route): its states join the
+        waypoint cache the search samples from (aorrt.hpp); an empty one removes it."""
+        self._planner.set_guide(np.ascontiguousarray(np.asarray(xy, dtype=float).reshape(-1, 2)))
+
     def seed(self, controls, substeps) -> dict:
         """Replay a control path (K, 2), (K,) substeps from the root into the tree (a refined plan, say)."""
         report = self._planner.seed(np.asarray(controls, dtype=float), np.asarray(substeps, dtype=np.int32))

@@ -72,6 +72,11 @@
 // of the new root are a waypoint cache (Bruce & Veloso's execution-extended
 // RRT): a sample is one of them with probability waypoint_bias, so the search
 // looks first where the last plan went; clear() and plan() empty it.
+// A guide (setGuide: a route of positions, such as a grid route on the inflated
+// map, planning/grid_route.py) joins the cache: its states, heading along the
+// route at half the top speed, are drawn with the cache's probability, which
+// threads the narrow passages random extensions rarely find. The guide stays
+// until replaced; the plan is a function of the seed, the batch and the guide.
 #pragma once
 
 #include <Eigen/Core>
@@ -155,6 +160,9 @@ class AoRrtPlanner {
   AoRrtResult result() const;
   /// Forget the tree: the next grow() starts from the seed again.
   void clear();
+  /// A guiding route of positions (P, 2) m (header comment); an empty one removes it.
+  void setGuide(const Eigen::Ref<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>& xy);
+  std::size_t guideSize() const { return guide_.size(); }
 
   /// The committed prefix ends `time_s` seconds along the best path, at state x (header comment).
   ReplanReport advance(const State& x, double time_s);
@@ -321,6 +329,7 @@ class AoRrtPlanner {
   std::unique_ptr<ThreadPool> pool_;
   std::vector<std::unique_ptr<Worker>> workers_;
   std::vector<State> waypoints_;  // the previous best path's states ahead of the root (advance, updateObstacles)
+  std::vector<State> guide_;      // a guiding route's states (setGuide), drawn with the waypoints
   std::vector<Outcome> pending_;  // the rest of a batch an iteration budget cut short, applied by the next grow()
   std::size_t pending_next_ = 0;
   double c_best_ = 0.0;
