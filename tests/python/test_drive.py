@@ -187,6 +187,11 @@ def test_the_costmap_peer_plans_on_an_inflated_grid_and_drives():
     assert outcome.route is not None
     assert scenario.is_valid(outcome.route.dense[:, 1:3]).all()
     assert np.hypot(*(outcome.route.dense[-1, 1:3] - scenario.goal[:2])) < scenario.goal_tolerance_position
+    # its check passes its own route and refuses one through the rock, saying why (a lethal cell)
+    assert planner.check(outcome.route.dense, scenario).ok
+    through = np.column_stack([np.arange(5) * 0.1, np.linspace(1.2, 3.2, 5), np.full(5, 1.45), np.zeros((5, 3))])
+    refused = planner.check(through, scenario)
+    assert not refused.ok and refused.refusal.value == "meets_map" and "lethal" in refused.reason
 
 
 def test_the_oracle_knows_the_world_and_never_captures():

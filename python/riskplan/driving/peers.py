@@ -31,7 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
-from riskplan.driving.planners import PlanOutcome, RiskplanPlanner, RouteCheck
+from riskplan.driving.interface import PlanOutcome, Refusal, RouteCheck
+from riskplan.driving.planners import RiskplanPlanner
 from riskplan.driving.route import Route
 from riskplan.errors import RiskplanError
 from riskplan.option_table import OptionTable, option
