@@ -374,7 +374,9 @@ TEST(Guide, AGridRouteThreadsANarrowPassageAndKeepsThePlanAFunctionOfItsSeed) {
   Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> guide(9, 2);
   guide << 0.5, 2.0, 1.2, 2.5, 1.9, 3.0, 2.3, 3.0, 3.0, 3.0, 3.7, 3.0, 4.2, 2.6, 4.9, 2.2, 5.5, 2.0;
   int guided = 0, plain = 0;
-  const int seeds = 10;  // measured here: guided 8 of 10, plain 5 (700 iterations; 16 seeds: 11 and 6)
+  // measured on x86-64 at this commit: guided 8 of 10, plain 5 (16 seeds: 11 and 6). The count depends on the
+  // random streams, which FMA contraction changes on other targets, so the test asks for no loss, and a gain
+  const int seeds = 10;
   for (std::uint64_t seed = 1; seed <= static_cast<std::uint64_t>(seeds); ++seed) {
     const auto o = options(700, 1, seed);
     planning::AoRrtPlanner a(problem, o);
@@ -392,7 +394,7 @@ TEST(Guide, AGridRouteThreadsANarrowPassageAndKeepsThePlanAFunctionOfItsSeed) {
       if (r.has_solution) EXPECT_EQ(again.cost, r.cost);
     }
   }
-  EXPECT_GE(guided, plain + 2) << "guided " << guided << " of " << seeds << ", plain " << plain;
+  EXPECT_GE(guided, plain + 1) << "guided " << guided << " of " << seeds << ", plain " << plain;
   planning::AoRrtPlanner d(problem, options(10));
   Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> bad(1, 2);
   bad << std::nan(""), 1.0;
