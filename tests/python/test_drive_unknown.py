@@ -19,6 +19,7 @@ from riskplan.dynamics import load_conformal, load_model
 from riskplan.errors import RiskplanError
 from riskplan.planning.grid_route import grid_route
 from riskplan.scenario.loader import scenario_from_dict
+from test_drive import _clearance
 
 MODEL, CONFORMAL = load_model(), load_conformal()
 
@@ -63,16 +64,8 @@ def _route_at(plans, cycle: int, t_from: float, t_to: float) -> np.ndarray:
 
 
 def _outside(points: np.ndarray, polygon, radius: float) -> bool:
-    """Whether the disc of ``radius`` at each point keeps off the convex polygon (exact distances)."""
-    v = np.asarray(polygon, dtype=float)
-    a, b = v, np.roll(v, -1, axis=0)
-    for p in points:
-        t = np.clip(np.einsum("ij,ij->i", p - a, b - a) / np.einsum("ij,ij->i", b - a, b - a), 0.0, 1.0)
-        d = np.hypot(*(p - (a + t[:, None] * (b - a))).T).min()
-        cross = (b - a)[:, 0] * (p - a)[:, 1] - (b - a)[:, 1] * (p - a)[:, 0]
-        if (cross >= 0).all() or (cross <= 0).all() or d < radius - 1e-9:
-            return False
-    return True
+    """Whether the disc of ``radius`` at each point keeps off the convex polygon (test_drive's exact distances)."""
+    return _clearance(np.asarray(points, dtype=float), {"polygon": polygon}) >= radius - 1e-9
 
 
 def test_the_committed_prefix_never_enters_unknown_space(side_drive):

@@ -129,4 +129,13 @@ double signedDistance(const Shape& shape, const Vec2& p, Vec2* gradient) {
   return std::visit([&](const auto& s) { return s.signedDistance(p, gradient); }, shape);
 }
 
+bool sameShape(const Shape& a, const Shape& b) {
+  if (a.index() != b.index()) return false;
+  if (const auto* ca = std::get_if<Circle>(&a)) {
+    const auto& cb = std::get<Circle>(b);
+    return ca->center() == cb.center() && ca->radius() == cb.radius();
+  }
+  return std::get<ConvexPolygon>(a).vertices() == std::get<ConvexPolygon>(b).vertices();
+}
+
 }  // namespace riskplan::geometry

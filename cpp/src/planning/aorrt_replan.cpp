@@ -13,19 +13,8 @@ namespace {
 
 using namespace aorrt_detail;  // Clock, seconds, kInf
 
-bool sameShape(const geometry::Shape& a, const geometry::Shape& b) {
-  if (a.index() != b.index()) return false;
-  if (const auto* ca = std::get_if<geometry::Circle>(&a)) {
-    const auto& cb = std::get<geometry::Circle>(b);
-    return ca->center() == cb.center() && ca->radius() == cb.radius();
-  }
-  const auto& pa = std::get<geometry::ConvexPolygon>(a).vertices();
-  const auto& pb = std::get<geometry::ConvexPolygon>(b).vertices();
-  return pa == pb;
-}
-
 bool sameObstacle(const risk::Obstacle& a, const risk::Obstacle& b) {
-  return a.sigma == b.sigma && sameShape(a.shape, b.shape);
+  return a.sigma == b.sigma && geometry::sameShape(a.shape, b.shape);
 }
 
 /// The obstacles of `from` that `to` does not hold (exact comparison of shape and sigma).

@@ -49,21 +49,12 @@ bool UnknownSpace::mayMeet(std::size_t k, const Eigen::Vector2d& center, double 
   return (center - centers_.at(k)).norm() < radii_[k] + radius_ + reach + 1e-9;
 }
 
-bool sameShape(const geometry::Shape& a, const geometry::Shape& b) {
-  if (a.index() != b.index()) return false;
-  if (const auto* ca = std::get_if<geometry::Circle>(&a)) {
-    const auto& cb = std::get<geometry::Circle>(b);
-    return ca->center() == cb.center() && ca->radius() == cb.radius();
-  }
-  return std::get<geometry::ConvexPolygon>(a).vertices() == std::get<geometry::ConvexPolygon>(b).vertices();
-}
-
 std::vector<std::size_t> UnknownSpace::changedIn(const UnknownSpace& other) const {
   // indices into the concatenation [this regions..., other's regions...] of the regions the other set lacks
   std::vector<std::size_t> changed;
   auto in = [](const geometry::Shape& s, const std::vector<geometry::Shape>& set) {
     for (const auto& t : set)
-      if (sameShape(s, t)) return true;
+      if (geometry::sameShape(s, t)) return true;
     return false;
   };
   for (std::size_t k = 0; k < regions_.size(); ++k)

@@ -48,7 +48,8 @@ from riskplan.driving.flips import path_flip
 from riskplan.driving.interface import DrivePlanner, Refusal
 from riskplan.driving.options import DriveOptions
 from riskplan.driving.planners import RiskplanPlanner
-from riskplan.driving.recovery import RecoveryContext, climb, flat, ladder
+from riskplan.driving.optimism import blocked_prior, rock_cover
+from riskplan.driving.recovery import RecoveryContext, climb, dead_end, flat, ladder
 from riskplan.driving.result import DriveResult, summarise
 from riskplan.driving.rover import Rover
 from riskplan.driving.sensing import capture, clear_of, perceived_map, stabilised
@@ -59,6 +60,7 @@ from riskplan.evaluation.worlds import draw_displacements, realized_world
 from riskplan.perception import PerceptionOptions
 from riskplan.perception.uncertainty import SigmaRule
 from riskplan.planning.control import DEFAULT_CONTROL
+from riskplan.scenario.loader import scenario_from_dict
 from riskplan.scenario.model import Scenario
 
 
@@ -273,8 +275,6 @@ class Mission:
     def _count_optimism(self, unknown_m: float, scenario) -> None:
         """An adopted route that crosses ``unknown_m`` m of unseen space: counted, with the prior's chance that
         its unseen part holds rock (riskplan.driving.optimism.blocked_prior)."""
-        from riskplan.driving.optimism import blocked_prior, rock_cover
-
         self.state.route_unknown_m = float(unknown_m)
         if unknown_m > 0:
             o = self.setup.options.planning
@@ -349,9 +349,6 @@ class Mission:
 
     def _dead_end(self) -> str:
         """Why the latest map, from where the rover believes it stands, is a dead end ("" when it is not)."""
-        from riskplan.driving.recovery import dead_end
-        from riskplan.scenario.loader import scenario_from_dict
-
         doc = self.trace.maps[-1] if self.trace.maps else self.setup.base.to_dict()
         here = dict(doc, start=[float(v) for v in self.state.rover.believed])
         try:

@@ -23,6 +23,7 @@ from riskplan.driving.optimism import unknown_cost_per_m
 from riskplan.driving.route import Route
 from riskplan.planning import aorrt_options
 from riskplan.planning.collision_probability import collision_probability
+from riskplan.planning.grid_route import PLANNER_MARGIN_M, grid_route
 from riskplan.planning.control import DEFAULT_CONTROL
 from riskplan.planning.replan import Replanner
 from riskplan.planning.risk_budget import budget_verdict
@@ -93,8 +94,6 @@ class RiskplanPlanner:
         unseen space passable when it is priced), every third cell, as the tree's guide; none when there is none."""
         if not self.o.guide:
             return
-        from riskplan.planning.grid_route import PLANNER_MARGIN_M, grid_route
-
         route = grid_route(scenario, PLANNER_MARGIN_M, unknown="free" if self.o.unknown == "priced" else "blocked")
         tree.set_guide(route.path[::3] if route.found else np.zeros((0, 2)))
 

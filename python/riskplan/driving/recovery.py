@@ -92,6 +92,22 @@ class RecoveryContext:
         return outcome.route, checked
 
 
+    def plan_to(self, target, key: str, **noted) -> "Found | None":
+        """Plan from the plan's start to ``target`` (5,) as a view (within VIEW_TOLERANCE_M); the Found route when
+        it may be driven, else None. What the plan did goes in ``info[key]`` (with ``noted``), its time is
+        charged."""
+        doc = dict(self.scenario.to_dict(), goal=target, goal_tolerance={"position": VIEW_TOLERANCE_M})
+        scenario = clear_of(doc, self.scenario.start, target)
+        if scenario is None:
+            return None
+        view = self.planner.plan(scenario, self.t_ce, self.ahead, self.cycle)
+        self.charged_s += view.charged_s
+        info = flat(view.info)
+        route, check = self.admissible(view, scenario, info)
+        self.info[key] = dict(info, target=[round(v, 3) for v in target[:2]], **noted)
+        return Found(route, check) if route is not None else None
+
+
 def flat(info: dict) -> dict:
     """A planner's info without its nested reports (drive.json keeps the scalars)."""
     return {k: v for k, v in info.items() if not isinstance(v, dict)}
@@ -135,17 +151,9 @@ class ViewPoints:
 
     def attempt(self, c: RecoveryContext) -> Found | None:
         for target in view_targets(c.perception, c.scenario, c.outcome.route, c.options.view_clearance_m):
-            doc = dict(c.scenario.to_dict(), goal=target, goal_tolerance={"position": VIEW_TOLERANCE_M})
-            scenario = clear_of(doc, c.scenario.start, target)
-            if scenario is None:
-                continue
-            view = c.planner.plan(scenario, c.t_ce, c.ahead, c.cycle)
-            c.charged_s += view.charged_s
-            info = flat(view.info)
-            route, check = c.admissible(view, scenario, info)
-            c.info["view"] = dict(info, target=[round(v, 3) for v in target[:2]])
-            if route is not None:
-                return Found(route, check)
+            found = c.plan_to(target, "view")
+            if found is not None:
+                return found
         return None
 
 
@@ -175,18 +183,9 @@ class AlongGridRoute:
             ahead = guide.path[min(k + 3, len(guide.path) - 1)] - guide.path[k]
             target = [float(guide.path[k, 0]), float(guide.path[k, 1]), float(np.arctan2(ahead[1], ahead[0])), 0.0,
                       0.0]
-            doc = dict(scenario.to_dict(), goal=target, goal_tolerance={"position": VIEW_TOLERANCE_M})
-            sub = clear_of(doc, scenario.start, target)
-            if sub is None:
-                continue
-            view = c.planner.plan(sub, c.t_ce, c.ahead, c.cycle)
-            c.charged_s += view.charged_s
-            info = flat(view.info)
-            route, check = c.admissible(view, sub, info)
-            c.info["grid_route"] = dict(info, target=[round(v, 3) for v in target[:2]],
-                                        ahead_m=round(float(along[k]), 2))
-            if route is not None:
-                return Found(route, check)
+            found = c.plan_to(target, "grid_route", ahead_m=round(float(along[k]), 2))
+            if found is not None:
+                return found
         return None
 
 

@@ -54,6 +54,9 @@ std::string convexPolygonProblem(const std::vector<Vec2>& vertices);
 
 using Shape = std::variant<Circle, ConvexPolygon>;
 
+/// Is `a` exactly the same shape as `b` (the same kind; the same vertices in order, or centre and radius)?
+bool sameShape(const Shape& a, const Shape& b);
+
 /// Signed distance of a point to either shape (m).
 double signedDistance(const Shape& shape, const Vec2& p, Vec2* gradient = nullptr);
 

@@ -55,7 +55,4 @@ class UnknownSpace {
   double radius_ = 0.0;
 };
 
-/// Is `a` the same shape as `b` (same kind, same vertices or centre and radius)?
-bool sameShape(const geometry::Shape& a, const geometry::Shape& b);
-
 }  // namespace riskplan::planning
