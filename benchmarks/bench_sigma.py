@@ -85,12 +85,60 @@ def rock_errors(seed: int, density: float, rule: SigmaRule, camera: CameraOption
         for ob in result.obstacles:
             d = ob.to_dict(exact=True)
             pts = boundary_points(d)
-            e = float(np.median(world.sdf(pts) + r))
+            local = world.sdf(pts) + r
+            e = float(np.median(local))
             centre = pts.mean(axis=0)
+            fp = ob.footprint
             rows.append({"seed": seed, "density": round(float(density), 3), "captures": len(shots),
                          "sigma": float(ob.sigma), "error_m": e, "z": e / float(ob.sigma),
-                         "range_m": float(np.min(np.hypot(*(origins - centre).T))), "coverage": float(ob.coverage)})
+                         "range_m": float(np.min(np.hypot(*(origins - centre).T))), "coverage": float(ob.coverage),
+                         # the rule's inputs (its terms with unit coefficients), so another rule can be scored
+                         # without perceiving again: sigma does not change a footprint
+                         "terms": unit_terms(ob.range_m, ob.density, fp.fit_residual, ob.coverage, fp.radius),
+                         # the local error at the boundary points, 5/50/95% and the reach-out (most negative)
+                         "local_m": [float(v) for v in np.quantile(local, LOCAL_QUANTILES)]})
     return rows
+
+
+LOCAL_QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
+
+
+def unit_terms(range_m: float, density: float, fit_residual: float, coverage: float, size_m: float) -> list:
+    """SigmaRule.sigma's terms with unit coefficients (m, except the floor's 1): sigma^2 = sum (k_i t_i)^2."""
+    return [1.0, float(range_m) ** 2, float(1.0 / np.sqrt(max(density, 1e-9))), float(fit_residual),
+            float((1.0 - np.clip(coverage, 0.0, 1.0)) * size_m)]
+
+
+def rule_coefficients(rule: SigmaRule) -> np.ndarray:
+    return np.array([rule.sigma_floor, rule.k_range, rule.k_density, rule.k_fit, rule.k_visibility])
+
+
+def rescored(rows: list, k: np.ndarray) -> list:
+    """The rows with sigma and z recomputed under coefficients ``k`` (the order of :func:`unit_terms`)."""
+    out = []
+    for x in rows:
+        sigma = float(np.sqrt(np.sum(np.square(k * np.asarray(x["terms"])))))
+        out.append({**x, "sigma": sigma, "z": x["error_m"] / sigma,
+                    "z_local": [v / sigma for v in x["local_m"]]})
+    return out
+
+
+def fit_coefficients(rows: list, start: np.ndarray) -> np.ndarray:
+    """Coefficients that make every rock's local boundary errors N(0, sigma) most likely (maximum likelihood over
+    the quantile points of :data:`LOCAL_QUANTILES` between 5% and 95%, each rock weighted alike); the floor is kept
+    at least 5 mm. Scipy's L-BFGS-B on log coefficients."""
+    from scipy.optimize import minimize
+    t = np.square(np.array([x["terms"] for x in rows]))            # (n, 5)
+    e = np.square(np.array([x["local_m"][1:-1] for x in rows]))     # (n, 5): 5%..95% local errors squared
+
+    def nll(logk):
+        var = t @ np.exp(2 * logk)
+        return float(np.sum(np.log(var)[:, None] + e / var[:, None]))
+
+    lo = np.log(np.maximum(start, 1e-6))
+    bounds = [(np.log(0.005), None)] + [(np.log(1e-6), None)] * (len(start) - 1)
+    res = minimize(nll, np.clip(lo, [b[0] for b in bounds], None), method="L-BFGS-B", bounds=bounds)
+    return np.exp(res.x)
 
 
 def _bin_rows(rows, key, edges):
@@ -99,18 +147,27 @@ def _bin_rows(rows, key, edges):
         sel = [x for x in rows if lo <= x[key] < hi]
         if sel:
             z = np.abs([x["z"] for x in sel])
+            zl = _local_abs_z(sel)
             out.append({"bin": f"{key} {lo:g}-{hi:g}", "n": len(sel), "median_abs_z": float(np.median(z)),
                         "within_1sigma": float(np.mean(z <= 1)), "within_2sigma": float(np.mean(z <= 2)),
+                        "local_within_2sigma": float(np.mean(zl <= 2)),
                         "median_sigma_m": float(np.median([x["sigma"] for x in sel])),
                         "median_error_m": float(np.median([x["error_m"] for x in sel])),
                         "larger_than_true": float(np.mean([x["error_m"] > 0 for x in sel]))})
     return out
 
 
+def _local_abs_z(rows: list) -> np.ndarray:
+    """|z| of the local errors at the 5..95% quantile points of every rock's boundary, pooled."""
+    return np.abs(np.concatenate([np.asarray(x["local_m"][1:-1]) / x["sigma"] for x in rows]))
+
+
 def summarise(rows: list) -> dict:
     z = np.abs([x["z"] for x in rows])
+    zl = _local_abs_z(rows)
     return {"rocks": len(rows), "median_abs_z": float(np.median(z)), "within_1sigma": float(np.mean(z <= 1)),
-            "within_2sigma": float(np.mean(z <= 2)),
+            "within_2sigma": float(np.mean(z <= 2)), "local_within_2sigma": float(np.mean(zl <= 2)),
+            "reach_out_within_2sigma": float(np.mean([-x["local_m"][0] <= 2 * x["sigma"] for x in rows])),
             "bins": _bin_rows(rows, "range_m", RANGE_BINS) + _bin_rows(rows, "coverage", COVERAGE_BINS)
             + _bin_rows(rows, "captures", (1, 2, 3, 4))}
 
@@ -119,33 +176,61 @@ def report(s: dict, title: str) -> str:
     lines = [f"{title}: {s['rocks']} perceived rocks; median |z| {s['median_abs_z']:.2f} (a standard normal: "
              f"0.67); |z| <= 1: {s['within_1sigma']:.0%} (68%), |z| <= 2: {s['within_2sigma']:.0%} (95%; goal "
              f"90-98% per bin)",
-             f"{'bin':>16s} {'rocks':>6s} {'med |z|':>8s} {'<=1 sig':>8s} {'<=2 sig':>8s} {'med sigma m':>12s} "
-             f"{'med error m':>12s} {'larger':>7s}"]
+             f"  local errors (5-95% of each boundary, pooled) within 2 sigma: {s['local_within_2sigma']:.0%}; "
+             f"the farthest reach-out past the perceived boundary within 2 sigma: {s['reach_out_within_2sigma']:.0%}",
+             f"{'bin':>16s} {'rocks':>6s} {'med |z|':>8s} {'<=1 sig':>8s} {'<=2 sig':>8s} {'local<=2':>8s} "
+             f"{'med sigma m':>12s} {'med error m':>12s} {'larger':>7s}"]
     for b in s["bins"]:
         lines.append(f"{b['bin']:>16s} {b['n']:6d} {b['median_abs_z']:8.2f} {b['within_1sigma']:8.0%} "
-                     f"{b['within_2sigma']:8.0%} {b['median_sigma_m']:12.3f} {b['median_error_m']:12.3f} "
+                     f"{b['within_2sigma']:8.0%} {b['local_within_2sigma']:8.0%} "
+                     f"{b['median_sigma_m']:12.3f} {b['median_error_m']:12.3f} "
                      f"{b['larger_than_true']:7.0%}")
     return "\n".join(lines)
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--seeds", type=str, default="401-440", help="world seeds, a range a-b (default 401-440)")
-    ap.add_argument("--out", type=Path, default=None, help="write the rows and summary as JSON here")
-    args = ap.parse_args()
-    lo, hi = (int(v) for v in args.seeds.split("-"))
-    seeds = list(range(lo, hi + 1))
-    densities = np.linspace(0.05, 0.20, len(seeds))
-    camera, rule = CameraOptions(), SigmaRule()
-    t0, rows = time.perf_counter(), []
-    for i, (seed, density) in enumerate(zip(seeds, densities)):
+def _seed_range(text: str) -> list:
+    lo, hi = (int(v) for v in text.split("-"))
+    return list(range(lo, hi + 1))
+
+
+def perceive_worlds(seeds: list, rule: SigmaRule, camera: CameraOptions) -> list:
+    """Rows of every perceived rock over ``seeds``, densities spread evenly over 0.05-0.20."""
+    rows = []
+    for i, (seed, density) in enumerate(zip(seeds, np.linspace(0.05, 0.20, len(seeds)))):
         rows += rock_errors(seed, density, rule, camera)
         print(f"  world {i + 1}/{len(seeds)}: {len(rows)} rocks", file=sys.stderr, flush=True)
+    return rows
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=str, default="401-440", help="world seeds scored, a range a-b (default 401-440)")
+    ap.add_argument("--fit", type=str, default=None,
+                    help="also fit the rule's coefficients on these other world seeds (a range a-b) and score the "
+                         "fitted rule on --seeds, which the fit never saw")
+    ap.add_argument("--out", type=Path, default=None, help="write the rows and summary as JSON here")
+    args = ap.parse_args()
+    camera, rule = CameraOptions(), SigmaRule()
+    t0 = time.perf_counter()
+    rows = perceive_worlds(_seed_range(args.seeds), rule, camera)
     s = summarise(rows)
-    print(report(s, f"seeds {args.seeds}, densities 0.05-0.20, the default SigmaRule"))
+    print(report(s, f"seeds {args.seeds}, densities 0.05-0.20, the default SigmaRule "
+                    f"{dict(zip(('floor', 'k_range', 'k_density', 'k_fit', 'k_visibility'), rule_coefficients(rule)))}"))
+    doc = {"seeds": args.seeds, "rule": rule.to_dict(), "summary": s, "rows": rows}
+    if args.fit:
+        train = perceive_worlds(_seed_range(args.fit), rule, camera)
+        k = fit_coefficients(train, rule_coefficients(rule))
+        names = ("sigma_floor", "k_range", "k_density", "k_fit", "k_visibility")
+        fitted = dict(zip(names, (float(v) for v in k)))
+        print(f"\nfitted on seeds {args.fit} ({len(train)} rocks): "
+              + ", ".join(f"{n} {v:.4g}" for n, v in fitted.items()))
+        print(report(summarise(rescored(train, k)), f"the fitted rule on its own seeds {args.fit}"))
+        held = summarise(rescored(rows, k))
+        print(report(held, f"the fitted rule on held-out seeds {args.seeds}"))
+        doc.update({"fit_seeds": args.fit, "fitted": fitted, "fitted_summary": held})
     print(f"({time.perf_counter() - t0:.0f} s)")
     if args.out:
-        write_json_atomic(args.out, {"seeds": args.seeds, "rule": rule.to_dict(), "summary": s, "rows": rows})
+        write_json_atomic(args.out, doc)
     return 0
 
 

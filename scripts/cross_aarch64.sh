@@ -10,9 +10,10 @@
 #      build/aarch64 (cmake/aarch64-linux-gnu.cmake; no OMPL: the on-board
 #      planner does not link it), and the host-tuned variant for a Jetson Orin
 #      (-mcpu=cortex-a78ae) into build/aarch64-orin;
-#   4. ctest under qemu-aarch64 on both;
-#   5. the bundled paper scenario planned by the aarch64 riskplan_plan and by
-#      the x86 one with the same seed and iteration budget, and compared;
+#   4. ctest under qemu-aarch64: every test on the portable tree, all but the
+#      search-scale ones on the Orin tree (it plans the paper scenario in 5);
+#   5. the bundled paper scenario planned by both aarch64 riskplan_plan builds and
+#      by the x86 one with the same seed and iteration budget, and compared;
 #   6. the aarch64 planning service (riskplan_plan --serve) driven through a
 #      plan, advance, update, stats and quit, and a malformed request.
 # Idempotent; a second run rebuilds only what changed.
@@ -59,10 +60,16 @@ configure build/aarch64
 configure build/aarch64-orin -DRISKPLAN_NATIVE=ON -DRISKPLAN_CPU=cortex-a78ae
 file build/aarch64/cpp/riskplan_plan | sed 's/^/[cross] /'
 
-for dir in build/aarch64 build/aarch64-orin; do
-  echo "== ctest under qemu-aarch64 ($dir) =="
-  ctest --test-dir "$dir" --output-on-failure -j2   # two at a time: most tests are one emulated thread
-done
+# QEMU emulates aarch64's floating point in software: a test runs 60-160x slower than natively, and the search
+# tests are most of the emulated time (docs/setup.md). The portable tree, the build a rover gets by default, runs
+# every test. The Orin tree differs only in -mcpu: it runs every test but the search-scale ones (which the portable
+# aarch64 tree, the x86 trees and the sanitizers all run), and plans the paper scenario below, compared like the
+# portable one.
+SEARCH_TESTS='^(AoRrt|Replan|Chance|Guide|UnknownSpace|StateCostNearest|PlanService)\.'
+echo "== ctest under qemu-aarch64 (build/aarch64, every test) =="
+ctest --test-dir build/aarch64 --output-on-failure -j2   # two at a time: most tests are one emulated thread
+echo "== ctest under qemu-aarch64 (build/aarch64-orin, all but the search tests: $SEARCH_TESTS) =="
+ctest --test-dir build/aarch64-orin --output-on-failure -j2 -E "$SEARCH_TESTS"
 
 echo "== the paper scenario on aarch64 and on x86, same seed, same iteration budget =="
 QEMU=(qemu-aarch64-static -L /usr/aarch64-linux-gnu -E "LD_LIBRARY_PATH=$SYSROOT/root/usr/lib/aarch64-linux-gnu")
@@ -74,9 +81,14 @@ plan_args=(--scenario out/aarch64/paper.json --model python/riskplan/models/defa
 options=out/aarch64/options.json
 echo '{"alpha": 0.01}' > "$options"
 "${QEMU[@]}" build/aarch64/cpp/riskplan_plan "${plan_args[@]}" --options "$options" --out out/aarch64/trajectory_aarch64.json
+"${QEMU[@]}" build/aarch64-orin/cpp/riskplan_plan "${plan_args[@]}" --options "$options" \
+  --out out/aarch64/trajectory_aarch64_orin.json
 "${QEMU[@]}" build/aarch64/bench_edge python/riskplan/models/default_model.json | sed 's/^/[qemu, functional check only, not a speed] /'
 build/cpp/cpp/riskplan_plan "${plan_args[@]}" --options "$options" --out out/aarch64/trajectory_x86.json
 .venv/bin/python scripts/compare_trajectories.py out/aarch64/trajectory_x86.json out/aarch64/trajectory_aarch64.json
+echo "== the Orin build's plan against the portable aarch64 one =="
+.venv/bin/python scripts/compare_trajectories.py out/aarch64/trajectory_aarch64.json \
+  out/aarch64/trajectory_aarch64_orin.json
 
 echo "== the planning service on aarch64 (riskplan_plan --serve) =="
 .venv/bin/python scripts/service_smoke.py -- "${QEMU[@]}" build/aarch64/cpp/riskplan_plan --serve \

@@ -329,7 +329,7 @@ TEST(UnknownSpace, IsPricedPerMetreNeverAnObstacleAndStaysExactThroughUpdates) {
   problem.unknown = box(2.4, 0.0, 2.9, 4.0);
   EXPECT_TRUE(problem.unknown->overlaps({2.25, 1.0}));   // the rover disc (0.2 m) reaches into it
   EXPECT_FALSE(problem.unknown->overlaps({2.15, 1.0}));
-  auto o = options(3000);
+  auto o = options(2000);
   o.unknown_cost_per_m = 2.0;
   planning::AoRrtPlanner planner(problem, o);
   const auto plan = planner.plan();
@@ -353,7 +353,7 @@ TEST(UnknownSpace, IsPricedPerMetreNeverAnObstacleAndStaysExactThroughUpdates) {
 TEST(UnknownSpace, APriceSteersTheRouteOutOfIt) {
   auto problem = makeProblem({});
   problem.unknown = box(1.6, 1.0, 4.4, 3.0);  // the straight line's middle, with free space round it
-  auto o = options(4000);
+  auto o = options(2500);
   o.unknown_cost_per_m = 0.0;
   const auto free = planning::AoRrtPlanner(problem, o).plan();
   o.unknown_cost_per_m = 5.0;

@@ -5,6 +5,8 @@ it."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -253,6 +255,10 @@ def test_deliberation_searches_afresh_only_for_a_route_refused_for_its_risk():
         def check(rows, sc):
             return RouteCheck.passed(1e-4)
 
+        @staticmethod
+        def may_deliberate(scenario):
+            return True
+
     def context(refusal, planner=Deliberating()):
         return RecoveryContext(planner, MODEL, _drive_options(), _scenario(), None,
                                PlanOutcome(route, 0.3, 0.0), refusal, True, 0.0, None, 0,
@@ -271,6 +277,27 @@ def test_deliberation_searches_afresh_only_for_a_route_refused_for_its_risk():
         deliberates = False
 
     assert not rung.applies(context(Refusal.OVER_BUDGET, Hasty()))
+
+
+def test_a_deliberation_is_repeated_only_where_it_may_find_something_new():
+    """After a deliberation the same spot on the same map gets none; 0.5 m on, a rock more, or a square metre more
+    seen ground, it may deliberate again; deliberate_again_m 0 deliberates whenever refused."""
+    planner = RiskplanPlanner(replace(_drive_planning(), deliberate_iterations=300), MODEL, CONFORMAL)
+    unseen = {"kind": "unknown", "polygon": [[3.0, 0.0], [4.5, 0.0], [4.5, 3.0], [3.0, 3.0]], "sigma": 0.01}
+    here = _scenario(obstacles=[unseen])
+    assert planner.may_deliberate(here)
+    planner.plan(here, 0.0, None, 0, deliberate=True)
+    assert not planner.may_deliberate(here)
+    assert not planner.may_deliberate(_scenario(start=[0.8, 1.5, 0.0, 0.0, 0.0], obstacles=[unseen]))
+    assert planner.may_deliberate(_scenario(start=[1.0, 1.5, 0.0, 0.0, 0.0], obstacles=[unseen]))
+    rock = {"circle": {"center": [2.0, 2.5], "radius": 0.2}, "sigma": 0.05}
+    assert planner.may_deliberate(_scenario(obstacles=[unseen, rock]))
+    less_unseen = dict(unseen, polygon=[[3.4, 0.0], [4.5, 0.0], [4.5, 3.0], [3.4, 3.0]])   # 1.2 m^2 more seen
+    assert planner.may_deliberate(_scenario(obstacles=[less_unseen]))
+    always = RiskplanPlanner(replace(_drive_planning(), deliberate_iterations=300, deliberate_again_m=0.0), MODEL,
+                             CONFORMAL)
+    always.plan(here, 0.0, None, 0, deliberate=True)
+    assert always.may_deliberate(here)
 
 
 def test_view_targets_on_a_known_map_are_closer_looks_facing_away_from_the_start():

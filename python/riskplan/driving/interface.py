@@ -10,7 +10,8 @@ A drive planner (riskplan.driving.planners.RiskplanPlanner, the peers of riskpla
   the moment, and if not, why (:class:`Refusal`);
 - ``every_cycle``: replan every cycle (a costmap stack) rather than when the check fails;
 - ``looks``: when no route may be driven, drive to a place that shows more (riskplan.driving.recovery);
-- ``deliberates``: when the kept tree's best route is refused for its risk, it may search afresh, longer;
+- ``deliberates``: when the kept tree's best route is refused for its risk, it may search afresh, longer, where
+  ``may_deliberate(scenario)`` says that search could find something new;
 - ``replans``: False for a planner that plans once and drives that plan to its end unchecked;
 - ``map_of(doc)``: the perceived scenario document as this planner uses it (a costmap stack drops unknown space,
   as nav2 does by default);

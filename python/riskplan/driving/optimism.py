@@ -32,14 +32,17 @@ def _area(obstacle) -> float:
     return float(0.5 * abs(np.dot(v[:, 0], np.roll(v[:, 1], -1)) - np.dot(v[:, 1], np.roll(v[:, 0], -1))))
 
 
+def seen_area_m2(scenario) -> float:
+    """m^2 of the workspace no unknown polygon covers (what the captures have seen)."""
+    width, height = (float(v) for v in scenario.workspace)
+    return width * height - sum(_area(o) for o in scenario.obstacles if o.kind == "unknown")
+
+
 def rock_cover(scenario) -> float:
     """The map's own estimate of rock cover: the seen rocks' area over the seen area (the workspace less the
     unknown polygons), clipped to ROCK_COVER_RANGE."""
-    width, height = (float(v) for v in scenario.workspace)
     rocks = sum(_area(o) for o in scenario.obstacles if o.kind != "unknown")
-    unknown = sum(_area(o) for o in scenario.obstacles if o.kind == "unknown")
-    seen = max(width * height - unknown, 1e-9)
-    return float(np.clip(rocks / seen, *ROCK_COVER_RANGE))
+    return float(np.clip(rocks / max(seen_area_m2(scenario), 1e-9), *ROCK_COVER_RANGE))
 
 
 def unknown_cost_per_m(planning, scenario, v_max: float, time_weight: float) -> float:
@@ -56,4 +59,4 @@ def blocked_prior(rho: float, unknown_m: float, robot_radius: float) -> float:
     return float(1.0 - (1.0 - rho) ** (max(unknown_m, 0.0) / (2.0 * robot_radius)))
 
 
-__all__ = ["ROCK_COVER_RANGE", "blocked_prior", "rock_cover", "unknown_cost_per_m"]
+__all__ = ["ROCK_COVER_RANGE", "blocked_prior", "rock_cover", "seen_area_m2", "unknown_cost_per_m"]

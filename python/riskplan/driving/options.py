@@ -91,6 +91,13 @@ class DrivePlanning(OptionTable):
     deliberate_iterations: int = option(30000, "[1, 1000000000]", "-",
                                         "AO-RRT iterations of a fresh tree when the kept tree's best route is refused "
                                         "for its risk: the rover stops or stands, and may think longer")
+    deliberate_again_m: float = option(0.5, "[0, inf)", "m",
+                                       "a fresh deliberation only where it may find something new: the plan's start "
+                                       "this far from where the last one started, a seen rock more or fewer, or "
+                                       "deliberate_again_seen_m2 more ground seen (0: deliberate whenever refused)")
+    deliberate_again_seen_m2: float = option(1.0, "[0, inf)", "m^2",
+                                             "newly seen ground that makes a deliberation at the same spot worth "
+                                             "another try")
     chance_constraint: bool = option(False, "", "-",
                                      "prune AO-RRT branches whose nominal boundary risk exceeds the risk budget "
                                      "(AoRrtOptions.risk_budget); off: it leaves out the tracking error and steers "

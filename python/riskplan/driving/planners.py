@@ -19,7 +19,7 @@ import numpy as np
 
 from riskplan import _core
 from riskplan.driving.interface import PlanOutcome, Refusal, RouteCheck
-from riskplan.driving.optimism import unknown_cost_per_m
+from riskplan.driving.optimism import seen_area_m2, unknown_cost_per_m
 from riskplan.driving.route import Route
 from riskplan.planning import aorrt_options
 from riskplan.planning.collision_probability import collision_probability
@@ -69,6 +69,23 @@ class RiskplanPlanner:
         self.trees: dict = {}       # goal (x, y) -> (Replanner, mission time of its root), oldest first
         self.keep_trees = 2         # the mission goal's tree and the latest view's
         self.refined: dict = {}     # goal -> (its last RefineResult, mission time of its start)
+        self.deliberated_on = None  # (start xy, seen rocks, seen m^2) of the last deliberation
+
+    def _map_news(self, scenario) -> tuple:
+        return (np.asarray(scenario.start[:2], dtype=float), sum(o.kind != "unknown" for o in scenario.obstacles),
+                seen_area_m2(scenario))
+
+    def may_deliberate(self, scenario) -> bool:
+        """Whether a deliberation on ``scenario`` could find what the last one did not: its start
+        ``deliberate_again_m`` from the last one's, a seen rock more or fewer, or ``deliberate_again_seen_m2`` more
+        ground seen. The same search on the same map from the same spot mostly finds the same refusal, at ~10 s
+        of wall time for 30 000 iterations."""
+        if self.deliberated_on is None or self.o.deliberate_again_m <= 0:
+            return True
+        xy, rocks, seen = self.deliberated_on
+        now_xy, now_rocks, now_seen = self._map_news(scenario)
+        return bool(np.hypot(*(now_xy - xy)) >= self.o.deliberate_again_m or now_rocks != rocks
+                    or now_seen - seen >= self.o.deliberate_again_seen_m2)
 
     def options(self, iterations: int, cycle: int, chance_bound: float = 1.0, scenario=None):
         """AO-RRT's options of a fresh tree; unseen space priced from ``scenario``'s rock cover (a tree keeps
@@ -110,6 +127,8 @@ class RiskplanPlanner:
         wall = time.perf_counter()
         key = tuple(round(float(v), 6) for v in scenario.goal) + (float(scenario.goal_tolerance_position),)
         kept = None if deliberate else self.trees.get(key)
+        if deliberate:
+            self.deliberated_on = self._map_news(scenario)
         info = {"warm": kept is not None, "deliberate": bool(deliberate)}
         if kept is None:
             iterations = self.o.deliberate_iterations if deliberate else self.o.first_iterations

@@ -5,7 +5,8 @@ the route ahead no longer holds, before a cycle counts as one without a plan (na
 recovery                  what it tries
 ========================  ====================================================================================
 :class:`Deliberate`       the route was refused for its risk and the planner deliberates: a fresh, longer
-                          search (DrivePlanning.deliberate_iterations)
+                          search (DrivePlanning.deliberate_iterations), where it may find something new
+                          (DrivePlanning.deliberate_again_m: moved, or the map changed)
 :class:`SafePart`         the route was refused for its risk: drive its longest prefix that passes the check on
                           its own, then look again (riskplan.driving.views.safe_prefix)
 :class:`ViewPoints`       plan to a place that shows more: a closer look, before the route skims unknown space,
@@ -117,7 +118,7 @@ class Deliberate:
     """The kept tree's best route is too risky and the rover will stop: search afresh, longer."""
 
     def applies(self, c: RecoveryContext) -> bool:
-        return c.refused_for_risk and c.planner.deliberates
+        return c.refused_for_risk and c.planner.deliberates and c.planner.may_deliberate(c.scenario)
 
     def attempt(self, c: RecoveryContext) -> Found | None:
         again = c.planner.plan(c.scenario, c.t_ce, c.ahead, c.cycle, deliberate=True)
