@@ -259,11 +259,13 @@ def test_the_cli_writes_the_drive_and_its_bag_at_version_8(tmp_path):
 def test_a_budget_no_route_can_meet_ends_stopped_budget_standing_and_safe():
     """The oracle's map, a budget of 1e-12 and no recoveries: every route to the goal found is refused for its
     risk, so after stop_after cycles without a plan the rover stops with stopped_budget where it stands."""
-    # unguided (guide off): the routes AO-RRT finds in 3 000 iterations pass the rock closer than 1e-12 allows
+    # a 1.9 m wide strip with the rock in its middle: any route passes it within 0.25 m (12 sigma at the oracle's
+    # 2 cm), and the tracking spread puts that above 1e-12 whatever route AO-RRT finds
+    strip = dict(SMALL, workspace=[4.5, 1.9], start=[0.5, 0.95, 0.0, 0.0, 0.0], goal=[4.0, 0.95, 0.0, 0.0, 0.0],
+                 obstacles=[{"circle": {"center": [2.2, 0.95], "radius": 0.3}, "sigma": 0.02}])
     tight = DriveOptions(max_time_s=30.0, knowledge="world",
-                         planning=DrivePlanning(first_iterations=3000, replan_iterations=800, risk_budget=1e-12,
-                                                guide=False))
-    m = Mission(_scenario(SMALL), tight, 3, model=MODEL, conformal=CONFORMAL, recoveries=())
+                         planning=DrivePlanning(first_iterations=3000, replan_iterations=800, risk_budget=1e-12))
+    m = Mission(_scenario(strip), tight, 3, model=MODEL, conformal=CONFORMAL, recoveries=())
     k = 0
     while m.cycle(k):
         k += 1

@@ -48,6 +48,35 @@ def _plan(controls, substeps, start=(0.5, 1.5, 0.0, 0.0, 0.0)) -> Trajectory:
 PLAN = _plan([[0.3, 0.0], [0.3, 0.4], [0.25, -0.3]], [10, 8, 12])
 
 
+# -- the rover ------------------------------------------------------------------------------------------------------
+def test_the_believed_pose_drifts_by_drift_per_m_times_the_distance_along_and_across_the_track():
+    """Over 60 drives of about a metre straight along x, the believed position's error has a standard deviation
+    of about drift_per_m x the distance along the track and across it (the perceived sigma's drift term says the
+    same), whatever the plant's substeps (a random walk per step would give 6x less, and depend on them); drift 0
+    believes the true pose."""
+    from riskplan.driving.rover import Rover
+    from riskplan.dynamics.simulator import terrain
+    from riskplan.planning.control import DEFAULT_CONTROL
+
+    class Empty:
+        obstacles = ()
+
+    def errors(drift, sub_steps, n=60):
+        out = []
+        for k in range(n):
+            rover = Rover(np.array([0.0, 0.0, 0.0, 0.0, 0.0]), MODEL, DEFAULT_CONTROL, terrain("training"),
+                          drift, np.random.default_rng(k), sub_steps=sub_steps)
+            rover._run([np.array([0.5, 0.0])] * 50, Empty())   # 2.5 s at 0.5 m/s: about a metre
+            out.append([rover.error[0] / max(rover.true[0], 1e-9), rover.error[1] / max(rover.true[0], 1e-9)])
+        return np.array(out)                                       # error per metre driven, (n, 2)
+
+    for sub in (1, 5):
+        per_m = errors(0.02, sub)
+        assert per_m[:, 0].std() == pytest.approx(0.02, rel=0.3) and per_m[:, 1].std() == pytest.approx(0.02,
+                                                                                                        rel=0.3)
+    assert np.abs(errors(0.0, 5, n=3)).max() == 0.0
+
+
 # -- the route -----------------------------------------------------------------------------------------------------
 def test_the_rest_of_a_route_replays_to_the_same_dense_rows():
     route = Route.of_plan(5.0, PLAN, DT)

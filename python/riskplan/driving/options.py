@@ -169,7 +169,9 @@ class DriveOptions(OptionTable):
     max_time_s: float = option(240.0, "(0, 100000]", "s", "the mission's simulated time limit")
     drift_per_m: float = option(0.02, "[0, inf)", "-", "localisation drift per metre driven (visual odometry's "
                                                       "1-2%): the believed pose wanders from the true one by this "
-                                                      "times the distance, in x and y")
+                                                      "times the distance, along the track and across it (a scale "
+                                                      "error and a heading bias drawn once per drive: "
+                                                      "riskplan.driving.rover)")
     terrain: str = option("training", "", "-", "the ground-truth plant (riskplan.dynamics.simulator.TERRAINS)")
     terrain_after: str = option("", "", "-", "a plant the ground changes to at terrain_change_s (\"\": none)")
     terrain_change_s: float = option(0.0, "[0, inf)", "s", "when the ground changes to terrain_after")

@@ -3,8 +3,12 @@ controller that closes the loop on the belief.
 
 - The plant is the Monte Carlo's (riskplan.dynamics.simulator.plant_step, RK4 at dt / ``sub_steps``) on the
   drive's terrain, with its coloured acceleration noise.
-- The believed pose is the true one plus a localisation error that random-walks in x and y by ``drift_per_m``
-  times each step's distance (visual odometry's drift; heading and velocities are taken as measured well).
+- The believed pose is the true one plus a localisation error that grows with the distance driven, as visual
+  odometry's does ("1-2% of the distance travelled"): an odometry scale error s and a heading bias b, each drawn
+  N(0, ``drift_per_m``) once per drive, turn each step's displacement dp into an error (s I + b J) dp (J the
+  quarter turn). After D metres each axis is off by about ``drift_per_m`` D, along the track and across it: the
+  rule every perceived sigma's drift term assumes (riskplan.perception.uncertainty.SigmaRule.drift_per_m).
+  Heading and velocities are taken as measured well.
 - The controller is the planners' Kanayama law with slip-adjusted feed-forward
   (riskplan.planning.tracking: slip_adjusted_feedforward and tracked_command, the Monte Carlo's own step), fed
   the *believed* pose: the rover follows its
@@ -32,6 +36,9 @@ class Rover:
         self.model, self.control, self.terrain = model, control, terrain
         self.drift_per_m = float(drift_per_m)
         self.rng = rng
+        # the odometry's scale error and heading bias (-, rad), for the whole drive
+        self.scale_error, self.heading_bias = (rng.normal(0.0, self.drift_per_m, 2) if self.drift_per_m > 0
+                                               else np.zeros(2))
         p = model.rover
         self.dt, self.sub = p.dt, int(sub_steps)
         self.u_lo, self.u_hi = np.array([p.v_cmd_min, p.omega_cmd_min]), np.array([p.v_cmd_max, p.omega_cmd_max])
@@ -66,9 +73,8 @@ class Rover:
                          ("y", x[0, 1] + self.error[1] + noise[3]), ("theta", x[0, 2] + noise[4])):
                 self.sensor_log[k].append(float(v))
         self.true = x[0]
-        d = float(np.hypot(*(self.true[:2] - before)))
-        if self.drift_per_m > 0 and d > 0:
-            self.error += self.rng.normal(0.0, self.drift_per_m * d, 2)
+        dp = self.true[:2] - before
+        self.error += self.scale_error * dp + self.heading_bias * np.array([-dp[1], dp[0]])
         self.believed_log.append(self.believed)
 
     def track(self, rows: np.ndarray, world) -> tuple:
