@@ -93,7 +93,14 @@ def one_drive(task: dict) -> dict:
             "summary": r.summary, "wall_s": time.perf_counter() - t0, **route_of_world(scenario, task["seed"], model),
             "warm_latency_s": [c["latency"]["replan_s"] for c in r.cycles
                                if c["replanned"] and c.get("plan_info", {}).get("warm") and not c["deliberated"]],
-            "cycle_s": options.cycle_s}
+            "cycle_s": options.cycle_s, "stages": stage_costs(r.cycles)}
+
+
+def stage_costs(cycles) -> list:
+    """Per replanning cycle: (measured perception + map + check s, measured planning s incl. recoveries, charged s)
+    (issue #41: the clock's model against what the thinking cost)."""
+    return [(c["latency"]["perceive_s"] + c["latency"]["check_s"], c["latency"]["plan_s"], c["charged_s"])
+            for c in cycles if c["replanned"]]
 
 
 def barn_score(record: dict) -> float:
@@ -174,8 +181,21 @@ def summarise(records: list) -> dict:
             "predicted_p_drive_max_mean": float(np.mean(per_drive_max)) if per_drive_max else None,
             "realised_collision_rate": collided / n if n else None,
             "wall_s_median": _median([r["wall_s"] for r in rs]),
+            **_clock(rs),
         }
     return out
+
+
+def _clock(rs: list) -> dict:
+    """The simulated clock against the machine, over every replanning cycle of these drives: medians of the
+    measured perception + check and planning seconds, of the charged seconds, and of charged / measured."""
+    st = np.array([x for r in rs for x in r.get("stages", [])], dtype=float).reshape(-1, 3)
+    if not len(st):
+        return {"perceive_measured_p50": None, "plan_measured_p50": None, "charged_p50": None,
+                "charged_over_measured_p50": None}
+    return {"perceive_measured_p50": float(np.median(st[:, 0])), "plan_measured_p50": float(np.median(st[:, 1])),
+            "charged_p50": float(np.median(st[:, 2])),
+            "charged_over_measured_p50": float(np.median(st[:, 2] / np.maximum(st[:, 0] + st[:, 1], 1e-9)))}
 
 
 def _fmt(v, spec=".2f"):
@@ -211,6 +231,12 @@ def report(summary: dict, meta: dict) -> str:
                      f"{_fmt(s['collided_where_route_pct'], '.1f')} | {_fmt(s['timeout_where_route_pct'], '.1f')} | "
                      f"{_fmt(s['barn_score'], '.3f')} | {s['optimistic_plans']} | {s['optimistic_blocked']} "
                      f"({s['optimistic_blocked_prior']:.1f}) | {s['dead_ends']} |")
+    lines += ["", "| planner | replanning cycles: perception + check measured p50 (s) | planning measured p50 (s) "
+              "| charged p50 (s) | charged / measured p50 |", "| --- | --- | --- | --- | --- |"]
+    for name in [p for p in PEERS if p in summary]:
+        s = summary[name]
+        lines.append(f"| {name} | {_fmt(s['perceive_measured_p50'], '.3f')} | {_fmt(s['plan_measured_p50'], '.3f')} "
+                     f"| {_fmt(s['charged_p50'], '.3f')} | {_fmt(s['charged_over_measured_p50'])} |")
     lines += ["", "For scale: move_base + DWA on BARN's 50 held-out worlds, 88% success and 4.8% collisions (the BARN "
               "challenge's baseline)."]
     r = summary.get("riskplan")

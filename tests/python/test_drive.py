@@ -50,7 +50,8 @@ def test_a_drive_on_a_small_world_reaches_its_goal(small_drive):
     assert r.status == "reached", [c["reason"] for c in r.cycles]
     assert r.summary["collisions"] == 0
     goal = np.array(SMALL["goal"][:2])
-    assert np.hypot(*(r.true_path[-1, 1:3] - goal)) < 0.3 + 3 * 0.05  # the tolerance, plus the localisation drift
+    # the tolerance, plus 3 sigma of the localisation drift over the ~3.5 m driven
+    assert np.hypot(*(r.true_path[-1, 1:3] - goal)) < 0.3 + 3 * QUICK.drift_per_m * 3.5
     # the rover went around the rock it could not see at first, never through it
     world = _scenario(r.world)
     assert (world.sdf(r.true_path[:, 1:3]) > 0).all()
@@ -136,6 +137,11 @@ def test_drive_json_has_the_documented_keys_and_values_that_agree(small_drive, t
         lat = s[key]
         assert set(lat) == {"p50", "p99", "n"} and (lat["n"] == 0 or 0 <= lat["p50"] <= lat["p99"])
     assert s["charged_latency_s"]["n"] == s["replans"]
+    # the clock charges each plan its perception (perceive_s) and its iterations; recoveries add their own
+    replanned = [c for c in cycles if c["replanned"]]
+    charged = [c["charged_s"] - QUICK.perceive_s - c["plan_info"]["iterations"] * QUICK.planning.iteration_s
+               for c in replanned]
+    assert QUICK.perceive_s > 0 and min(charged) == pytest.approx(0.0, abs=1e-9) and min(charged) >= -1e-9
     assert len(s["predicted_collision_probability"]) == sum(c["plan_status"] in ("replanned", "view") for c in cycles)
     assert all(0.0 <= p <= QUICK.planning.risk_budget for p in s["predicted_collision_probability"])
     for i, c in enumerate(cycles):
@@ -199,6 +205,10 @@ def test_the_oracle_knows_the_world_and_never_captures():
     assert options.knowledge == "world"
     r = drive(_scenario(SMALL), options, seed=3, planner=planner, model=MODEL, conformal=CONFORMAL)
     assert r.status == "reached" and not r.captures
+    # nothing perceived, nothing charged for perception: the cheapest plan costs its iterations alone
+    extra = [c["charged_s"] - c["plan_info"]["iterations"] * QUICK.planning.iteration_s
+             for c in r.cycles if c["replanned"]]
+    assert extra and min(extra) == pytest.approx(0.0, abs=1e-9)
 
 
 @pytest.mark.parametrize("overrides, needle", [

@@ -210,7 +210,7 @@ class Mission:
         info = flat(outcome.info)
         c = RecoveryContext(planner, self.setup.model, self.setup.options, scenario, perception, outcome,
                             Refusal.NONE, moving, t_ce, ahead, k, s.rover.believed, s.t, rec, info,
-                            outcome.charged_s)
+                            self._thinking_s() + outcome.charged_s)
         new, new_check = c.admissible(outcome, scenario, info)
         if new is None and new_check is not None:
             c.refusal = new_check.refusal
@@ -236,6 +236,12 @@ class Mission:
                 s.over_budget = refused is Refusal.OVER_BUDGET
             return
         self._adopt(new, new_check, goal, outcome, optional, t_ce, scenario, c.charged_s, info, rec)
+
+    def _thinking_s(self) -> float:
+        """The simulated seconds charged before a plan for the perception, map and check it was made on
+        (DriveOptions.perceive_s; none on a map given beforehand)."""
+        o = self.setup.options
+        return 0.0 if o.knowledge == "world" else o.perceive_s
 
     def _adopt(self, new, new_check, goal: str, outcome, optional: bool, t_ce: float, scenario, charged: float,
                info: dict, rec: CycleRecord) -> None:

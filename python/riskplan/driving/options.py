@@ -84,7 +84,8 @@ class DrivePlanning(OptionTable):
     ``replan_iterations`` more on the kept tree at each replan (riskplan.planning.replan), each plan refined by
     SCP when ``refine``; a plan is driven only when its predicted collision probability on the map of the moment
     is within ``risk_budget``. The simulated clock charges each plan ``iteration_s`` per iteration and
-    ``refine_s`` per refinement, so a drive does not depend on the machine that simulates it."""
+    ``refine_s`` per refinement (and DriveOptions.perceive_s for the perception before it), so a drive does not
+    depend on the machine that simulates it."""
 
     first_iterations: int = option(6000, "[1, 1000000000]", "-", "AO-RRT iterations of a plan from a fresh tree")
     replan_iterations: int = option(2000, "[1, 1000000000]", "-", "AO-RRT iterations of a replan on the kept tree")
@@ -144,6 +145,12 @@ class DrivePlanning(OptionTable):
                                                          f"got {self.unknown!r}"]
 
 
+#: seconds: the median measured of a cycle's perception, map stabilisation and route check, riskplan's drive of the
+#: bundled paper scenario on this project's 2-core machines (0.53 s a cycle, 0.57 s on the cycles that replanned;
+#: bench_drive reports it beside the charge: benchmarks/results_drive.txt)
+PERCEIVE_S = 0.55
+
+
 @dataclass(frozen=True)
 class DriveOptions(OptionTable):
     """One simulated mission (riskplan.drive). Each cycle the rover captures, perceives everything seen so
@@ -167,6 +174,11 @@ class DriveOptions(OptionTable):
                                     "re-costing (riskplan.driving.sensing.stabilised)")
     sigma_tolerance: float = option(0.1, "[0, inf)", "-", "the relative sigma change map_tolerance_m goes with")
     max_time_s: float = option(240.0, "(0, 100000]", "s", "the mission's simulated time limit")
+    perceive_s: float = option(PERCEIVE_S, "[0, inf)", "s",
+                               "simulated time charged to a plan for the thinking before it on a perceived map: "
+                               "perception, the map's stabilisation and the route check (the median measured on "
+                               "this project's 2-core machines, docs/drive.md); not charged when the map is given "
+                               "(knowledge world); 0: only the plan itself is charged")
     drift_per_m: float = option(0.02, "[0, inf)", "-", "localisation drift per metre driven (visual odometry's "
                                                       "1-2%): the believed pose wanders from the true one by this "
                                                       "times the distance, along the track and across it (a scale "
