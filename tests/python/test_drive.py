@@ -227,6 +227,11 @@ def test_bad_options_give_one_clear_error(overrides, needle):
     (["--cycle", "-2"], "--cycle"),
     (["--risk-budget", "2"], "--risk-budget"),
     (["--terrain", "mud"], "invalid choice"),
+    (["--perceive-time", "-0.1"], "--perceive-time"),
+    (["--deliberate-again", "-1"], "--deliberate-again"),
+    (["--rock-cover", "1.5"], "--rock-cover"),
+    (["--unknown-detour", "-2"], "--unknown-detour"),
+    (["--unknown", "free"], "invalid choice"),
 ])
 def test_the_cli_refuses_bad_options_with_exit_2(argv, needle, tmp_path):
     p = subprocess.run([sys.executable, "-m", "riskplan.cli.main", "drive", "paper", "--out", str(tmp_path / "o"),

@@ -16,11 +16,13 @@ from riskplan.errors import RiskplanError
 DRIVE_FLAGS = {"cycle_s": "--cycle", "commit_s": "--commit", "capture_every": "--capture-every",
                "max_time_s": "--max-time", "drift_per_m": "--drift-per-m", "terrain": "--terrain",
                "terrain_after": "--terrain-after", "terrain_change_s": "--terrain-change",
-               "knowledge": "--knowledge", "stop_after": "--stop-after"}
+               "knowledge": "--knowledge", "stop_after": "--stop-after", "perceive_s": "--perceive-time"}
 PLANNING_FLAGS = {"first_iterations": "--first-iterations", "replan_iterations": "--replan-iterations",
+                  "deliberate_iterations": "--deliberate-iterations", "deliberate_again_m": "--deliberate-again",
                   "refine": "--refine", "risk_weight": "--risk-weight", "risk_budget": "--risk-budget",
                   "iteration_s": "--iteration-time", "improve_every": "--improve-every",
-                  "flip_margin": "--flip-margin"}
+                  "flip_margin": "--flip-margin", "unknown": "--unknown", "rock_cover": "--rock-cover",
+                  "unknown_detour_m": "--unknown-detour", "guide": "--no-guide"}
 CAMERA_FLAGS = {"fov_deg": "--fov", "range_m": "--range"}
 ADAPTIVE_FLAGS = {"enabled": "--no-adapt", "on_shift": "--on-shift"}
 EXIT = {"reached": 0, "stopped_no_route": 3, "stopped_budget": 3, "stopped_terrain": 3, "timeout": 3, "collided": 4,
@@ -33,6 +35,7 @@ def register(sub) -> None:
     from riskplan.driving.peers import PEERS
     from riskplan.dynamics.simulator import TERRAINS
     from riskplan.option_table import rows
+    from riskplan.planning.problem import UNKNOWN_MODES
 
     p = sub.add_parser("drive", help="a simulated mission: perceive, plan, drive and replan to the goal")
     p.add_argument("scenario", help="scenario YAML file or bundled scenario name: the world is drawn from it")
@@ -44,7 +47,8 @@ def register(sub) -> None:
     flags = option_flags(p, rows(DriveOptions), DRIVE_FLAGS,
                          choices={"terrain": tuple(TERRAINS), "knowledge": KNOWLEDGE,
                                   "terrain_after": ("",) + tuple(TERRAINS)})
-    flags += option_flags(p, rows(DrivePlanning), PLANNING_FLAGS, prefix="planning.")
+    flags += option_flags(p, rows(DrivePlanning), PLANNING_FLAGS, prefix="planning.",
+                          choices={"unknown": UNKNOWN_MODES})
     flags += option_flags(p, rows(CameraOptions), CAMERA_FLAGS, prefix="camera.")
     flags += option_flags(p, rows(AdaptiveOptions), ADAPTIVE_FLAGS, prefix="adaptive.",
                           choices={"on_shift": ON_SHIFT})
