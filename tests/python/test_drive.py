@@ -205,6 +205,15 @@ def test_the_oracle_knows_the_world_and_never_captures():
     assert options.knowledge == "world"
     r = drive(_scenario(SMALL), options, seed=3, planner=planner, model=MODEL, conformal=CONFORMAL)
     assert r.status == "reached" and not r.captures
+    # its map is the world, each boundary at the sigma floor widened by the drift over its distance from the start
+    from riskplan.perception.uncertainty import SigmaRule
+    from riskplan.scenario.model import core_shape
+    rule, start = SigmaRule(), np.array(SMALL["start"][:2])
+    planned, true = r.final_map["obstacles"], r.world["obstacles"]
+    assert len(planned) == len(true) >= 1
+    for ob, w in zip(planned, true):
+        d = max(0.0, core_shape(w).signed_distance(start))
+        assert d > 1.0 and ob["sigma"] == pytest.approx(np.hypot(rule.sigma_floor, rule.drift_per_m * d), rel=1e-12)
     # nothing perceived, nothing charged for perception: the cheapest plan costs its iterations alone
     extra = [c["charged_s"] - c["plan_info"]["iterations"] * QUICK.planning.iteration_s
              for c in r.cycles if c["replanned"]]

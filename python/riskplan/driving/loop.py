@@ -61,7 +61,7 @@ from riskplan.perception import PerceptionOptions
 from riskplan.perception.uncertainty import SigmaRule
 from riskplan.planning.control import DEFAULT_CONTROL
 from riskplan.scenario.loader import scenario_from_dict
-from riskplan.scenario.model import Scenario
+from riskplan.scenario.model import Scenario, core_shape
 
 
 class Mission:
@@ -90,6 +90,7 @@ class Mission:
         self.adaptation = Adaptation.of(options.adaptive, model, conformal, plant)
         self.recoveries = tuple(recoveries) if recoveries is not None else ladder()
         self.on_cycle = on_cycle
+        self._oracle_doc = None    # the oracle's map, made once (knowledge world)
         self.conformal = conformal  # the calibrated M; the commitment's ensemble uses the one plans are made with
 
     def set_world(self, world: Scenario) -> None:
@@ -149,11 +150,8 @@ class Mission:
     def _map(self, x_ce):
         """(PerceptionResult or None, scenario document) of the moment, as the options' knowledge says."""
         o, planner = self.setup.options, self.setup.planner
-        if o.knowledge == "world":  # the oracle: the true world, each boundary at the perception's sigma floor
-            floor = self.setup.perception.sigma_rule.sigma_floor
-            doc = dict(self.setup.world_doc, obstacles=[dict(ob, sigma=floor)
-                                                        for ob in self.setup.world_doc["obstacles"]])
-            return None, planner.map_of(doc)
+        if o.knowledge == "world":
+            return None, planner.map_of(self._oracle_map())
         prior = self.setup.base if o.knowledge == "prior" else None
         captures = self.trace.captures
         older = len(captures) - o.keep_recent
@@ -163,6 +161,17 @@ class Mission:
         doc = stabilised(planner.map_of(doc), self.trace.maps[-1] if self.trace.maps else None, o.map_tolerance_m,
                          o.sigma_tolerance)
         return result, doc
+
+    def _oracle_map(self) -> dict:
+        """The oracle's map: the true world, each boundary at the perception's sigma floor widened by the
+        localisation drift over its distance from the mission's start (the map is in the world's frame, the rover
+        in the one it believes: SigmaRule.with_drift, the rule perceived maps use from the plan's start)."""
+        if self._oracle_doc is None:
+            rule, start = self.setup.perception.sigma_rule, np.asarray(self.setup.base.start[:2], dtype=float)
+            self._oracle_doc = dict(self.setup.world_doc, obstacles=[
+                dict(ob, sigma=rule.with_drift(rule.sigma_floor, max(0.0, core_shape(ob).signed_distance(start))))
+                for ob in self.setup.world_doc["obstacles"]])
+        return self._oracle_doc
 
     def _check(self, moving: bool, scenario, rec: CycleRecord, latency: dict):
         """The route ahead's RouteCheck on this map (None without a route ahead, a map, or when driving blind)."""

@@ -191,7 +191,8 @@ class DriveOptions(OptionTable):
                             "what the rover knows at the start: none (the workspace, start and goal; it perceives "
                             "the rest), prior (the scenario's obstacles as a coarse orbital map, sigma grown by "
                             "prior_sigma_m, no unknown space; captures add to it) or world (the drawn world itself, "
-                            "every boundary at the perception's sigma floor: the oracle)")
+                            "every boundary at the perception's sigma floor, widened by the drift over its distance from the start: "
+                            "the oracle)")
     prior_sigma_m: float = option(0.1, "[0, inf)", "m", "the prior's extra boundary uncertainty, in quadrature")
     view_clearance_m: float = option(0.15, "[0, inf)", "m",
                                      "a view point (where the rover drives to look again) is pulled back along "
