@@ -238,6 +238,8 @@ def test_bad_options_give_one_clear_error(overrides, needle):
     (["--terrain", "mud"], "invalid choice"),
     (["--perceive-time", "-0.1"], "--perceive-time"),
     (["--deliberate-again", "-1"], "--deliberate-again"),
+    (["--deliberate-again-seen", "-1"], "--deliberate-again-seen"),
+    (["--view-clearance", "-0.1"], "--view-clearance"),
     (["--rock-cover", "1.5"], "--rock-cover"),
     (["--unknown-detour", "-2"], "--unknown-detour"),
     (["--unknown", "free"], "invalid choice"),

@@ -16,9 +16,11 @@ from riskplan.errors import RiskplanError
 DRIVE_FLAGS = {"cycle_s": "--cycle", "commit_s": "--commit", "capture_every": "--capture-every",
                "max_time_s": "--max-time", "drift_per_m": "--drift-per-m", "terrain": "--terrain",
                "terrain_after": "--terrain-after", "terrain_change_s": "--terrain-change",
-               "knowledge": "--knowledge", "stop_after": "--stop-after", "perceive_s": "--perceive-time"}
+               "knowledge": "--knowledge", "stop_after": "--stop-after", "perceive_s": "--perceive-time",
+               "view_clearance_m": "--view-clearance"}
 PLANNING_FLAGS = {"first_iterations": "--first-iterations", "replan_iterations": "--replan-iterations",
                   "deliberate_iterations": "--deliberate-iterations", "deliberate_again_m": "--deliberate-again",
+                  "deliberate_again_seen_m2": "--deliberate-again-seen",
                   "refine": "--refine", "risk_weight": "--risk-weight", "risk_budget": "--risk-budget",
                   "iteration_s": "--iteration-time", "improve_every": "--improve-every",
                   "flip_margin": "--flip-margin", "unknown": "--unknown", "rock_cover": "--rock-cover",
