@@ -21,6 +21,11 @@ the experiments' executors (``--executor process`` by default; ``--executor ray 
 docs/experiments.md).
 
     .venv/bin/python benchmarks/bench_drive.py --out benchmarks/results_drive.json | tee benchmarks/results_drive.txt
+
+The default run is the one that finishes on this project's 2-core machines in about 16 minutes: 4 generated worlds
+and the two bundled ones, one seed, the five planners (30 drives; 114 drives an hour at ef020db). Issue #40's full
+run, ``--generated 50 --seeds 2`` (520 drives), needs about 600 an hour to fit in an hour: ``--executor ray`` on
+more machines, until a drive simulates that fast.
 """
 
 from __future__ import annotations
@@ -266,8 +271,8 @@ def report(summary: dict, meta: dict) -> str:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--generated", type=int, default=20, help="generated worlds (default 20)")
-    ap.add_argument("--seeds", type=int, default=3, help="seeds per world (default 3)")
+    ap.add_argument("--generated", type=int, default=4, help="generated worlds (default 4: the run that fits)")
+    ap.add_argument("--seeds", type=int, default=1, help="seeds per world (default 1)")
     ap.add_argument("--first-seed", type=int, default=201, help="the first generated world's seed (default 201)")
     ap.add_argument("--unknown", default="priced", choices=("priced", "obstacle"),
                     help="DrivePlanning.unknown for every planner (default priced, the drive's default)")

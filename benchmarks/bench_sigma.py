@@ -94,7 +94,8 @@ def rock_errors(seed: int, density: float, rule: SigmaRule, camera: CameraOption
                          "range_m": float(np.min(np.hypot(*(origins - centre).T))), "coverage": float(ob.coverage),
                          # the rule's inputs (its terms with unit coefficients), so another rule can be scored
                          # without perceiving again: sigma does not change a footprint
-                         "terms": unit_terms(ob.range_m, ob.density, fp.fit_residual, ob.coverage, fp.radius),
+                         "terms": SigmaRule.terms(ob.range_m, ob.density, fp.fit_residual, ob.coverage,
+                                                  fp.radius).tolist(),
                          # the local error at the boundary points, 5/50/95% and the reach-out (most negative)
                          "local_m": [float(v) for v in np.quantile(local, LOCAL_QUANTILES)]})
     return rows
@@ -103,18 +104,8 @@ def rock_errors(seed: int, density: float, rule: SigmaRule, camera: CameraOption
 LOCAL_QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
 
 
-def unit_terms(range_m: float, density: float, fit_residual: float, coverage: float, size_m: float) -> list:
-    """SigmaRule.sigma's terms with unit coefficients (m, except the floor's 1): sigma^2 = sum (k_i t_i)^2."""
-    return [1.0, float(range_m) ** 2, float(1.0 / np.sqrt(max(density, 1e-9))), float(fit_residual),
-            float((1.0 - np.clip(coverage, 0.0, 1.0)) * size_m)]
-
-
-def rule_coefficients(rule: SigmaRule) -> np.ndarray:
-    return np.array([rule.sigma_floor, rule.k_range, rule.k_density, rule.k_fit, rule.k_visibility])
-
-
 def rescored(rows: list, k: np.ndarray) -> list:
-    """The rows with sigma and z recomputed under coefficients ``k`` (the order of :func:`unit_terms`)."""
+    """The rows with sigma and z recomputed under coefficients ``k`` (the order of SigmaRule.terms)."""
     out = []
     for x in rows:
         sigma = float(np.sqrt(np.sum(np.square(k * np.asarray(x["terms"])))))
@@ -215,11 +206,11 @@ def main() -> int:
     rows = perceive_worlds(_seed_range(args.seeds), rule, camera)
     s = summarise(rows)
     print(report(s, f"seeds {args.seeds}, densities 0.05-0.20, the default SigmaRule "
-                    f"{dict(zip(('floor', 'k_range', 'k_density', 'k_fit', 'k_visibility'), rule_coefficients(rule)))}"))
+                    f"{dict(zip(('floor', 'k_range', 'k_density', 'k_fit', 'k_visibility'), rule.coefficients.tolist()))}"))
     doc = {"seeds": args.seeds, "rule": rule.to_dict(), "summary": s, "rows": rows}
     if args.fit:
         train = perceive_worlds(_seed_range(args.fit), rule, camera)
-        k = fit_coefficients(train, rule_coefficients(rule))
+        k = fit_coefficients(train, rule.coefficients)
         names = ("sigma_floor", "k_range", "k_density", "k_fit", "k_visibility")
         fitted = dict(zip(names, (float(v) for v in k)))
         print(f"\nfitted on seeds {args.fit} ({len(train)} rocks): "

@@ -329,6 +329,22 @@ def test_a_deliberation_is_repeated_only_where_it_may_find_something_new():
     assert always.may_deliberate(here)
 
 
+def test_a_refining_planner_drives_the_refined_plan_charges_it_and_warm_starts_the_next():
+    """With the SCP refiner the outcome is the refinement (its own metrics), charged refine_s on top of the
+    iterations, and the next plan to the same goal starts its refinement from the last one."""
+    planning = _drive_planning()
+    planner = RiskplanPlanner(planning, MODEL, CONFORMAL, refiner="scp")
+    rock = {"circle": {"center": [3.0, 1.4], "radius": 0.3}, "sigma": 0.03}
+    first = planner.plan(_scenario(obstacles=[rock]), 0.0, None, 0)
+    assert first.route is not None and first.info["refined"], first.info
+    assert first.info["warm_start"] == "cold"
+    assert first.charged_s == pytest.approx(planning.first_iterations * planning.iteration_s + planning.refine_s)
+    key = next(iter(planner.refined))
+    assert planner.refined[key][1] == 0.0
+    again = planner.plan(_scenario(obstacles=[rock]), 1.0, first.route, 1)
+    assert again.info["refined"] and again.info["warm_start"] != "cold", again.info
+
+
 def test_view_targets_on_a_known_map_are_closer_looks_facing_away_from_the_start():
     """Without a perception (a map known beforehand) the only view is the closer look before the refused route's
     first risky stretch, pulled back off the map, heading away from the start."""

@@ -61,7 +61,7 @@ from riskplan.perception import PerceptionOptions
 from riskplan.perception.uncertainty import SigmaRule
 from riskplan.planning.control import DEFAULT_CONTROL
 from riskplan.scenario.loader import scenario_from_dict
-from riskplan.scenario.model import Scenario, core_shape
+from riskplan.scenario.model import Scenario
 
 
 class Mission:
@@ -167,9 +167,9 @@ class Mission:
         localisation drift over its distance from the mission's start (the map is in the world's frame, the rover
         in the one it believes: SigmaRule.with_drift, the rule perceived maps use from the plan's start)."""
         if self._oracle_doc is None:
-            rule, start = self.setup.perception.sigma_rule, np.asarray(self.setup.base.start[:2], dtype=float)
+            rule, start = self.setup.perception.sigma_rule, self.setup.base.start
             self._oracle_doc = dict(self.setup.world_doc, obstacles=[
-                dict(ob, sigma=rule.with_drift(rule.sigma_floor, max(0.0, core_shape(ob).signed_distance(start))))
+                dict(ob, sigma=rule.with_drift_from(rule.sigma_floor, ob, start))
                 for ob in self.setup.world_doc["obstacles"]])
         return self._oracle_doc
 

@@ -120,6 +120,24 @@ class RiskplanPlanner:
         self.conformal = conformal
         self.trees.clear()
 
+    def _refined(self, scenario, plan, key, t0: float, info: dict):
+        """``plan`` refined by the SCP stage when a refiner is set (warm from this goal's last refinement), else
+        ``plan``; the AO-RRT plan stays when the refinement fails (why, in ``info``)."""
+        if self.refiner == "none":
+            return plan
+        from riskplan.refine.stage import refine_options, refine_plan
+        last = self.refined.get(key)   # the goal's last refinement: the SCP's warm start
+        refined, note = refine_plan(scenario, plan, self.refiner, self.model, self.conformal,
+                                    refine_options({"progress": False}),
+                                    warm=last[0] if last else None, advance=t0 - last[1] if last else 0.0)
+        info["refined"] = refined is not None
+        if refined is None:
+            info["refiner_error"] = note
+            return plan
+        info["warm_start"] = refined.metrics.get("warm_start", "cold")
+        self.refined = {key: (refined, t0)}
+        return refined
+
     def plan(self, scenario, t0: float, route: Route | None, cycle: int, deliberate: bool = False) -> PlanOutcome:
         """A plan from the kept tree of this goal (a fresh one of ``first_iterations`` for a new goal).
         ``deliberate``: a fresh tree of ``deliberate_iterations``, for when the kept tree's best route was refused
@@ -162,21 +180,9 @@ class RiskplanPlanner:
         charged = iterations * self.o.iteration_s
         if not plan.has_solution:
             return PlanOutcome(None, charged, time.perf_counter() - wall, info)
-        final = plan
+        final = self._refined(scenario, plan, key, t0, info)
         if self.refiner != "none":
-            from riskplan.refine.stage import refine_options, refine_plan
-            last = self.refined.get(key)   # the goal's last refinement: the SCP's warm start
-            refined, note = refine_plan(scenario, plan, self.refiner, self.model, self.conformal,
-                                        refine_options({"progress": False}),
-                                        warm=last[0] if last else None, advance=t0 - last[1] if last else 0.0)
             charged += self.o.refine_s
-            info["refined"] = refined is not None
-            if refined is not None:
-                final = refined
-                info["warm_start"] = refined.metrics.get("warm_start", "cold")
-                self.refined = {key: (refined, t0)}
-            else:
-                info["refiner_error"] = note
         dt = self.model.rover.dt
         info["collision_probability"] = float(final.metrics["collision_probability"])
         if "unknown_m" in final.metrics:

@@ -21,7 +21,6 @@ from riskplan.perception.ground import GroundPlane, fit_ground
 from riskplan.perception.uncertainty import SigmaRule
 from riskplan.perception.visibility import (UnknownSpaceOptions, Visibility, compute_visibility,
                                             unknown_regions)
-from riskplan.scenario.model import core_shape
 from riskplan.scenario.outline import polygon_area, rounded_convex_polygon
 
 
@@ -203,9 +202,8 @@ def to_scenario_dict(result: PerceptionResult, name: str, start, goal, robot_rad
     exact = [o.to_dict(exact=True) for o in result.obstacles] + [
         {"polygon": [[float(a), float(b)] for a, b in u.vertices], "sigma": result.unknown_options.sigma_m,
          "kind": "unknown"} for u in unknown]
-    s0 = np.asarray(start, dtype=float)[:2]
     for o in exact:  # the localisation drift over the gap (m) from the start to the footprint (0 inside)
-        o["sigma"] = result.sigma_rule.with_drift(o["sigma"], max(0.0, core_shape(o).signed_distance(s0)))
+        o["sigma"] = result.sigma_rule.with_drift_from(o["sigma"], o, start)
     obstacles = [{**_rounded(o), **({"kind": o["kind"]} if "kind" in o else {})} for o in exact]
     described = f"perceived from a point cloud: {len(result.obstacles)} obstacles, {result.n_used} points" \
         + (f" (voxel {result.voxel_m:.3g} m)" if result.voxel_m else "")

@@ -35,6 +35,7 @@ import numpy as np
 
 from riskplan.option_table import OptionTable, option
 from riskplan.perception.rays import bearing_bin
+from riskplan.scenario.model import core_shape
 
 
 @dataclass(frozen=True)
@@ -53,9 +54,24 @@ class SigmaRule(OptionTable):
         """sigma (m) of an obstacle ``distance_m`` (m) from the plan's start, the localisation drift added."""
         return float(np.hypot(sigma, self.drift_per_m * max(0.0, float(distance_m))))
 
+    def with_drift_from(self, sigma: float, obstacle: dict, start_xy) -> float:
+        """:meth:`with_drift` over the gap (m) from ``start_xy`` (2,) to ``obstacle`` (file format; 0 inside)."""
+        gap = core_shape(obstacle).signed_distance(np.asarray(start_xy, dtype=float)[:2])
+        return self.with_drift(sigma, max(0.0, gap))
+
+    @property
+    def coefficients(self) -> np.ndarray:
+        """(5,) the coefficients of :meth:`terms`: sigma_floor, k_range, k_density, k_fit, k_visibility."""
+        return np.array([self.sigma_floor, self.k_range, self.k_density, self.k_fit, self.k_visibility])
+
+    @staticmethod
+    def terms(range_m: float, density: float, fit_residual: float, coverage: float, size: float) -> np.ndarray:
+        """(5,) the rule's terms with unit coefficients (module docstring): sigma^2 = sum (coefficients * terms)^2."""
+        return np.array([1.0, range_m ** 2, 1.0 / np.sqrt(max(density, 1e-9)), fit_residual,
+                         (1.0 - np.clip(coverage, 0.0, 1.0)) * size], dtype=float)
+
     def sigma(self, range_m: float, density: float, fit_residual: float, coverage: float, size: float) -> float:
-        terms = [self.sigma_floor, self.k_range * range_m ** 2, self.k_density / np.sqrt(max(density, 1e-9)),
-                 self.k_fit * fit_residual, self.k_visibility * (1.0 - np.clip(coverage, 0.0, 1.0)) * size]
+        terms = self.coefficients * self.terms(range_m, density, fit_residual, coverage, size)
         return float(np.sqrt(np.sum(np.square(terms))))
 
     def coverage(self, xy: np.ndarray, center: np.ndarray) -> float:
