@@ -26,6 +26,10 @@ Then:
    beyond its 95% interval, no rejected plan whose rate is below it beyond its interval.
 
     .venv/bin/python benchmarks/bench_risk.py --out benchmarks/results_risk.json | tee benchmarks/results_risk.txt
+
+The default run is the one that finishes on this project's 2-core machines in about half an hour: the 20 maps, one
+seed, 80 plans. Issue #39's >= 300 plans: ``--seeds 4`` (320 plans, about 100 minutes here; ``--executor ray`` on
+more machines).
 """
 
 from __future__ import annotations
@@ -162,7 +166,7 @@ def main() -> int:
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--generated", type=int, default=17)
-    ap.add_argument("--seeds", type=int, default=5)
+    ap.add_argument("--seeds", type=int, default=1, help="seeds per map and w_risk (default 1: the run that fits)")
     ap.add_argument("--mc-runs", type=int, default=1000)
     ap.add_argument("--is-runs", type=int, default=2000)
     ap.add_argument("--executor", default="process", choices=EXECUTORS)
