@@ -13,6 +13,10 @@ is the odometry's and is not in question here) from the start facing the goal an
 straight line towards it; 1, 2 and 3 captures merged (``captures`` bins). Bins: range from the nearest capture to
 the footprint centre, the share of bearing sectors seen (the rule's coverage), captures.
 
+And the true rock the map calls seen and free: the true boundary points near perceived rocks that lie outside every
+perceived footprint and every unknown polygon, where a committed prefix may be planned (only sigma stands between
+the rover and them), with their depth in metres and in sigma.
+
     .venv/bin/python benchmarks/bench_sigma.py --out benchmarks/results_sigma.json | tee benchmarks/results_sigma.txt
 """
 
@@ -34,6 +38,7 @@ from riskplan.perception import PerceptionOptions
 from riskplan.perception.uncertainty import SigmaRule
 from riskplan.scenario.generate import GeneratorOptions, generate_scenario
 from riskplan.scenario.loader import scenario_from_dict
+from riskplan.scenario.model import core_shape
 
 RANGE_BINS = (0.0, 2.0, 3.0, 4.0, 5.0, 7.0)
 COVERAGE_BINS = (0.0, 0.2, 0.3, 0.4, 1.01)
@@ -76,11 +81,12 @@ def rock_errors(seed: int, density: float, rule: SigmaRule, camera: CameraOption
     """Per perceived rock of each capture set: sigma, error e (m), z, range, coverage, captures."""
     base, world = world_of(seed, density)
     r = world.robot_radius
-    rows, shots = [], []
+    rows, shots, surprises = [], [], []
     options = PerceptionOptions(sigma_rule=rule)
     for k, pose in enumerate(poses(base, world)):
         shots.append(capture(world, pose, pose, camera, seed=seed * 1009 + k))
-        result, _ = perceived_map(shots, base, shots[0].origin, [], options)
+        result, doc = perceived_map(shots, base, shots[0].origin, [], options)
+        unknown = [core_shape(o) for o in doc["obstacles"] if o.get("kind") == "unknown"]
         origins = np.array([c.origin[:2] for c in shots])
         for ob in result.obstacles:
             d = ob.to_dict(exact=True)
@@ -98,7 +104,26 @@ def rock_errors(seed: int, density: float, rule: SigmaRule, camera: CameraOption
                                                   fp.radius).tolist(),
                          # the local error at the boundary points, 5/50/95% and the reach-out (most negative)
                          "local_m": [float(v) for v in np.quantile(local, LOCAL_QUANTILES)]})
-    return rows
+        surprises.append(seen_free_rock(world, result, unknown, seed, len(shots)))
+    return rows, surprises
+
+
+def seen_free_rock(world, result, unknown, seed: int, captures: int, near_m: float = 0.6) -> dict:
+    """The true rock the map calls seen and free: of the true boundary points within ``near_m`` of a perceived
+    rock (the rocks the captures reached), how many lie outside every perceived footprint and every unknown
+    polygon, where a committed prefix may go, and how deep (m, and in the nearest perceived rock's sigma)."""
+    shapes = [(core_shape(o.to_dict(exact=True)), o.sigma) for o in result.obstacles]
+    n, depth = 0, []
+    if shapes:
+        for ob in world.to_dict()["obstacles"]:
+            for p in boundary_points(ob):
+                d, sigma = min(((s.signed_distance(p), sg) for s, sg in shapes), key=lambda x: x[0])
+                if d > near_m:
+                    continue
+                n += 1
+                if d > 0.0 and all(u.signed_distance(p) > 0.0 for u in unknown):
+                    depth.append((float(d), float(d / sigma)))
+    return {"seed": seed, "captures": captures, "points": n, "seen_free": depth}
 
 
 LOCAL_QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
@@ -163,6 +188,21 @@ def summarise(rows: list) -> dict:
             + _bin_rows(rows, "captures", (1, 2, 3, 4))}
 
 
+def summarise_seen_free(surprises: list) -> dict:
+    n = sum(x["points"] for x in surprises)
+    d = np.array([v for x in surprises for v in x["seen_free"]]).reshape(-1, 2)
+    return {"points": n, "seen_free": len(d), "fraction": len(d) / max(n, 1),
+            "depth_m_p50_max": [float(np.median(d[:, 0])), float(d[:, 0].max())] if len(d) else [0.0, 0.0],
+            "depth_sigma_p50": float(np.median(d[:, 1])) if len(d) else 0.0}
+
+
+def report_seen_free(s: dict) -> str:
+    return (f"  true rock in seen-free space (outside every perceived footprint and unknown polygon): "
+            f"{s['seen_free']} of {s['points']} true boundary points near perceived rocks ({s['fraction']:.1%}); "
+            f"depth median {s['depth_m_p50_max'][0]:.3f} m ({s['depth_sigma_p50']:.1f} sigma), deepest "
+            f"{s['depth_m_p50_max'][1]:.3f} m")
+
+
 def report(s: dict, title: str) -> str:
     lines = [f"{title}: {s['rocks']} perceived rocks; median |z| {s['median_abs_z']:.2f} (a standard normal: "
              f"0.67); |z| <= 1: {s['within_1sigma']:.0%} (68%), |z| <= 2: {s['within_2sigma']:.0%} (95%; goal "
@@ -184,13 +224,15 @@ def _seed_range(text: str) -> list:
     return list(range(lo, hi + 1))
 
 
-def perceive_worlds(seeds: list, rule: SigmaRule, camera: CameraOptions) -> list:
-    """Rows of every perceived rock over ``seeds``, densities spread evenly over 0.05-0.20."""
-    rows = []
+def perceive_worlds(seeds: list, rule: SigmaRule, camera: CameraOptions) -> tuple:
+    """(rows of every perceived rock, seen-free true rock per capture set) over ``seeds``, densities spread evenly
+    over 0.05-0.20."""
+    rows, surprises = [], []
     for i, (seed, density) in enumerate(zip(seeds, np.linspace(0.05, 0.20, len(seeds)))):
-        rows += rock_errors(seed, density, rule, camera)
+        r, s = rock_errors(seed, density, rule, camera)
+        rows, surprises = rows + r, surprises + s
         print(f"  world {i + 1}/{len(seeds)}: {len(rows)} rocks", file=sys.stderr, flush=True)
-    return rows
+    return rows, surprises
 
 
 def main() -> int:
@@ -203,13 +245,15 @@ def main() -> int:
     args = ap.parse_args()
     camera, rule = CameraOptions(), SigmaRule()
     t0 = time.perf_counter()
-    rows = perceive_worlds(_seed_range(args.seeds), rule, camera)
+    rows, surprises = perceive_worlds(_seed_range(args.seeds), rule, camera)
     s = summarise(rows)
+    seen_free = summarise_seen_free(surprises)
     print(report(s, f"seeds {args.seeds}, densities 0.05-0.20, the default SigmaRule "
                     f"{dict(zip(('floor', 'k_range', 'k_density', 'k_fit', 'k_visibility'), rule.coefficients.tolist()))}"))
-    doc = {"seeds": args.seeds, "rule": rule.to_dict(), "summary": s, "rows": rows}
+    print(report_seen_free(seen_free))
+    doc = {"seeds": args.seeds, "rule": rule.to_dict(), "summary": s, "seen_free": seen_free, "rows": rows}
     if args.fit:
-        train = perceive_worlds(_seed_range(args.fit), rule, camera)
+        train, _ = perceive_worlds(_seed_range(args.fit), rule, camera)
         k = fit_coefficients(train, rule.coefficients)
         names = ("sigma_floor", "k_range", "k_density", "k_fit", "k_visibility")
         fitted = dict(zip(names, (float(v) for v in k)))

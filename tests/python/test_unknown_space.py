@@ -96,6 +96,33 @@ def test_every_true_rock_of_a_cluttered_map_lies_inside_the_perceived_map(seed):
     assert beyond[True, False] <= 0.02 and beyond[True, True] <= 0.02 and beyond[False, False] > 0.1, beyond
 
 
+def test_a_return_marks_free_only_the_ray_of_the_capture_that_saw_it():
+    # A looks north and never sees the rock east of it; B, north-east of the rock, looks south-west past it.
+    # The line from A to some of B's ground returns crosses the rock: counted for A, they marked the rock free
+    # (no detected footprint to cut the line), and a committed prefix could be planned into it
+    from riskplan.driving.options import CameraOptions
+    from riskplan.driving.sensing import capture
+    truth = riskplan.scenario_from_dict({
+        "name": "behind", "workspace": [8.0, 6.0], "robot": {"radius": 0.2}, "start": [1.0, 1.0, 0, 0, 0],
+        "goal": [7.0, 5.0, 0, 0, 0], "goal_tolerance": {"position": 0.25},
+        "obstacles": [{"circle": {"center": [3.0, 1.0], "radius": 0.3}, "sigma": 0.02}]})
+    camera = CameraOptions()
+    shots = [capture(truth, np.array([1.0, 1.0, np.pi / 2, 0, 0]), np.array([1.0, 1.0, np.pi / 2, 0, 0]), camera, 1),
+             capture(truth, np.array([4.5, 3.0, -2.6, 0, 0]), np.array([4.5, 3.0, -2.6, 0, 0]), camera, 2)]
+    cloud = np.concatenate([c.points for c in shots])
+    origins = np.array([c.origin for c in shots])
+    ids = np.concatenate([np.full(len(c.points), i) for i, c in enumerate(shots)])
+    rock_far_side = np.array([[2.75, 0.85], [3.0, 0.72], [2.8, 1.0]])   # hidden from B by the rock itself
+    for known, free in ((True, False), (False, True)):
+        res = perceive(cloud, origins, capture=ids if known else None)
+        mask = res.visibility.seen_mask(truth.workspace, 0.1)
+        cells = np.floor(rock_far_side / 0.1).astype(int)
+        assert mask[cells[:, 0], cells[:, 1]].any() == free, known
+        if known:   # the rock's hidden side lies in unknown space of the perceived map
+            doc = to_scenario_dict(res, "p", truth.start, truth.goal, 0.2, list(truth.workspace))
+            assert (riskplan.scenario_from_dict(doc).sdf(rock_far_side) + 0.2 < 0).all()
+
+
 def _crossed(hit_noise, near_range=3.0):
     """A return at (5.05, 0.05) m with depth sigma hit_noise (m), and a seen ray from (5.05, 1.55) m straight down
     through its cell for near_range (m), its end's sigma 0.004 near_range^2: is the return's cell seen?"""

@@ -10,11 +10,15 @@ navigation).
 
 **Seen space.** A return (a cloud point below the obstacle band's top) at
 distance d and bearing b from a sensor origin shows that the ray from that
-origin was free up to d. The cloud does not say which capture each point came
-from, so a point counts for an origin only if no detected footprint lies on
-the way: d <= (the distance to the first detected footprint along b) +
-``surface_tol_m``. (The first thing a ray meets is visible from its origin,
-so an occluder is a detected obstacle unless it gave too few points.) Per
+origin was free up to d. Where the capture of each point is known (the drive's
+captures, :func:`riskplan.perception.explore.explore`, a single capture), a
+point counts for its own origin only: the line from another origin to it may
+cross a rock that origin never saw, which no detected footprint would cut, and
+that rock would be marked free. Where it is not known (one merged cloud), a
+point counts for every origin that no detected footprint hides it from. Either
+way it counts only if d <= (the distance to the first detected footprint along
+b) + ``surface_tol_m``. (The first thing a ray meets is visible from its
+origin, so an occluder is a detected obstacle unless it gave too few points.) Per
 origin and per bearing bin (``bearing_bins`` over 360 degrees), the farthest
 such return, cut at the first detected footprint along its own bearing, is
 one seen ray; every grid cell (``cell_m``) a seen ray crosses is seen,
@@ -168,16 +172,21 @@ def compute_visibility(points_xy: np.ndarray, origins_xy: np.ndarray, footprints
     """Seen rays from the returns points_xy (N, 2) m, origins_xy (k, 2) m and the detected
     footprints (objects with kind, center, radius, vertices). on_obstacle (N,) bool: the returns from
     the obstacle band, whose cells are occupied. capture (N,) int: the origin each return came from, or None
-    (not known); depth_noise_per_m2 (1/m): k in the depth sigma k range^2."""
+    (not known: then every return counts for every origin it is not hidden from by a detected footprint);
+    depth_noise_per_m2 (1/m): k in the depth sigma k range^2."""
     nb = options.bearing_bins
     centres = bearing_bin_centres(nb)
     pts = np.asarray(points_xy, dtype=float)
     origins = np.asarray(origins_xy, dtype=float)
     bearings = np.full((len(origins), nb), np.nan)
     ranges = np.zeros((len(origins), nb))
+    own_capture = None if capture is None else np.asarray(capture)
     for i, o in enumerate(origins):
         first = _first_hits(o, _unit(centres), footprints)
-        rel = pts - o
+        # a return shows free space only along the ray of the capture that saw it: counted for another origin, the
+        # line to it may cross a rock that origin never saw (no detected footprint to cut it), marking the rock free
+        mine = slice(None) if own_capture is None else np.flatnonzero(own_capture == i)
+        rel = pts[mine] - o
         d = np.hypot(rel[:, 0], rel[:, 1])
         ang = np.arctan2(rel[:, 1], rel[:, 0])
         b = bearing_bin(ang, nb)
