@@ -1,6 +1,8 @@
 // Micro-benchmark of the hot paths of one AO-RRT edge, in C++ alone:
 // residual forward pass (single and over the M lanes), one RK4 step, the
-// nominal reference and the closed-loop ensemble tracking. Medians of 7.
+// nominal reference and the closed-loop ensemble tracking; and on a drive's
+// map of 40 rocks, the RiskSDF query (beside the loop over every rock it
+// replaces, in the same run) and the tracked edge. Medians of 7.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -50,6 +52,39 @@ int main(int argc, char** argv) {
   std::printf("track (12 steps x 9)   %8.0f ns\n", medianNs([&] { ev.track(ref, u, res); }, 500));
   std::printf("riskSdf (one point)    %8.0f ns\n", medianNs([&] { sink = sink + field.riskSdfWithKappa({3.0, 2.0}, 1.7); }, 20000));
   std::printf("isValid (one point)    %8.0f ns\n", medianNs([&] { sink = sink + problem.checker->isValid({3.0, 2.0}); }, 20000));
+  // a drive's perceived map: 40 rocks on a 10 x 6 m field (8 x 5 grid, circles and hexagons alternating), the
+  // edge run past them; the minimum queries skip rocks by their bounding discs, against the loop over every rock
+  std::vector<risk::Obstacle> rocks;
+  for (int i = 0; i < 8; ++i)
+    for (int j = 0; j < 5; ++j) {
+      const geometry::Vec2 c(0.6 + 1.25 * i, 0.6 + 1.2 * j + 0.3 * (i % 2));
+      if ((i + j) % 2 == 0) {
+        rocks.push_back({geometry::Circle(c, 0.25), 0.05});
+        continue;
+      }
+      std::vector<geometry::Vec2> hex;
+      for (int k = 0; k < 6; ++k) hex.push_back(c + 0.25 * geometry::Vec2(std::cos(1.0472 * k), std::sin(1.0472 * k)));
+      rocks.push_back({geometry::ConvexPolygon(hex), 0.05});
+    }
+  risk::ObstacleField many(rocks, 0.2);
+  const geometry::Vec2 q(3.0, 2.0);
+  const double kappa = risk::cvarKappa(0.01);
+  const double pruned = medianNs([&] { sink = sink + many.riskSdfWithKappa(q, kappa); }, 20000);
+  const double every = medianNs([&] {
+    double best = 1e300;
+    for (std::size_t i = 0; i < many.size(); ++i) best = std::min(best, many.clearance(i, q) - kappa * many.obstacles()[i].sigma);
+    sink = sink + best;
+  }, 20000);
+  std::printf("riskSdf, 40 rocks      %8.0f ns\n", pruned);
+  std::printf("  ... every rock         %8.0f ns\n", every);
+  planning::State between, beyond;
+  between << 1.25, 1.2, 0.3, 0.3, 0.0;   // between rocks, heading along a gap
+  beyond << 7.5, 2.7, 0.0, 0.0, 0.0;
+  planning::PlanningProblem field_problem(model, many, {10.0, 6.0}, between, beyond, 0.25, 0.0, W);
+  planning::EdgeEvaluator ev40(field_problem, {}, 0.1);
+  planning::Trajectory ref40;
+  ev40.reference(between, u, 12, ref40);
+  std::printf("track, 40 rocks        %8.0f ns\n", medianNs([&] { ev40.track(ref40, u, res); }, 500));
   std::printf("network kernel: %s\n", file.residual.kernelName().c_str());
   return 0;
 }

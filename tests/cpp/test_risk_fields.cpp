@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "riskplan/risk/risk_fields.hpp"
@@ -87,4 +88,59 @@ TEST(ObstacleField, RejectsBadParameters) {
   EXPECT_THROW(ObstacleField({}, 0.0), std::invalid_argument);
   EXPECT_THROW(ObstacleField({{Circle({0, 0}, 1.0), 0.0}}, 0.2), std::invalid_argument);
   EXPECT_TRUE(std::isinf(ObstacleField({}, 0.2).minClearance({1, 1})));
+}
+
+namespace {
+// A drive-like map: 40 rocks, circles and random convex polygons (the hull of a few points), sigma 0.02-0.3 m.
+ObstacleField manyRocks(unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> x(0.0, 10.0), y(0.0, 6.0), r(0.05, 0.5), s(0.02, 0.3), a(0.0, 6.283185307);
+  std::vector<Obstacle> obstacles;
+  for (int k = 0; k < 40; ++k) {
+    const Vec2 c(x(rng), y(rng));
+    if (k % 2 == 0) {
+      obstacles.push_back({Circle(c, r(rng)), s(rng)});
+      continue;
+    }
+    std::vector<Vec2> v;   // a regular-ish polygon: increasing angles, random radii within a band
+    const int n = 3 + k % 6;
+    const double base = r(rng);
+    for (int i = 0; i < n; ++i) {
+      const double t = 6.283185307 * (i + 0.3 * (a(rng) / 6.283185307)) / n;
+      v.emplace_back(c + base * Vec2(std::cos(t), std::sin(t)));
+    }
+    obstacles.push_back({ConvexPolygon(v), s(rng)});
+  }
+  return ObstacleField(std::move(obstacles), 0.2);
+}
+}  // namespace
+
+TEST(ObstacleField, SkippingFarObstaclesGivesTheFullLoopsValueBitForBit) {
+  // the queries skip obstacles by their bounding discs; the value must be the loop over every obstacle's, exactly
+  for (unsigned seed : {1u, 2u, 3u}) {
+    const ObstacleField field = manyRocks(seed);
+    std::mt19937 rng(100 + seed);
+    std::uniform_real_distribution<double> x(-1.0, 11.0), y(-1.0, 7.0);
+    for (int q = 0; q < 2000; ++q) {
+      const Vec2 p(x(rng), y(rng));
+      for (double kappa : {0.0, 2.665, 10.0}) {
+        double full = std::numeric_limits<double>::infinity();
+        for (std::size_t i = 0; i < field.size(); ++i)
+          full = std::min(full, field.clearance(i, p) - kappa * field.obstacles()[i].sigma);
+        ASSERT_EQ(field.riskSdfWithKappa(p, kappa), full) << "seed " << seed << " point " << p.transpose();
+      }
+      double full = std::numeric_limits<double>::infinity();
+      Vec2 g_full = Vec2::Zero(), g_i, g;
+      for (std::size_t i = 0; i < field.size(); ++i) {
+        const double d = field.clearance(i, p, &g_i);
+        if (d < full) {
+          full = d;
+          g_full = g_i;
+        }
+      }
+      ASSERT_EQ(field.minClearance(p, &g), full);
+      ASSERT_EQ(field.minClearance(p), full);
+      ASSERT_EQ(g, g_full);
+    }
+  }
 }

@@ -78,3 +78,20 @@ TEST(ConvexPolygon, PentagramIsSelfIntersecting) {
   }
   EXPECT_NE(convexPolygonProblem(star).find("self-intersecting"), std::string::npos);
 }
+
+TEST(BoundingDisc, ContainsTheShapeSoItsDistanceIsALowerBound) {
+  const ConvexPolygon poly({{1.0, 0.5}, {1.8, 0.4}, {2.1, 1.1}, {1.2, 1.3}});
+  const Circle circle({3.0, 2.6}, 0.4);
+  for (const Shape& s : {Shape(poly), Shape(circle)}) {
+    const BoundingDisc b = boundingDisc(s);
+    for (int i = 0; i < 400; ++i) {
+      const Vec2 p(-1.0 + 0.013 * i, 3.5 - 0.011 * i);
+      EXPECT_GE(signedDistance(s, p), (p - b.center).norm() - b.radius - 1e-12);
+    }
+  }
+  const BoundingDisc c = boundingDisc(Shape(circle));
+  EXPECT_EQ(c.center, circle.center());
+  EXPECT_EQ(c.radius, circle.radius());
+  for (const Vec2& v : poly.vertices()) EXPECT_LE((v - boundingDisc(Shape(poly)).center).norm(),
+                                                  boundingDisc(Shape(poly)).radius + 1e-15);
+}

@@ -129,6 +129,20 @@ double signedDistance(const Shape& shape, const Vec2& p, Vec2* gradient) {
   return std::visit([&](const auto& s) { return s.signedDistance(p, gradient); }, shape);
 }
 
+BoundingDisc boundingDisc(const Shape& shape) {
+  if (const auto* circle = std::get_if<Circle>(&shape)) return {circle->center(), circle->radius()};
+  const auto& v = std::get<ConvexPolygon>(shape).vertices();
+  Vec2 lo = v.front(), hi = v.front();
+  for (const auto& q : v) {
+    lo = lo.cwiseMin(q);
+    hi = hi.cwiseMax(q);
+  }
+  const Vec2 c = 0.5 * (lo + hi);
+  double r = 0.0;
+  for (const auto& q : v) r = std::max(r, (q - c).norm());
+  return {c, r};
+}
+
 bool sameShape(const Shape& a, const Shape& b) {
   if (a.index() != b.index()) return false;
   if (const auto* ca = std::get_if<Circle>(&a)) {

@@ -6,27 +6,6 @@
 
 namespace riskplan::planning {
 
-namespace {
-
-void boundingDisc(const geometry::Shape& s, Eigen::Vector2d& c, double& r) {
-  if (const auto* circle = std::get_if<geometry::Circle>(&s)) {
-    c = circle->center();
-    r = circle->radius();
-    return;
-  }
-  const auto& v = std::get<geometry::ConvexPolygon>(s).vertices();
-  Eigen::Vector2d lo = v.front(), hi = v.front();
-  for (const auto& p : v) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  c = 0.5 * (lo + hi);
-  r = 0.0;
-  for (const auto& p : v) r = std::max(r, (p - c).norm());
-}
-
-}  // namespace
-
 UnknownSpace::UnknownSpace(std::vector<geometry::Shape> regions, double robot_radius)
     : regions_(std::move(regions)), radius_(robot_radius) {
   if (!(std::isfinite(robot_radius) && robot_radius > 0.0))
@@ -34,7 +13,11 @@ UnknownSpace::UnknownSpace(std::vector<geometry::Shape> regions, double robot_ra
                                 std::to_string(robot_radius));
   centers_.resize(regions_.size());
   radii_.resize(regions_.size());
-  for (std::size_t k = 0; k < regions_.size(); ++k) boundingDisc(regions_[k], centers_[k], radii_[k]);
+  for (std::size_t k = 0; k < regions_.size(); ++k) {
+    const geometry::BoundingDisc b = geometry::boundingDisc(regions_[k]);
+    centers_[k] = b.center;
+    radii_[k] = b.radius;
+  }
 }
 
 bool UnknownSpace::overlaps(const Eigen::Vector2d& p) const {

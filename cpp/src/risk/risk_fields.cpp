@@ -66,6 +66,14 @@ ObstacleField::ObstacleField(std::vector<Obstacle> obstacles, double robot_radiu
     if (!(std::isfinite(obstacles_[i].sigma) && obstacles_[i].sigma > 0.0))
       throw std::invalid_argument("obstacle " + std::to_string(i) + ": sigma must be finite and > 0, got " +
                                   std::to_string(obstacles_[i].sigma));
+  bounds_.reserve(obstacles_.size());
+  for (const auto& o : obstacles_) bounds_.push_back(geometry::boundingDisc(o.shape));
+}
+
+double ObstacleField::clearanceBound(std::size_t i, const Vec2& p) const {
+  // signedDistance >= |p - c| - R exactly; the nanometre covers the rounding of either side, so a skipped
+  // obstacle's clearance is never below the bound
+  return (p - bounds_[i].center).norm() - bounds_[i].radius - robot_radius_ - 1e-9;
 }
 
 double ObstacleField::clearance(std::size_t i, const Vec2& p, Vec2* gradient) const {
@@ -77,6 +85,7 @@ double ObstacleField::minClearance(const Vec2& p, Vec2* gradient) const {
   Vec2 g_i;
   if (gradient) gradient->setZero();
   for (std::size_t i = 0; i < obstacles_.size(); ++i) {
+    if (clearanceBound(i, p) >= best) continue;   // cannot be below best: the loop's choice is unchanged
     const double d = clearance(i, p, gradient ? &g_i : nullptr);
     if (d < best) {
       best = d;
@@ -99,9 +108,23 @@ double ObstacleField::riskMap(const Vec2& p) const {
 }
 
 double ObstacleField::riskSdfWithKappa(const Vec2& p, double kappa) const {
-  double best = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < obstacles_.size(); ++i)
+  // the obstacle with the lowest bound first (usually the nearest), then only those whose bound may beat it
+  const std::size_t n = obstacles_.size();
+  if (n == 0) return std::numeric_limits<double>::infinity();
+  std::size_t first = 0;
+  double first_bound = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < n; ++i) {
+    const double b = clearanceBound(i, p) - kappa * obstacles_[i].sigma;
+    if (b < first_bound) {
+      first_bound = b;
+      first = i;
+    }
+  }
+  double best = clearance(first, p) - kappa * obstacles_[first].sigma;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i == first || clearanceBound(i, p) - kappa * obstacles_[i].sigma >= best) continue;
     best = std::min(best, clearance(i, p) - kappa * obstacles_[i].sigma);
+  }
   return best;
 }
 

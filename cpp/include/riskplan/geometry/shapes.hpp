@@ -60,4 +60,13 @@ bool sameShape(const Shape& a, const Shape& b);
 /// Signed distance of a point to either shape (m).
 double signedDistance(const Shape& shape, const Vec2& p, Vec2* gradient = nullptr);
 
+/// A disc that contains a shape: centre (m) and radius (m). For a circle, the circle itself; for a polygon, the
+/// centre of its vertices' bounding box and the largest vertex distance from it. So for every point p,
+/// signedDistance(shape, p) >= |p - center| - radius: a cheap lower bound that lets a query skip far shapes.
+struct BoundingDisc {
+  Vec2 center;
+  double radius;
+};
+BoundingDisc boundingDisc(const Shape& shape);
+
 }  // namespace riskplan::geometry

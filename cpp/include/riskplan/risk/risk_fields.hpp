@@ -29,7 +29,10 @@ double inverseNormalCdf(double p);
 double cvarKappa(double alpha);
 
 /// The obstacle set seen by a rover disc of radius `robot_radius` (m).
-/// Immutable; every query is a pure function of the point.
+/// Immutable; every query is a pure function of the point. The minimum queries (minClearance, riskSdf) skip an
+/// obstacle whose bounding disc (geometry::boundingDisc) shows it cannot beat the best found so far: the same
+/// value, bit for bit, as the loop over every obstacle (a test holds them equal), at a fraction of its cost on
+/// a map of many rocks.
 class ObstacleField {
  public:
   ObstacleField(std::vector<Obstacle> obstacles, double robot_radius);
@@ -57,7 +60,11 @@ class ObstacleField {
   double trajectoryRisk(const Eigen::Ref<const Eigen::MatrixX2d>& knots) const;
 
  private:
+  /// A lower bound (m) of clearance(i, p): |p - c_i| - R_i - r, less a nanometre for rounding.
+  double clearanceBound(std::size_t i, const Vec2& p) const;
+
   std::vector<Obstacle> obstacles_;
+  std::vector<geometry::BoundingDisc> bounds_;  // one per obstacle
   double robot_radius_;
 };
 
