@@ -125,3 +125,23 @@ def test_the_price_of_unseen_space_is_the_documented_formula():
 def test_bad_unknown_space_options_give_one_clear_error(overrides, needle):
     with pytest.raises((RiskplanError, ValueError), match=needle):
         DrivePlanning(**overrides)
+
+
+def test_the_unknown_crossing_figure_shows_a_route_that_does_cross_unknown_space(side_drive, tmp_path):
+    from dataclasses import replace
+
+    from riskplan.viz.drive_plot import first_unknown_crossing, save_unknown_crossing_figure
+
+    r = side_drive
+    i, k = first_unknown_crossing(r)
+    route = np.asarray(r.plans[i]["dense"])[:, 1:3]
+    unknown = [ob["polygon"] for ob in r.maps[k]["obstacles"] if ob.get("kind") == "unknown"]
+    # checked here against that cycle's map: the route's rover disc does meet unseen space
+    assert any(not _outside(route, poly, r.maps[k]["robot"]["radius"]) for poly in unknown)
+    out = save_unknown_crossing_figure(r, tmp_path / "unknown.png")
+    assert out is not None and out.stat().st_size > 10_000
+    seen_only = replace(r, cycles=tuple({**c, "plan_info": {**(c.get("plan_info") or {}), "unknown_m": 0.0}}
+                                        for c in r.cycles))
+    assert first_unknown_crossing(seen_only) is None
+    assert save_unknown_crossing_figure(seen_only, tmp_path / "none.png") is None
+    assert not (tmp_path / "none.png").exists()

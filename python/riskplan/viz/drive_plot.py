@@ -3,6 +3,8 @@
 - :func:`save_drive_figure`: the true world (grey, with its sigma bands), the final map the rover planned on
   (red outlines; unknown space hatched), every plan it adopted faded by age (the newest darkest; views dashed),
   the true path on the plant (solid) and the believed one (dotted), and the capture origins.
+- :func:`save_unknown_crossing_figure`: the first route that ran through unknown space, on the map it was planned
+  on, with its committed prefix to point R; beside it the final map and the true path.
 - :func:`save_drive_animation`: one frame per cycle: the map of that cycle, the route then ahead, the path so far
   and the rover's true and believed poses. A GIF through matplotlib's Pillow writer, or an MP4 where ffmpeg is
   present and the file ends in .mp4.
@@ -99,6 +101,54 @@ def save_drive_figure(result, out) -> Path:
     return save_figure(fig, out, dpi=130)
 
 
+def first_unknown_crossing(result):
+    """(plan index, cycle index) of the first adopted plan whose route ran through unknown space (its cycle's
+    ``plan_info["unknown_m"]`` > 0 m), or None."""
+    for i, plan in enumerate(result.plans):
+        k = int(plan["cycle"])
+        info = result.cycles[k].get("plan_info") or {}
+        if (info.get("unknown_m") or 0.0) > 0.0 and k < len(result.maps):
+            return i, k
+    return None
+
+
+def save_unknown_crossing_figure(result, out) -> Path | None:
+    """Optimism in two panels (issue #40): left, the map of the first cycle whose adopted route ran through
+    unknown space (hatched), that route (thin) and its committed prefix to point R (thick, ending at the dot:
+    seen-free space only); right, the final map and the true path. ``out``: PNG, PDF or SVG; None (nothing
+    written) when no adopted route crossed unknown space."""
+    found = first_unknown_crossing(result)
+    if found is None:
+        return None
+    i, k = found
+    world = scenario_from_dict(result.world, source="drive world")
+    width, height = world.workspace
+    fig, axes = plt.subplots(1, 2, figsize=(13.0, 6.5 * height / width + 0.9))
+    rec, dense = result.cycles[k], np.asarray(result.plans[i]["dense"])
+    ax = axes[0]
+    _draw_world(ax, world)
+    _draw_map(ax, result.maps[k])
+    ax.plot(dense[:, 1], dense[:, 2], color="tab:purple", lw=1.0, label="route (may cross unknown space)")
+    end = rec.get("commit_end")
+    if isinstance(end, dict):
+        committed = dense[dense[:, 0] <= end["t"] + 1e-9]
+        ax.plot(committed[:, 1], committed[:, 2], color="tab:purple", lw=3.0, label="committed prefix")
+        ax.plot(*end["state"][:2], "o", color="tab:purple", mec="k", ms=6, label="point R")
+    info = rec.get("plan_info") or {}
+    _frame(ax, world, f"cycle {k}: {info.get('unknown_m', 0.0):.1f} m of the route in unknown space")
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
+    ax = axes[1]
+    _draw_world(ax, world)
+    _draw_map(ax, result.final_map)
+    true = result.true_path
+    ax.plot(true[:, 1], true[:, 2], color=_STATUS_COLOUR.get(result.status, "tab:orange"), lw=2.0, label="true path")
+    ax.plot([], [], color="tab:red", label="final map (hatched: unknown)")
+    _frame(ax, world, _title(result))
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
+    fig.tight_layout()
+    return save_figure(fig, out, dpi=110)
+
+
 def save_drive_animation(result, out, fps: int = 4) -> Path:
     """One frame per cycle (module docstring) to ``out`` (.gif, or .mp4 with ffmpeg)."""
     from matplotlib import animation
@@ -145,4 +195,4 @@ def save_drive_animation(result, out, fps: int = 4) -> Path:
     return out
 
 
-__all__ = ["save_drive_animation", "save_drive_figure"]
+__all__ = ["first_unknown_crossing", "save_drive_animation", "save_drive_figure", "save_unknown_crossing_figure"]
