@@ -47,6 +47,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+import jax
 import numpy as np
 
 import riskplan
@@ -63,8 +64,11 @@ from riskplan.scenario.generate import generate_scenario
 SETTINGS = {"risk_weight": 50.0, "alpha": 0.01, "max_iterations": 12000, "time_limit": 300.0}
 
 
-def scenes(generated):
-    for name in ("paper", "corridor", "boulders"):
+BUNDLED = ("paper", "corridor", "boulders")
+
+
+def scenes(bundled, generated):
+    for name in bundled:
         yield name, riskplan.load_scenario(name)
     for s in generated:
         yield f"generated-{s}", scenario_from_dict(generate_scenario(s), source=f"generated-{s}")
@@ -125,6 +129,8 @@ def perceived_map(name, truth, options, no_unknown, max_views, view_options, rou
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", nargs="*", default=list(BUNDLED), choices=BUNDLED,
+                    help="bundled scenes (default: all three; none: generated maps only)")
     ap.add_argument("--generated", type=int, nargs="*", default=[41, 42, 43])
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--mc-runs", type=int, default=1000)
@@ -155,8 +161,12 @@ def main():
           + ("" if args.no_unknown or args.no_route_views else ", also where the planned route skims unknown space"))
     print(f"{'scene':14s} {'seed':>4s} {'obst true/seen':>14s} {'views':>5s} {'unknown':>12s} {'true plan MC (belief)':>21s} "
           f"{'perceived plan MC':>18s} {'predicted':>9s} {'clear (m)':>9s}  verdict")
-    for name, truth in scenes(args.generated):
+    for name, truth in scenes(args.scenes, args.generated):
         for seed in range(1, args.seeds + 1):
+            # every case compiles its own refinement and Monte Carlo shapes: dropped after each, so a long run stays
+            # under the kernel's limit of memory mappings (the LLVM JIT maps each executable; a run of all 18
+            # cases in one process ended in "Cannot allocate memory" after 9)
+            jax.clear_caches()
             planner = RoutePlanner(seed)
             route_views = not (args.no_route_views or args.no_unknown)
             if seed == 1 or realized or route_views:   # the views depend on the world, and on the planned route
