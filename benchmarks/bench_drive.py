@@ -296,7 +296,9 @@ def main() -> int:
     meta = {"drives": len(records), "worlds": len(ws), "seeds": args.seeds, "commit": commit, "unknown": args.unknown,
             "machine": f"{platform.machine()}, {platform.processor() or 'cpu'}",
             "wall_s": time.perf_counter() - t0, "errors": len(run.errors), "interrupted": run.interrupted,
-            "worlds_done": len({r["world"] for r in records})}
+            "worlds_done": len({r["world"] for r in records}), "planned": len(tasks),
+            # the run is whole when every planned drive came back and nothing interrupted it
+            "complete": len(records) == len(tasks) and not run.interrupted and not run.errors}
     summary = summarise(records)
     print(report(summary, meta))
     if args.out:

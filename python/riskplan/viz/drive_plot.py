@@ -74,6 +74,18 @@ def _title(result) -> str:
             f"{s['replans']} replans, {s['path_flips']} flips")
 
 
+def _draw_true_path(ax, result):
+    true = result.true_path
+    ax.plot(true[:, 1], true[:, 2], color=_STATUS_COLOUR.get(result.status, "tab:orange"), lw=2.0, label="true path")
+
+
+def _finish(ax, world, result):
+    """The final map's legend entry, the frame with the drive's title, the legend."""
+    ax.plot([], [], color="tab:red", label="final map (hatched: unknown)")
+    _frame(ax, world, _title(result))
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
+
+
 def save_drive_figure(result, out) -> Path:
     """The figure of a riskplan.driving.DriveResult (module docstring) to ``out`` (PNG, PDF or SVG)."""
     world = scenario_from_dict(result.world, source="drive world")
@@ -86,17 +98,14 @@ def save_drive_figure(result, out) -> Path:
         d = np.asarray(p["dense"])
         ax.plot(d[:, 1], d[:, 2], color="tab:purple", lw=1.0, alpha=0.15 + 0.75 * (i + 1) / max(n, 1),
                 ls="--" if p["goal"] == "view" else "-")
-    true = result.true_path
-    ax.plot(true[:, 1], true[:, 2], color=_STATUS_COLOUR.get(result.status, "tab:orange"), lw=2.0, label="true path")
+    _draw_true_path(ax, result)
     believed = result.believed_path
     ax.plot(believed[:, 1], believed[:, 2], "k:", lw=1.0, label="believed path")
     if result.captures:
         origins = np.array([c.true_origin for c in result.captures])
         ax.plot(origins[:, 0], origins[:, 1], "^", color="tab:cyan", ms=3, mec="none", label="captures")
     ax.plot([], [], color="tab:purple", label="plans (older fainter; views dashed)")
-    ax.plot([], [], color="tab:red", label="final map (hatched: unknown)")
-    _frame(ax, world, _title(result))
-    ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
+    _finish(ax, world, result)
     fig.tight_layout()
     return save_figure(fig, out, dpi=130)
 
@@ -140,11 +149,8 @@ def save_unknown_crossing_figure(result, out) -> Path | None:
     ax = axes[1]
     _draw_world(ax, world)
     _draw_map(ax, result.final_map)
-    true = result.true_path
-    ax.plot(true[:, 1], true[:, 2], color=_STATUS_COLOUR.get(result.status, "tab:orange"), lw=2.0, label="true path")
-    ax.plot([], [], color="tab:red", label="final map (hatched: unknown)")
-    _frame(ax, world, _title(result))
-    ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
+    _draw_true_path(ax, result)
+    _finish(ax, world, result)
     fig.tight_layout()
     return save_figure(fig, out, dpi=110)
 
